@@ -1,0 +1,62 @@
+# grsph developer commands: a thin wrapper around pip, meson and pytest.
+#   make demo    build, set up and run the default scene, write demo/orbit.png
+#   make test    build and run the test suite (slow cases excluded; make test-all for all)
+#   make debug   build with -fcheck=all and FP traps in .venv-debug and run the tests there
+#   make bench   speed against error, written to docs/benchmarks.md
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+DEBUG_VENV := .venv-debug
+DEPS := meson-python meson ninja numpy scipy h5py f90nml matplotlib tqdm pytest ruff
+export OMP_NUM_THREADS ?= 2
+
+.PHONY: all install test test-all demo debug bench lint format clean gfortran
+all: install
+
+gfortran:
+	@command -v gfortran >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing gfortran (apt-get)"; apt-get update -qq && apt-get install -y -qq gfortran >/dev/null; \
+	  else echo "gfortran is missing; install it with: sudo apt-get install gfortran" >&2; exit 1; fi; }
+
+%/.deps-ok: pyproject.toml
+	$(PYTHON) -m venv $*
+	$*/bin/python -m pip install -q --upgrade pip
+	$*/bin/python -m pip install -q $(DEPS)
+	touch $@
+
+# the venv's bin/ must be on PATH so meson-python finds the venv's meson and ninja (BUILD.md pitfalls 6, 8)
+install: gfortran $(VENV)/.deps-ok
+	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/python -m pip install -q --no-build-isolation -e . -Cbuild-dir=build
+	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/python -c "import grsph.core"
+
+test: install
+	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/python -m pytest -m "not slow"
+
+test-all: install
+	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/python -m pytest
+
+demo: install
+	rm -rf demo && mkdir demo
+	cd demo && PATH=$(abspath $(VENV))/bin:$$PATH grsph-setup orbit && \
+	  PATH=$(abspath $(VENV))/bin:$$PATH grsph-run orbit.in && \
+	  PATH=$(abspath $(VENV))/bin:$$PATH grsph-plot orbit -o orbit.png
+	@echo "demo picture: demo/orbit.png"
+
+debug: gfortran $(DEBUG_VENV)/.deps-ok
+	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -m pip install -q --no-build-isolation -e . \
+	  -Cbuild-dir=build-debug -Csetup-args=-Dchecks=true -Csetup-args=-Dbuildtype=debug
+	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -c "import grsph.core as c; assert c.DEBUG_BUILD"
+	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -X faulthandler -m pytest -m "not slow"
+
+bench: install
+	PATH=$(abspath $(VENV))/bin:$$PATH grsph-bench -o docs/benchmarks.md
+
+lint: $(VENV)/.deps-ok
+	$(VENV)/bin/ruff check src setups tests
+
+format: $(VENV)/.deps-ok
+	$(VENV)/bin/ruff check --fix src setups tests
+
+clean:
+	rm -rf build build-debug demo .pytest_cache

@@ -1,0 +1,75 @@
+project('grsph', ['c', 'fortran'],
+  version: '0.1.0',
+  meson_version: '>= 1.1',
+  default_options: ['buildtype=release', 'b_ndebug=if-release', 'warning_level=1'])
+
+py = import('python').find_installation(pure: false)
+py_dep = py.dependency()
+fc = meson.get_compiler('fortran')
+cc = meson.get_compiler('c')
+
+# --- compiler flags -------------------------------------------------------------------------
+fflags = ['-ffree-line-length-none', '-Wno-unused-dummy-argument', '-Wno-conversion']
+if get_option('checks')
+  fflags += ['-O0', '-g', '-fcheck=all', '-finit-real=snan', '-fbacktrace', '-Wno-maybe-uninitialized']
+endif
+if get_option('native')
+  fflags += ['-march=native']
+endif
+add_project_arguments(fc.get_supported_arguments(fflags), language: 'fortran')
+# f2py's generated C is not ours to fix: silence what it trips
+add_project_arguments(cc.get_supported_arguments(['-Wno-unused-function', '-Wno-misleading-indentation',
+  '-Wno-unused-variable', '-Wno-cpp']), language: 'c')
+
+omp_dep = dependency('openmp', language: 'fortran', required: get_option('openmp'))
+
+# --- numpy / f2py ---------------------------------------------------------------------------
+incdir_numpy = run_command(py, ['-c', 'import numpy; print(numpy.get_include())'], check: true).stdout().strip()
+incdir_f2py = run_command(py, ['-c', 'import numpy.f2py; print(numpy.f2py.get_include())'], check: true).stdout().strip()
+# compile args, not include_directories(): the venv (and so numpy) may live inside the source tree
+np_dep = declare_dependency(compile_args: ['-I' + incdir_numpy, '-I' + incdir_f2py])
+
+# --- the core -------------------------------------------------------------------------------
+build_config = configure_file(input: 'src/fortran/build_config.f90.in', output: 'build_config.f90',
+  configuration: {'DEBUG_BUILD': get_option('checks') ? '.true.' : '.false.'})
+
+core_sources = files(
+  'src/fortran/grsph_kinds.f90',
+  'src/fortran/physcon.f90',
+  'src/fortran/errors.f90',
+  'src/fortran/omp_info.f90',
+  'src/fortran/fpe_traps.f90',
+  'src/fortran/kerr_radius.f90',
+  'src/fortran/metric_minkowski.f90',
+  'src/fortran/metric_schwarzschild.f90',
+  'src/fortran/metric_kerr.f90',
+  'src/fortran/metric_kerrschild.f90',
+  'src/fortran/metric.f90',
+  'src/fortran/metric_tools.f90',
+  'src/fortran/cons2prim.f90',
+  'src/fortran/extern_gr.f90',
+  'src/fortran/step_leapfrog.f90',
+  'src/fortran/timestep.f90',
+  'src/fortran/evolve.f90',
+)
+core_lib = static_library('grsphcore', [core_sources, build_config],
+  dependencies: omp_dep, pic: true)
+
+api_src = files('src/fortran/api.f90')
+f2py_map = meson.project_source_root() / '.f2py_f2cmap'
+core_c = custom_target('_coremodule.c',
+  input: api_src,
+  output: ['_coremodule.c', '_core-f2pywrappers2.f90'],
+  command: [py, '-m', 'numpy.f2py', '@INPUT@', '-m', '_core', '--lower',
+            '--build-dir', '@OUTDIR@', '--f2cmap', f2py_map])
+
+py.extension_module('_core',
+  [api_src, core_c, incdir_f2py / 'fortranobject.c'],
+  link_with: core_lib,
+  dependencies: [py_dep, np_dep, omp_dep],
+  link_language: 'fortran',
+  install: true,
+  subdir: 'grsph')
+
+subdir('src/grsph')
+subdir('setups')

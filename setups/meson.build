@@ -1,0 +1,5 @@
+# the scenes, installed as the package grsph.setups
+py.install_sources(
+  '__init__.py',
+  'orbit.py',
+  subdir: 'grsph/setups')

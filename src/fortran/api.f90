@@ -1,0 +1,146 @@
+!> The only file f2py reads: a thin layer between Python and the core (BUILD.md, thin-API rule).
+!! Subroutines only, explicit-shape float64 arrays (Fortran order; Python passes (n,3) C-ordered
+!! arrays as their (3,n) transposes, so nothing is copied), `ierr` out, never `stop`.
+!! `ibad` is the 1-based index of the first failing particle (0 if none). Every routine here
+!! has one Python wrapper in grsph/core.py, which raises on ierr /= 0.
+module api
+ use grsph_kinds, only: dp, i8
+ implicit none
+
+contains
+
+!> Number of OpenMP threads a parallel region will use (1 without OpenMP).
+subroutine api_omp_max_threads(nthreads)
+ use omp_info, only: max_threads
+ integer, intent(out) :: nthreads
+ nthreads = max_threads()
+end subroutine api_omp_max_threads
+
+!> 1 for a debug build (-fcheck=all, FP traps expected), 0 otherwise.
+subroutine api_debug_build(idebug)
+ use build_config, only: debug_build
+ integer, intent(out) :: idebug
+ idebug = merge(1, 0, debug_build)
+end subroutine api_debug_build
+
+!> Switch the FP traps on (ion = 1) or off (ion = 0) on every thread.
+subroutine api_set_fpe_traps(ion)
+ use fpe_traps, only: set_fpe_traps
+ integer, intent(in) :: ion
+ call set_fpe_traps(ion /= 0)
+end subroutine api_set_fpe_traps
+
+!> The metric selectors of the core (mirrored by grsph.metrics.METRICS, checked by a test).
+subroutine api_metric_ids(iminkowski, ischwarzschild, ikerr, ikerrschild)
+ use metric, only: imet_minkowski, imet_schwarzschild, imet_kerr, imet_kerrschild
+ integer, intent(out) :: iminkowski, ischwarzschild, ikerr, ikerrschild
+ iminkowski = imet_minkowski
+ ischwarzschild = imet_schwarzschild
+ ikerr = imet_kerr
+ ikerrschild = imet_kerrschild
+end subroutine api_metric_ids
+
+!> Choose the spacetime: selector, mass M (> 0) and spin a/M (|a/M| <= 1).
+subroutine api_set_metric(imet, mass, spin, ierr)
+ use metric, only: set_metric
+ integer,  intent(in)  :: imet
+ real(dp), intent(in)  :: mass, spin
+ integer,  intent(out) :: ierr
+ call set_metric(imet, mass, spin, ierr)
+end subroutine api_set_metric
+
+!> Integrator and accretion parameters (see timestep, step_leapfrog, evolve).
+subroutine api_set_integrator(c_force, dtfixed, ptol, xtol, itsmax, iorder, accradius1, ierr)
+ use timestep,      only: set_timestep_params
+ use step_leapfrog, only: set_leapfrog_params
+ use evolve,        only: set_accretion_params
+ real(dp), intent(in)  :: c_force, dtfixed, ptol, xtol, accradius1
+ integer,  intent(in)  :: itsmax, iorder
+ integer,  intent(out) :: ierr
+ call set_timestep_params(c_force, dtfixed, ierr)
+ if (ierr == 0) call set_leapfrog_params(ptol, xtol, itsmax, iorder, ierr)
+ if (ierr == 0) call set_accretion_params(accradius1, ierr)
+end subroutine api_set_integrator
+
+!> g_{mu nu}, g^{mu nu} and sqrt(-g) at n points.
+subroutine api_metric(n, xyz, gcov, gcon, sqrtg, ierr, ibad)
+ use metric, only: get_metric
+ use errors, only: first_error
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n)
+ real(dp), intent(out) :: gcov(0:3,0:3,n), gcon(0:3,0:3,n), sqrtg(n)
+ integer,  intent(out) :: ierr, ibad
+ integer :: i, ierrs(n)
+ do i = 1, n
+    call get_metric(xyz(:,i), gcov(:,:,i), gcon(:,:,i), sqrtg(i), ierrs(i))
+ enddo
+ call first_error(ierrs, ierr, ibad)
+end subroutine api_metric
+
+!> dgcov(mu,nu,k,i) = d g_{mu nu}/d x^k at n points.
+subroutine api_metric_derivs(n, xyz, dgcov, ierr, ibad)
+ use metric, only: get_metric_derivs
+ use errors, only: first_error
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n)
+ real(dp), intent(out) :: dgcov(0:3,0:3,3,n)
+ integer,  intent(out) :: ierr, ibad
+ integer :: i, ierrs(n)
+ do i = 1, n
+    call get_metric_derivs(xyz(:,i), dgcov(:,:,:,i), ierrs(i))
+ enddo
+ call first_error(ierrs, ierr, ibad)
+end subroutine api_metric_derivs
+
+!> The metric's radial coordinate at n points, and the outer horizon radius.
+subroutine api_metric_radius(n, xyz, r, rhorizon)
+ use metric, only: metric_radius, horizon_radius
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n)
+ real(dp), intent(out) :: r(n), rhorizon
+ integer :: i
+ do i = 1, n
+    r(i) = metric_radius(xyz(:,i))
+ enddo
+ rhorizon = horizon_radius()
+end subroutine api_metric_radius
+
+!> Canonical momenta p_i of pressureless particles from their coordinate velocities (in place).
+subroutine api_prim2cons_dust(n, xyz, vxyz, pxyz, ierr, ibad)
+ use cons2prim, only: prim2cons_dust
+ use errors,    only: first_error
+ integer,  intent(in)    :: n
+ real(dp), intent(in)    :: xyz(3,n), vxyz(3,n)
+ real(dp), intent(inout) :: pxyz(3,n)
+ integer,  intent(out)   :: ierr, ibad
+ integer :: ierrs(n)
+ call prim2cons_dust(n, xyz, vxyz, pxyz, ierrs)
+ call first_error(ierrs, ierr, ibad)
+end subroutine api_prim2cons_dust
+
+!> Velocities, canonical energies e = -p_0 and Lorentz factors of pressureless particles (in place).
+subroutine api_cons2prim_dust(n, xyz, pxyz, vxyz, energy, lorentz, ierr, ibad)
+ use cons2prim, only: cons2prim_dust
+ use errors,    only: first_error
+ integer,  intent(in)    :: n
+ real(dp), intent(in)    :: xyz(3,n), pxyz(3,n)
+ real(dp), intent(inout) :: vxyz(3,n), energy(n), lorentz(n)
+ integer,  intent(out)   :: ierr, ibad
+ integer :: ierrs(n)
+ call cons2prim_dust(n, xyz, pxyz, vxyz, energy, lorentz, ierrs)
+ call first_error(ierrs, ierr, ibad)
+end subroutine api_cons2prim_dust
+
+!> Evolve test particles from t to tout in place; nsteps = particle-steps taken.
+subroutine api_evolve_dust(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
+ use evolve, only: evolve_testparticles
+ !f2py threadsafe
+ integer,     intent(in)    :: n
+ real(dp),    intent(in)    :: t, tout
+ real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
+ integer(i8), intent(out)   :: nsteps
+ integer,     intent(out)   :: ierr, ibad
+ call evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
+end subroutine api_evolve_dust
+
+end module api

@@ -1,0 +1,99 @@
+!> Evolution of test particles from t to the next output time tout.
+!!
+!! Test particles do not interact, so each advances independently (its own steps from
+!! timestep:get_dt_geodesic) in one OpenMP loop over particles; the result does not depend on
+!! the number of threads. A particle whose metric radius falls below accradius1 is accreted:
+!! its smoothing length is made negative (PHANTOM's convention for dead particles) and its
+!! state is frozen at that moment, so that the energy and angular momentum it carried into the
+!! hole stay in the totals computed from the arrays.
+module evolve
+ use grsph_kinds,   only: dp, i8
+ use errors,        only: ierr_ok, ierr_bad_param, first_error
+ use metric,        only: metric_radius
+ use timestep,      only: get_dt_geodesic
+ use step_leapfrog, only: geo_state, init_geo_state, step_geodesic
+ implicit none
+ private
+ real(dp), public, protected :: accradius1 = 0._dp  !< accretion radius (metric r, code units)
+ public :: set_accretion_params, evolve_testparticles
+
+contains
+
+!> Set the accretion radius (>= 0; 0 = no accretion).
+subroutine set_accretion_params(accradius1_in, ierr)
+ real(dp), intent(in)  :: accradius1_in
+ integer,  intent(out) :: ierr
+ ierr = ierr_ok
+ if (.not. (accradius1_in >= 0._dp)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ accradius1 = accradius1_in
+end subroutine set_accretion_params
+
+!> Advance every live test particle (h > 0) from t to tout. On return nsteps is the number of
+!! particle-steps taken; ierr /= 0 names the first failing particle in ibad (1-based), whose
+!! arrays are left at the start of the failing step.
+subroutine evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
+ integer,     intent(in)    :: n
+ real(dp),    intent(in)    :: t, tout
+ real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
+ integer(i8), intent(out)   :: nsteps
+ integer,     intent(out)   :: ierr, ibad
+ integer     :: i
+ integer(i8) :: nstepi
+ integer, allocatable :: ierrs(:)
+
+ nsteps = 0
+ ierr = ierr_ok
+ ibad = 0
+ if (.not. (tout >= t)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ allocate(ierrs(n))
+ !$omp parallel do default(none) schedule(dynamic, 1) &
+ !$omp shared(n, t, tout, xyz, pxyz, vxyz, h, ierrs) private(i, nstepi) reduction(+:nsteps)
+ do i = 1, n
+    ierrs(i) = ierr_ok
+    if (h(i) <= 0._dp) cycle
+    call evolve_one(t, tout, xyz(:,i), pxyz(:,i), vxyz(:,i), h(i), nstepi, ierrs(i))
+    nsteps = nsteps + nstepi
+ enddo
+ !$omp end parallel do
+ call first_error(ierrs, ierr, ibad)
+end subroutine evolve_testparticles
+
+!> Advance one particle from t to tout (or until it is accreted).
+subroutine evolve_one(t, tout, x, p, v, h, nstep, ierr)
+ real(dp),    intent(in)    :: t, tout
+ real(dp),    intent(inout) :: x(3), p(3), v(3), h
+ integer(i8), intent(out)   :: nstep
+ integer,     intent(out)   :: ierr
+ type(geo_state) :: s
+ real(dp) :: ti, dt
+ nstep = 0
+ call init_geo_state(x, p, s, ierr)
+ if (ierr /= ierr_ok) return
+ ti = t
+ do while (ti < tout)
+    dt = get_dt_geodesic(metric_radius(s%x), ti, tout)
+    call step_geodesic(dt, s, ierr)
+    if (ierr /= ierr_ok) return
+    if (dt >= tout - ti) then
+       ti = tout
+    else
+       ti = ti + dt
+    endif
+    nstep = nstep + 1
+    x = s%x
+    p = s%p
+    v = s%v
+    if (metric_radius(s%x) < accradius1) then
+       h = -abs(h)
+       return
+    endif
+ enddo
+end subroutine evolve_one
+
+end module evolve

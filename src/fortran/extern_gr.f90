@@ -1,0 +1,42 @@
+!> The metric ("gravitational") source term of the momentum equation and its timestep.
+!!
+!! Force per unit rho* (Liptai & Price 2019; REFERENCES.md Sec. 1.2):
+!!   f_i = (1/2) [ w U^0 v^mu v^nu + (P/rho) g^{mu nu} / U^0 ] d_i g_{mu nu},   v^0 = 1.
+!! For a test particle (P = 0, w = 1) this is the geodesic equation dp_i/dt = (1/2) U^0 d_i g_{mu nu} v^mu v^nu,
+!! i.e. dp_i/dt = -dH/dx^i for H = -p_0(x, p_i) (the Hamiltonian of coordinate-time geodesics).
+!!
+!! Timestep (REFERENCES.md Sec. 1.7): dt_ext = C_force * 2 pi r^(3/2) / (100 sqrt(M)), so that a
+!! local Keplerian orbit takes at least 100/C_force steps (400 for the default C_force = 0.25).
+module extern_gr
+ use grsph_kinds, only: dp
+ use physcon,     only: twopi
+ implicit none
+ private
+ public :: get_grforce, dt_grforce
+
+contains
+
+!> f_i from the velocity v, U^0, enthalpy w and P/rho, with gcon and dgcov at the particle.
+pure subroutine get_grforce(gcon, dgcov, v, u0, w, pondens, fgr)
+ real(dp), intent(in)  :: gcon(0:3,0:3), dgcov(0:3,0:3,3), v(3), u0, w, pondens
+ real(dp), intent(out) :: fgr(3)
+ real(dp) :: v4(0:3), tmunu(0:3,0:3)
+ integer  :: mu, nu, i
+ v4 = [1._dp, v]
+ do nu = 0, 3
+    do mu = 0, 3
+       tmunu(mu,nu) = w*u0*v4(mu)*v4(nu) + pondens*gcon(mu,nu)/u0
+    enddo
+ enddo
+ do i = 1, 3
+    fgr(i) = 0.5_dp*sum(tmunu*dgcov(:,:,i))
+ enddo
+end subroutine get_grforce
+
+!> Orbital timestep limit at metric radius r for black-hole mass M.
+pure real(dp) function dt_grforce(c_force, mass, r) result(dt)
+ real(dp), intent(in) :: c_force, mass, r
+ dt = c_force*twopi*r*sqrt(r/mass)/100._dp
+end function dt_grforce
+
+end module extern_gr

@@ -1,0 +1,8 @@
+!> Kind parameters for grsph: every real in the core is real(dp) (IEEE double).
+!! f2py maps `dp` to C double and `i8` to int64 through the committed `.f2py_f2cmap`; see BUILD.md (pitfall 1).
+module grsph_kinds
+ implicit none
+ private
+ integer, parameter, public :: dp = kind(1.d0)
+ integer, parameter, public :: i8 = selected_int_kind(18)   !< step counters (int64)
+end module grsph_kinds

@@ -1,0 +1,46 @@
+!> 3+1 quantities from the 4-metric, and U^0 from the coordinate velocity.
+!!
+!! From the inverse metric (Liptai & Price 2019, Sec. 2; REFERENCES.md Sec. 1.1):
+!!   alpha = (-g^tt)^(-1/2),  beta^i = -g^ti / g^tt,  gamma^ij = g^ij - g^ti g^tj / g^tt,
+!! and U^0 = [-g_{mu nu} v^mu v^nu]^(-1/2) with v^0 = 1.
+module metric_tools
+ use grsph_kinds, only: dp
+ use errors,      only: ierr_ok, ierr_superluminal
+ implicit none
+ private
+ public :: unpack_metric, get_u0
+
+contains
+
+!> Lapse alpha, shift beta^i and inverse spatial metric gamma^ij from g^{mu nu}.
+pure subroutine unpack_metric(gcon, alpha, betaup, gammaup)
+ real(dp), intent(in)  :: gcon(0:3,0:3)
+ real(dp), intent(out) :: alpha, betaup(3), gammaup(3,3)
+ integer :: i, j
+ alpha = 1._dp/sqrt(-gcon(0,0))
+ betaup = -gcon(1:3,0)/gcon(0,0)
+ do j = 1, 3
+    do i = 1, 3
+       gammaup(i,j) = gcon(i,j) - gcon(i,0)*gcon(j,0)/gcon(0,0)
+    enddo
+ enddo
+end subroutine unpack_metric
+
+!> U^0 for coordinate velocity v^i; ierr_superluminal if v^mu is not timelike.
+pure subroutine get_u0(gcov, v, u0, ierr)
+ real(dp), intent(in)  :: gcov(0:3,0:3), v(3)
+ real(dp), intent(out) :: u0
+ integer,  intent(out) :: ierr
+ real(dp) :: v4(0:3), vv
+ v4 = [1._dp, v]
+ vv = dot_product(v4, matmul(gcov, v4))
+ if (vv < 0._dp) then
+    u0 = 1._dp/sqrt(-vv)
+    ierr = ierr_ok
+ else
+    u0 = 0._dp
+    ierr = ierr_superluminal
+ endif
+end subroutine get_u0
+
+end module metric_tools

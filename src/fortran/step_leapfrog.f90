@@ -1,0 +1,150 @@
+!> The modified (generalised) leapfrog of Liptai & Price (2019, Sec. 6; REFERENCES.md Sec. 1.6)
+!! for the metric force, one particle at a time, and its 4th-order composition.
+!!
+!! For H(x, p) = -p_0(x, p_i), dx^i/dt = v^i = dH/dp_i and dp_i/dt = f_i = -dH/dx^i, one step
+!! of length dt is the generalised Stoermer-Verlet scheme (Hairer, Lubich & Wanner 2006, Sec. VI.3):
+!!   1. p^{n+1/2} = p^n + (dt/2) f(x^n, p^{n+1/2})                         implicit in p
+!!   2. x^{n+1}   = x^n + (dt/2) [v(x^n, p^{n+1/2}) + v(x^{n+1}, p^{n+1/2})] implicit in x
+!!   3. p^{n+1}   = p^{n+1/2} + (dt/2) f(x^{n+1}, p^{n+1/2})                 explicit
+!! It is symplectic, time-symmetric and second order. Steps 1 and 2 are solved by fixed-point
+!! iteration to the relative tolerances ptol and xtol (at most itsmax iterations, otherwise
+!! ierr_implicit_noconv). Because the step is symmetric, Yoshida's (1990, Phys. Lett. A 150, 262)
+!! triple jump dt -> (w1, w0, w1) dt, w1 = 1/(2 - 2^(1/3)), w0 = 1 - 2 w1, is fourth order.
+!!
+!! The metric, its derivatives, U^0 and v at the particle are carried between steps in a
+!! `geo_state` (one per particle, held by the caller), so each step evaluates the metric
+!! derivatives once and the metric once per x-iteration plus once at x^{n+1}.
+module step_leapfrog
+ use grsph_kinds, only: dp
+ use errors,      only: ierr_ok, ierr_bad_param, ierr_implicit_noconv, ierr_nonfinite
+ use metric,      only: get_metric, get_metric_derivs, has_gravity
+ use cons2prim,   only: velocity_from_momentum
+ use extern_gr,   only: get_grforce
+ implicit none
+ private
+
+ !> State of one test particle: position, momentum, and what is cached at that position.
+ type, public :: geo_state
+    real(dp) :: x(3), p(3), v(3), u0, lorentz
+    real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), dgcov(0:3,0:3,3)
+ end type geo_state
+
+ real(dp), public, protected :: ptol = 1.e-13_dp  !< relative tolerance of the implicit p iteration
+ real(dp), public, protected :: xtol = 1.e-13_dp  !< relative tolerance of the implicit x iteration
+ integer,  public, protected :: itsmax = 50       !< iteration cap for both implicit steps
+ integer,  public, protected :: iorder = 2        !< 2: leapfrog, 4: Yoshida triple jump
+
+ public :: set_leapfrog_params, init_geo_state, step_geodesic
+
+contains
+
+!> Set tolerances, iteration cap and order (2 or 4); ierr_bad_param if out of range.
+subroutine set_leapfrog_params(ptol_in, xtol_in, itsmax_in, iorder_in, ierr)
+ real(dp), intent(in)  :: ptol_in, xtol_in
+ integer,  intent(in)  :: itsmax_in, iorder_in
+ integer,  intent(out) :: ierr
+ ierr = ierr_ok
+ if (.not.(ptol_in > 0._dp .and. ptol_in < 1._dp) .or. .not.(xtol_in > 0._dp .and. xtol_in < 1._dp) &
+     .or. itsmax_in < 1 .or. (iorder_in /= 2 .and. iorder_in /= 4)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ ptol = ptol_in
+ xtol = xtol_in
+ itsmax = itsmax_in
+ iorder = iorder_in
+end subroutine set_leapfrog_params
+
+!> Fill a geo_state from x and p (metric, derivatives, v, U^0).
+pure subroutine init_geo_state(x, p, s, ierr)
+ real(dp), intent(in)         :: x(3), p(3)
+ type(geo_state), intent(out) :: s
+ integer, intent(out)         :: ierr
+ real(dp) :: sqrtg
+ s%x = x
+ s%p = p
+ call get_metric(x, s%gcov, s%gcon, sqrtg, ierr)
+ if (ierr /= ierr_ok) return
+ call get_metric_derivs(x, s%dgcov, ierr)
+ if (ierr /= ierr_ok) return
+ call velocity_from_momentum(s%gcon, 1._dp, p, s%v, s%lorentz, s%u0)
+end subroutine init_geo_state
+
+!> Advance one test particle by dt with the scheme of order iorder.
+pure subroutine step_geodesic(dt, s, ierr)
+ real(dp), intent(in)           :: dt
+ type(geo_state), intent(inout) :: s
+ integer, intent(out)           :: ierr
+ real(dp), parameter :: w1 = 1._dp/(2._dp - 2._dp**(1._dp/3._dp)), w0 = 1._dp - 2._dp*w1
+ if (iorder == 4) then
+    call leapfrog_substep(w1*dt, s, ierr)
+    if (ierr == ierr_ok) call leapfrog_substep(w0*dt, s, ierr)
+    if (ierr == ierr_ok) call leapfrog_substep(w1*dt, s, ierr)
+ else
+    call leapfrog_substep(dt, s, ierr)
+ endif
+end subroutine step_geodesic
+
+!> One generalised Stoermer-Verlet step (steps 1-3 of the module header).
+pure subroutine leapfrog_substep(dt, s, ierr)
+ real(dp), intent(in)           :: dt
+ type(geo_state), intent(inout) :: s
+ integer, intent(out)           :: ierr
+ real(dp) :: fgr(3), phalf(3), pnew(3), vhalf0(3), vhalf(3), xnew(3), xprev(3), lorentz, u0, sqrtg
+ logical  :: gravity
+ integer  :: its
+
+ gravity = has_gravity()
+ ! 1. implicit half kick at fixed x^n
+ phalf = s%p
+ vhalf0 = s%v
+ u0 = s%u0
+ if (gravity) then
+    do its = 1, itsmax
+       call get_grforce(s%gcon, s%dgcov, vhalf0, u0, 1._dp, 0._dp, fgr)
+       pnew = s%p + 0.5_dp*dt*fgr
+       call velocity_from_momentum(s%gcon, 1._dp, pnew, vhalf0, lorentz, u0)
+       if (maxval(abs(pnew - phalf)) <= ptol*maxval(abs(pnew))) exit
+       phalf = pnew
+    enddo
+    if (its > itsmax) then
+       ierr = ierr_implicit_noconv
+       return
+    endif
+    phalf = pnew
+ endif
+
+ ! 2. implicit drift with the metric re-evaluated at each trial x^{n+1}
+ xprev = s%x + dt*vhalf0
+ vhalf = vhalf0
+ do its = 1, itsmax
+    call get_metric(xprev, s%gcov, s%gcon, sqrtg, ierr)
+    if (ierr /= ierr_ok) return
+    call velocity_from_momentum(s%gcon, 1._dp, phalf, vhalf, lorentz, u0)
+    xnew = s%x + 0.5_dp*dt*(vhalf0 + vhalf)
+    if (maxval(abs(xnew - xprev)) <= xtol*maxval(abs(xnew))) exit
+    xprev = xnew
+ enddo
+ if (its > itsmax) then
+    ierr = ierr_implicit_noconv
+    return
+ endif
+
+ ! 3. explicit half kick at x^{n+1} with v(x^{n+1}, p^{n+1/2})
+ s%x = xnew
+ call get_metric(xnew, s%gcov, s%gcon, sqrtg, ierr)
+ if (ierr /= ierr_ok) return
+ call velocity_from_momentum(s%gcon, 1._dp, phalf, vhalf, lorentz, u0)
+ if (gravity) then
+    call get_metric_derivs(xnew, s%dgcov, ierr)
+    if (ierr /= ierr_ok) return
+    call get_grforce(s%gcon, s%dgcov, vhalf, u0, 1._dp, 0._dp, fgr)
+    s%p = phalf + 0.5_dp*dt*fgr
+ else
+    s%p = phalf
+ endif
+ call velocity_from_momentum(s%gcon, 1._dp, s%p, s%v, s%lorentz, s%u0)
+ if (.not. (all(abs(s%x) <= huge(1._dp)) .and. all(abs(s%p) <= huge(1._dp)))) ierr = ierr_nonfinite
+end subroutine leapfrog_substep
+
+end module step_leapfrog

@@ -1,0 +1,48 @@
+!> Timestep control for particles moving under the metric force.
+!!
+!! dt = dtfixed if dtfixed > 0 (a fixed step, for symplectic long-term integration and for
+!! convergence studies); otherwise dt = dt_grforce(C_force, M, r) (extern_gr: at least
+!! 100/C_force steps per local Keplerian orbit) in a curved metric, and no limit in Minkowski
+!! (geodesics are straight lines, integrated exactly in one step). The last step of an output
+!! interval is shortened (or stretched by at most a fraction dt_snap) to land exactly on it.
+module timestep
+ use grsph_kinds, only: dp
+ use errors,      only: ierr_ok, ierr_bad_param
+ use metric,      only: mass1, has_gravity
+ use extern_gr,   only: dt_grforce
+ implicit none
+ private
+ real(dp), public, protected :: c_force = 0.25_dp  !< metric-force timestep factor (PHANTOM's C_force)
+ real(dp), public, protected :: dtfixed = 0._dp    !< fixed timestep (code units); 0 = use C_force
+ real(dp), parameter :: dt_snap = 1.e-6_dp         !< relative slack for landing on an output time
+ public :: set_timestep_params, get_dt_geodesic
+
+contains
+
+!> Set C_force (0 < C_force <= 10) and dtfixed (>= 0).
+subroutine set_timestep_params(c_force_in, dtfixed_in, ierr)
+ real(dp), intent(in)  :: c_force_in, dtfixed_in
+ integer,  intent(out) :: ierr
+ ierr = ierr_ok
+ if (.not.(c_force_in > 0._dp .and. c_force_in <= 10._dp) .or. .not.(dtfixed_in >= 0._dp)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ c_force = c_force_in
+ dtfixed = dtfixed_in
+end subroutine set_timestep_params
+
+!> Next step for a particle at metric radius r and time t, given the output time tout.
+pure real(dp) function get_dt_geodesic(r, t, tout) result(dt)
+ real(dp), intent(in) :: r, t, tout
+ if (dtfixed > 0._dp) then
+    dt = dtfixed
+ elseif (has_gravity()) then
+    dt = dt_grforce(c_force, mass1, r)
+ else
+    dt = tout - t
+ endif
+ if (tout - t <= dt*(1._dp + dt_snap)) dt = tout - t
+end function get_dt_geodesic
+
+end module timestep

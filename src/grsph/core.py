@@ -1,0 +1,178 @@
+"""Thin wrappers around the Fortran core ``grsph._core.api``: one function per API routine.
+
+Every wrapper passes Python-owned float64 arrays to Fortran without copying ((n, 3) C-ordered
+arrays go in as their Fortran-ordered (3, n) transposes) and raises ``GrsphError`` when the
+core returns an error code, naming the particle (0-based index) and its state. In a debug
+build (``make debug``) floating-point traps are switched on around each call and off again
+before numpy runs (BUILD.md, debug build items 4-6).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+
+import numpy as np
+
+from grsph import _core
+
+api = _core.api
+
+#: Messages for the codes of src/fortran/errors.f90 (a test checks they stay in step).
+ERROR_MESSAGES: dict[int, str] = {
+    1: "unknown metric selector",
+    2: "black-hole mass must be > 0",
+    3: "spin must satisfy |a/M| <= 1 (and be 0 in Minkowski and Schwarzschild)",
+    4: "integrator parameter out of range",
+    5: "velocity is not timelike (U^0 undefined)",
+    6: "conservative-to-primitive recovery did not converge",
+    7: "implicit leapfrog iteration did not converge (reduce C_force or dtfixed)",
+    8: "non-finite value (NaN or Inf) produced",
+    9: "metric is singular here (inside the horizon in Boyer-Lindquist coordinates, or r = 0)",
+    10: "inconsistent array sizes",
+}
+
+DEBUG_BUILD: bool = bool(api.api_debug_build())
+
+
+class GrsphError(RuntimeError):
+    """An error reported by the Fortran core; ``code`` is the ierr value, ``particle`` the index."""
+
+    def __init__(self, message: str, code: int, particle: int | None = None):
+        super().__init__(message)
+        self.code = code
+        self.particle = particle
+
+
+@contextlib.contextmanager
+def fortran_call() -> Iterator[None]:
+    """Enable FP traps for the duration of a core call in a debug build (no-op otherwise)."""
+    if not DEBUG_BUILD:
+        yield
+        return
+    api.api_set_fpe_traps(1)
+    try:
+        yield
+    finally:
+        api.api_set_fpe_traps(0)
+
+
+def check(ierr: int, ibad: int, what: str, describe: Callable[[int], str] | None = None) -> None:
+    """Raise GrsphError for a non-zero ierr; ``describe(i)`` tells the state of particle i."""
+    if ierr == 0:
+        return
+    msg = f"{what}: {ERROR_MESSAGES.get(ierr, f'error code {ierr}')}"
+    particle = None
+    if ibad > 0:
+        particle = ibad - 1
+        msg += f" at particle {particle}"
+        if describe is not None:
+            msg += f" ({describe(particle)})"
+    raise GrsphError(msg, ierr, particle)
+
+
+def _state_describer(**arrays: np.ndarray) -> Callable[[int], str]:
+    def describe(i: int) -> str:
+        return ", ".join(f"{k}={np.array2string(v[i], precision=10)}" for k, v in arrays.items())
+
+    return describe
+
+
+def _f(arr: np.ndarray) -> np.ndarray:
+    """Fortran view of a C-ordered (n, k) float64 array, refusing anything that would be copied."""
+    if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+        raise TypeError("particle arrays must be C-contiguous float64 (n, k) arrays")
+    return arr.T
+
+
+def _require_finite(what: str, **values: float) -> None:
+    # NaN never reaches the core: an ordered comparison with NaN would trap in a debug build
+    bad = {k: v for k, v in values.items() if not np.isfinite(v)}
+    if bad:
+        raise GrsphError(f"{what}: non-finite {', '.join(f'{k}={v}' for k, v in bad.items())}", 8)
+
+
+def omp_max_threads() -> int:
+    """Threads an OpenMP parallel region of the core will use."""
+    return int(api.api_omp_max_threads())
+
+
+def metric_ids() -> dict[str, int]:
+    """The core's metric selectors by name."""
+    ids = api.api_metric_ids()
+    return dict(zip(("minkowski", "schwarzschild", "kerr", "kerrschild"), (int(i) for i in ids)))
+
+
+def set_metric(name: str, mass: float = 1.0, spin: float = 0.0) -> None:
+    """Choose the spacetime for every following call."""
+    ids = metric_ids()
+    if name not in ids:
+        raise ValueError(f"unknown metric {name!r}; expected one of {', '.join(ids)}")
+    _require_finite("set_metric", mass=mass, spin=spin)
+    with fortran_call():
+        ierr = api.api_set_metric(ids[name], float(mass), float(spin))
+    check(ierr, 0, f"set_metric({name!r}, mass={mass}, spin={spin})")
+
+
+def set_integrator(c_force: float = 0.25, dtfixed: float = 0.0, ptol: float = 1e-13,
+                   xtol: float = 1e-13, itsmax: int = 50, iorder: int = 2,
+                   accradius1: float = 0.0) -> None:
+    """Set the timestep, implicit-iteration and accretion parameters."""
+    _require_finite("set_integrator", c_force=c_force, dtfixed=dtfixed, ptol=ptol, xtol=xtol,
+                    accradius1=accradius1)
+    with fortran_call():
+        ierr = api.api_set_integrator(c_force, dtfixed, ptol, xtol, itsmax, iorder, accradius1)
+    check(ierr, 0, "set_integrator")
+
+
+def metric_at(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(gcov, gcon, sqrtg) at points xyz (n, 3): shapes (n, 4, 4), (n, 4, 4), (n,)."""
+    xyz = np.ascontiguousarray(xyz, dtype=np.float64).reshape(-1, 3)
+    with fortran_call():
+        gcov, gcon, sqrtg, ierr, ibad = api.api_metric(xyz.T)
+    check(ierr, ibad, "metric", _state_describer(xyz=xyz))
+    return np.moveaxis(gcov, -1, 0), np.moveaxis(gcon, -1, 0), sqrtg
+
+
+def metric_derivs_at(xyz: np.ndarray) -> np.ndarray:
+    """dg_{mu nu}/dx^k at points xyz (n, 3), shape (n, 4, 4, 3) indexed [i, mu, nu, k]."""
+    xyz = np.ascontiguousarray(xyz, dtype=np.float64).reshape(-1, 3)
+    with fortran_call():
+        dgcov, ierr, ibad = api.api_metric_derivs(xyz.T)
+    check(ierr, ibad, "metric derivatives", _state_describer(xyz=xyz))
+    return np.moveaxis(dgcov, -1, 0)
+
+
+def metric_radius(xyz: np.ndarray) -> tuple[np.ndarray, float]:
+    """The metric's radial coordinate at xyz (n, 3), and the outer-horizon radius."""
+    xyz = np.ascontiguousarray(xyz, dtype=np.float64).reshape(-1, 3)
+    with fortran_call():
+        r, rh = api.api_metric_radius(xyz.T)
+    return r, float(rh)
+
+
+def prim2cons_dust(xyz: np.ndarray, vxyz: np.ndarray, pxyz: np.ndarray) -> None:
+    """Fill pxyz in place with p_i = U^0 g_{i mu} v^mu (pressureless particles)."""
+    with fortran_call():
+        ierr, ibad = api.api_prim2cons_dust(_f(xyz), _f(vxyz), _f(pxyz))
+    check(ierr, ibad, "prim2cons", _state_describer(xyz=xyz, vxyz=vxyz))
+
+
+def cons2prim_dust(xyz: np.ndarray, pxyz: np.ndarray, vxyz: np.ndarray,
+                   energy: np.ndarray, lorentz: np.ndarray) -> None:
+    """Fill vxyz, the canonical energy e = -p_0 and the Lorentz factor in place from pxyz."""
+    with fortran_call():
+        ierr, ibad = api.api_cons2prim_dust(_f(xyz), _f(pxyz), _f(vxyz), energy, lorentz)
+    check(ierr, ibad, "cons2prim", _state_describer(xyz=xyz, pxyz=pxyz))
+
+
+def evolve_dust(t: float, tout: float, xyz: np.ndarray, pxyz: np.ndarray,
+                vxyz: np.ndarray, h: np.ndarray) -> int:
+    """Advance test particles from t to tout in place; returns the particle-steps taken."""
+    for name, arr in (("h", h),):
+        if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+            raise TypeError(f"{name} must be a contiguous float64 array")
+    with fortran_call():
+        nsteps, ierr, ibad = api.api_evolve_dust(t, tout, _f(xyz), _f(pxyz), _f(vxyz), h)
+    check(ierr, ibad, f"evolve from t={t} to {tout}", _state_describer(xyz=xyz, pxyz=pxyz, vxyz=vxyz))
+    return int(nsteps)

@@ -1,0 +1,256 @@
+"""Namelist parameter files (``NAME.in``, ``NAME.setup``): schemas, reading, validation, writing.
+
+A schema is ``{group: {key: Key}}``. Files are Fortran namelists read with f90nml; since
+f90nml accepts anything (typo keys, strings for numbers; BUILD.md), every value is checked
+here against its Key, and errors name the file, group and key and say what was expected
+(with a "did you mean" for misspelt names). Files are written with a comment per key
+(meaning, units, allowed values), fully resolved, like PHANTOM's ``.in`` files.
+"""
+
+from __future__ import annotations
+
+import datetime
+import difflib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import f90nml
+
+from grsph.metrics import METRICS
+
+Values = dict[str, dict[str, Any]]
+
+
+class ParamError(ValueError):
+    """A parameter file or command-line setting that does not fit its schema."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One parameter: default, one-line doc, units, and the allowed values."""
+
+    default: Any
+    doc: str
+    units: str = ""
+    lo: float | None = None       #: smallest allowed value (inclusive unless lo_open)
+    hi: float | None = None       #: largest allowed value (inclusive)
+    choices: tuple | None = None  #: the only allowed values
+    multi: bool = False           #: accepts a list of values
+    lo_open: bool = False
+
+    @property
+    def kind(self) -> type:
+        value = self.default[0] if self.multi else self.default
+        return type(value)
+
+    def allowed(self) -> str:
+        """The allowed values in words, for comments and error messages."""
+        if self.choices is not None:
+            return " | ".join(str(c) for c in self.choices)
+        lo = "" if self.lo is None else f"{self.lo:g} {'<' if self.lo_open else '<='} "
+        hi = "" if self.hi is None else f" <= {self.hi:g}"
+        kind = {float: "real", int: "integer", bool: "logical", str: "string"}[self.kind]
+        rng = f"{lo}{'x' if (lo or hi) else ''}{hi}"
+        body = f"{kind}{', ' + rng if rng else ''}"
+        return f"list of {body}" if self.multi else body
+
+
+Schema = dict[str, dict[str, Key]]
+
+# --- the run-time (.in) schema --------------------------------------------------------------
+
+METRIC_GROUP: dict[str, Key] = {
+    "metric": Key("schwarzschild", "spacetime", choices=tuple(METRICS)),
+    "mass1": Key(1.0, "black-hole mass (sets the code unit of length GM/c^2)", "code units", lo=0.0, lo_open=True),
+    "spin": Key(0.0, "dimensionless spin a/M (0 in minkowski and schwarzschild)", "", lo=-1.0, hi=1.0),
+}
+
+RUN_SCHEMA: Schema = {
+    "run": {
+        "dumpfile": Key("", "dump to start (or restart) from"),
+        "tmax": Key(1000.0, "end time", "GM/c^3", lo=0.0),
+        "dtmax": Key(10.0, "time between dumps", "GM/c^3", lo=0.0, lo_open=True),
+    },
+    "metric": METRIC_GROUP,
+    "eos": {
+        "ieos": Key(11, "equation of state: 11 = zero pressure (test particles)", choices=(11,)),
+    },
+    "accuracy": {
+        "C_force": Key(0.25, "metric-force timestep factor: >= 100/C_force steps per local orbit", "", lo=0.0, hi=10.0, lo_open=True),
+        "dtfixed": Key(0.0, "fixed timestep instead of C_force (0 = off)", "GM/c^3", lo=0.0),
+        "iorder": Key(2, "order of the integrator: 2 = leapfrog, 4 = Yoshida triple jump", choices=(2, 4)),
+        "ptol": Key(1e-13, "relative tolerance of the implicit momentum step", "", lo=0.0, hi=1e-3, lo_open=True),
+        "xtol": Key(1e-13, "relative tolerance of the implicit position step", "", lo=0.0, hi=1e-3, lo_open=True),
+        "itsmax": Key(50, "maximum iterations of each implicit step", "", lo=1, hi=1000),
+    },
+    "accretion": {
+        "accradius1": Key(0.0, "accretion radius (metric r; 0 = none)", "GM/c^2", lo=0.0),
+    },
+}
+
+GROUP_DOCS: dict[str, str] = {
+    "run": "job control",
+    "metric": "the spacetime",
+    "eos": "equation of state",
+    "accuracy": "options controlling accuracy",
+    "accretion": "accretion onto the black hole",
+}
+
+
+# --- validation -----------------------------------------------------------------------------
+
+
+def _did_you_mean(name: str, options: list[str]) -> str:
+    close = difflib.get_close_matches(name.lower(), [o.lower() for o in options], n=1, cutoff=0.6)
+    if not close:
+        return ""
+    original = next(o for o in options if o.lower() == close[0])
+    return f"; did you mean '{original}'?"
+
+
+def _check_value(value: Any, key: Key, where: str) -> Any:
+    """Convert and range-check one value; raise ParamError naming ``where``."""
+    kind = key.kind
+    items = value if isinstance(value, list) else [value]
+    if isinstance(value, list) and not key.multi:
+        raise ParamError(f"{where}: expected one {key.allowed()}, got a list {value!r}")
+    out = []
+    for item in items:
+        if hasattr(item, "item") and not isinstance(item, (list, str)):
+            item = item.item()  # numpy scalar -> Python scalar
+        if kind is float and isinstance(item, int) and not isinstance(item, bool):
+            item = float(item)
+        if kind is str and isinstance(item, str):
+            item = item.strip()
+        if not isinstance(item, kind) or (kind is int and isinstance(item, bool)):
+            raise ParamError(f"{where}: expected {key.allowed()}, got {item!r}")
+        if key.choices is not None and item not in key.choices:
+            raise ParamError(f"{where}: expected one of {key.allowed()}, got {item!r}"
+                             + (_did_you_mean(item, list(key.choices)) if isinstance(item, str) else ""))
+        if key.lo is not None and (item < key.lo or (key.lo_open and item == key.lo)):
+            raise ParamError(f"{where}: expected {key.allowed()}, got {item!r}")
+        if key.hi is not None and item > key.hi:
+            raise ParamError(f"{where}: expected {key.allowed()}, got {item!r}")
+        out.append(item)
+    return out if key.multi else out[0]
+
+
+def _find(schema: Schema, group: str, key: str, source: str) -> tuple[str, str]:
+    groups = {g.lower(): g for g in schema}
+    if group.lower() not in groups:
+        raise ParamError(f"{source}: unknown group &{group}; expected one of "
+                         f"{', '.join('&' + g for g in schema)}{_did_you_mean(group, list(schema))}")
+    g = groups[group.lower()]
+    keys = {k.lower(): k for k in schema[g]}
+    if key.lower() not in keys:
+        every = [k for grp in schema.values() for k in grp]
+        raise ParamError(f"{source}: unknown key '{key}' in &{g}; expected one of "
+                         f"{', '.join(schema[g])}{_did_you_mean(key, every)}")
+    return g, keys[key.lower()]
+
+
+def defaults(schema: Schema) -> Values:
+    """Every key at its default."""
+    return {g: {k: (list(key.default) if key.multi else key.default) for k, key in keys.items()}
+            for g, keys in schema.items()}
+
+
+def validate(raw: dict[str, dict[str, Any]], schema: Schema, source: str,
+             base: Values | None = None) -> Values:
+    """Check raw {group: {key: value}} against the schema, filling missing keys from ``base``
+    (or the defaults). Returns a fully resolved copy."""
+    values = {g: dict(v) for g, v in (base or defaults(schema)).items()}
+    for group, keys in raw.items():
+        for key, value in keys.items():
+            g, k = _find(schema, group, key, source)
+            values[g][k] = _check_value(value, schema[g][k], f"{source}: &{g} {k}")
+    return values
+
+
+def read(path: str | Path, schema: Schema) -> Values:
+    """Read and validate a namelist file; missing keys take their defaults."""
+    path = Path(path)
+    if not path.is_file():
+        raise ParamError(f"{path}: no such parameter file")
+    try:
+        nml = f90nml.read(str(path))
+    except Exception as exc:  # f90nml raises several types for malformed files
+        raise ParamError(f"{path}: not a valid Fortran namelist file ({exc})") from exc
+    raw: dict[str, dict[str, Any]] = {}
+    for group, keys in nml.items():
+        if isinstance(keys, list):
+            raise ParamError(f"{path}: group &{group} appears more than once")
+        raw[group] = dict(keys)
+    if not raw and path.stat().st_size > 0:
+        raise ParamError(f"{path}: no namelist groups found (expected '&group ... /' blocks)")
+    return validate(raw, schema, str(path))
+
+
+def parse_settings(settings: list[str], schema: Schema, base: Values) -> Values:
+    """Apply command-line 'key=value' or 'group.key=value' settings (values parsed as in a namelist)."""
+    raw: dict[str, dict[str, Any]] = {}
+    for item in settings:
+        if "=" not in item:
+            raise ParamError(f"--set {item!r}: expected key=value")
+        name, text = (s.strip() for s in item.split("=", 1))
+        if "." in name:
+            group, key = name.split(".", 1)
+        else:
+            owners = [g for g, keys in schema.items() if name.lower() in (k.lower() for k in keys)]
+            if not owners:
+                every = [k for grp in schema.values() for k in grp]
+                raise ParamError(f"--set {item!r}: unknown key '{name}'{_did_you_mean(name, every)}")
+            if len(owners) > 1:
+                raise ParamError(f"--set {item!r}: '{name}' is in several groups; write group.key")
+            group, key = owners[0], name
+        nml = f90nml.reads(f"&g\n v = {_as_namelist_text(text)}\n/\n")
+        raw.setdefault(group, {})[key] = nml["g"]["v"]
+    return validate(raw, schema, "command line", base)
+
+
+def _as_namelist_text(text: str) -> str:
+    """Quote a bare word so f90nml reads it as a string (spin=0.9 stays a number, orbit=eccentric a word)."""
+    try:
+        f90nml.reads(f"&g\n v = {text}\n/\n")["g"]["v"]
+    except Exception:
+        return repr(text)
+    words = [w.strip() for w in text.split(",")]
+    if all(w and (w[0].isalpha() and w.lower() not in (".true.", ".false.", "t", "f", "true", "false"))
+           for w in words):
+        return ", ".join(repr(w) for w in words)
+    return text
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, list):
+        return ", ".join(_format(v) for v in value)
+    if isinstance(value, bool):
+        return ".true." if value else ".false."
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def write(path: str | Path, values: Values, schema: Schema, title: str,
+          group_docs: dict[str, str] | None = None) -> None:
+    """Write a fully resolved, commented namelist file (atomically)."""
+    path = Path(path)
+    docs = {**GROUP_DOCS, **(group_docs or {})}
+    stamp = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
+    lines = [f"! {title}", f"! written by grsph on {stamp}; every key is shown, with its default if not set", ""]
+    for g, keys in schema.items():
+        lines.append(f"! {docs.get(g, g)}")
+        lines.append(f"&{g}")
+        width = max(len(f"{k} = {_format(values[g][k])}") for k in keys)
+        for k, key in keys.items():
+            assignment = f"{k} = {_format(values[g][k])}"
+            units = f" [{key.units}]" if key.units else ""
+            lines.append(f"    {assignment:<{width}}    ! {key.doc}{units}; {key.allowed()}")
+        lines.append("/")
+        lines.append("")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(path)

@@ -1,0 +1,73 @@
+"""The particle container: named numpy arrays owned by Python and passed to Fortran in place.
+
+Vectors are C-ordered (n, 3) float64 arrays, handed to the core as their Fortran-ordered
+(3, n) transposes without a copy. A particle with h <= 0 is dead (accreted), PHANTOM's
+convention; its state stays frozen at the moment it was accreted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+NTYPES = 8           #: PHANTOM's maxtypes in a dust-free build
+ITYPE_GAS = 1        #: PHANTOM's gas type; test particles are gas with ieos = 11 (zero pressure)
+VECTORS = ("xyz", "vxyz", "pxyz")
+SCALARS = ("h",)
+
+
+@dataclass
+class Particles:
+    """Positions xyz, coordinate velocities vxyz = dx/dt, canonical momenta pxyz = p_i,
+    smoothing lengths h (negative when accreted), types itype and masses per type."""
+
+    xyz: np.ndarray
+    vxyz: np.ndarray
+    pxyz: np.ndarray
+    h: np.ndarray
+    itype: np.ndarray
+    massoftype: np.ndarray = field(default_factory=lambda: np.zeros(NTYPES))
+
+    def __post_init__(self) -> None:
+        n = len(self.xyz)
+        for name in VECTORS:
+            arr = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
+            if arr.shape != (n, 3):
+                raise ValueError(f"particle array {name} has shape {arr.shape}, expected ({n}, 3)")
+            setattr(self, name, arr)
+        self.h = np.ascontiguousarray(self.h, dtype=np.float64)
+        self.itype = np.ascontiguousarray(self.itype, dtype=np.int8)
+        self.massoftype = np.asarray(self.massoftype, dtype=np.float64)
+        if self.h.shape != (n,) or self.itype.shape != (n,):
+            raise ValueError(f"h and itype must have shape ({n},)")
+        if self.massoftype.shape != (NTYPES,):
+            raise ValueError(f"massoftype must have {NTYPES} entries")
+
+    @classmethod
+    def zeros(cls, n: int, mass: float = 1.0, h: float = 1.0) -> Particles:
+        """n gas particles at rest at the origin, each of mass ``mass``."""
+        massoftype = np.zeros(NTYPES)
+        massoftype[ITYPE_GAS - 1] = mass
+        return cls(np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.full(n, h),
+                   np.full(n, ITYPE_GAS, dtype=np.int8), massoftype)
+
+    @property
+    def n(self) -> int:
+        """Number of particles, alive or accreted."""
+        return len(self.h)
+
+    @property
+    def alive(self) -> np.ndarray:
+        """Mask of particles still evolved (h > 0)."""
+        return self.h > 0
+
+    @property
+    def mass(self) -> np.ndarray:
+        """Mass of each particle, massoftype[itype - 1]."""
+        return self.massoftype[self.itype - 1]
+
+    @property
+    def npartoftype(self) -> np.ndarray:
+        """Particle count per type (all particles, as PHANTOM counts)."""
+        return np.bincount(self.itype - 1, minlength=NTYPES)[:NTYPES]

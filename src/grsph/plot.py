@@ -1,0 +1,78 @@
+"""Pictures from dumps and .ev files (matplotlib, no display needed).
+
+- ``orbit_figure``: the paths of test particles read from a run's dumps (x-y and x-z),
+  with the horizon, and the conserved-energy and angular-momentum errors from the .ev file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from grsph.dump import dump_name, read_dump, split_dump_name
+from grsph.evfile import read_ev
+from grsph.metrics import horizon_radius
+
+
+def trajectories(last_dump: str | Path) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Times (ndump,) and positions (ndump, npart, 3) from dump 0 to ``last_dump``, and its header."""
+    prefix, last = split_dump_name(last_dump)
+    times, xyz = [], []
+    header: dict = {}
+    for i in range(last + 1):
+        path = dump_name(prefix, i)
+        if not path.is_file():
+            continue
+        d = read_dump(path)
+        times.append(d.time)
+        pos = d.xyz.copy()
+        pos[d.h <= 0] = np.nan  # stop drawing a particle once it is accreted
+        xyz.append(pos)
+        header = d.header
+    return np.array(times), np.array(xyz), header
+
+
+def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
+    """Draw test-particle paths and conservation errors; returns the PNG path."""
+    times, xyz, header = trajectories(last_dump)
+    prefix, _ = split_dump_name(last_dump)
+    ev_path = prefix.with_suffix(".ev")
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
+    rh = horizon_radius(str(header.get("metric", "minkowski")), float(header.get("spin", 0.0)),
+                        float(header.get("mass1", 1.0)))
+    planar = np.nanmax(np.abs(xyz[..., 2])) <= 1e-3 * np.nanmax(np.abs(xyz))
+    for ax, (i, j, label) in zip(axes[:2], ((0, 1, "y"), (0, 2, "z"))):
+        if planar and j == 2:  # an equatorial run: show r(t) instead of a flat x-z view
+            for k in range(xyz.shape[1]):
+                ax.plot(times, np.linalg.norm(xyz[:, k], axis=1), lw=0.8)
+            ax.set_xlabel("t [GM/c$^3$]")
+            ax.set_ylabel("|x| [GM/c$^2$]")
+            continue
+        for k in range(xyz.shape[1]):
+            ax.plot(xyz[:, k, i], xyz[:, k, j], lw=0.8)
+            ax.plot(xyz[0, k, i], xyz[0, k, j], "o", ms=3, color="k")
+        if rh > 0:
+            ax.add_patch(plt.Circle((0, 0), rh, color="k"))
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [GM/c$^2$]")
+        ax.set_ylabel(f"{label} [GM/c$^2$]")
+    axes[0].set_title(f"{header.get('metric', '')}, a = {float(header.get('spin', 0)):g}, t = {times[-1]:.6g}")
+    ax = axes[2]
+    if ev_path.is_file():
+        ev = read_ev(ev_path)
+        if len(ev["time"]) > 1:
+            for name, lab in (("etot", "energy"), ("angmomz", "$L_z$")):
+                ref = ev[name][0] if ev[name][0] != 0 else 1.0
+                ax.semilogy(ev["time"], np.abs(ev[name] / ref - 1) + 1e-17, label=f"|Δ{lab}/{lab}|")
+            ax.legend()
+    ax.set_xlabel("t [GM/c$^3$]")
+    ax.set_title("conservation (from .ev)")
+    out = Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

@@ -1,0 +1,141 @@
+"""The user's workflow end to end: grsph-setup -> grsph-run -> dumps, .ev, restart, signals, plot."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from grsph import cli, params, read_dump
+from grsph.evfile import read_ev
+
+
+@pytest.fixture
+def in_tmp(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _setup(*settings):
+    args = ["orbit"] + [a for s in settings for a in ("--set", s)]
+    assert cli.setup_main(args) == 0
+
+
+def test_setup_writes_three_files_and_list(in_tmp, capsys):
+    """grsph-setup orbit writes orbit.setup, orbit_00000.h5 and orbit.in; --list names the scenes."""
+    _setup()
+    for name in ("orbit.setup", "orbit_00000.h5", "orbit.in"):
+        assert (in_tmp / name).is_file()
+    assert "! kind of orbit" in (in_tmp / "orbit.setup").read_text()
+    assert cli.setup_main(["--list"]) == 0
+    assert "orbit" in capsys.readouterr().out
+
+
+def test_setup_file_edits_and_settings_take_effect(in_tmp):
+    """Editing orbit.setup and re-running setup rebuilds from it; --set overrides and is written back."""
+    _setup("spin=0.5", "orbit=circular", "r0=8.0,12.0")
+    d = read_dump("orbit_00000.h5")
+    assert d.header["spin"] == 0.5 and d.particles.n == 2
+    text = (in_tmp / "orbit.setup").read_text().replace("spin = 0.5", "spin = -0.3")
+    (in_tmp / "orbit.setup").write_text(text)
+    _setup()
+    d = read_dump("orbit_00000.h5")
+    assert d.header["spin"] == -0.3 and d.particles.n == 2
+    assert params.read("orbit.in", params.RUN_SCHEMA)["metric"]["spin"] == -0.3
+
+
+@pytest.mark.parametrize(("setting", "message"), [
+    ("spn=0.5", "did you mean 'spin'"), ("orbit=elliptic", "expected one of"),
+    ("r0=1.3", "photon orbit"), ("metric=schwarzschild", "has no spin")])
+def test_setup_errors_are_clear_and_keep_files(in_tmp, capsys, setting, message):
+    """A bad setting fails with a message naming the key, and leaves an existing .setup untouched."""
+    _setup("spin=0.9")
+    before = (in_tmp / "orbit.setup").read_text()
+    assert cli.setup_main(["orbit", "--set", setting, "--set", "orbit=circular"] if "r0" in setting
+                          else ["orbit", "--set", setting]) == 1
+    assert message in capsys.readouterr().err
+    assert (in_tmp / "orbit.setup").read_text() == before
+
+
+def test_run_writes_dumps_and_ev(in_tmp):
+    """grsph-run evolves to tmax, one dump per dtmax, and a .ev row per dump with E and L_z conserved."""
+    _setup("orbit=circular", "r0=10.0", "norbits=1.0", "ndumps=20")
+    assert cli.run_main(["orbit.in", "--quiet"]) == 0
+    dumps = sorted(in_tmp.glob("orbit_*.h5"))
+    assert len(dumps) == 21
+    last = read_dump(dumps[-1])
+    assert last.time == pytest.approx(params.read("orbit.in", params.RUN_SCHEMA)["run"]["tmax"], rel=1e-14)
+    ev = read_ev("orbit.ev")
+    assert len(ev["time"]) == 21
+    assert np.abs(ev["etot"] / ev["etot"][0] - 1).max() < 1e-9     # circular orbit, bounded leapfrog error
+    assert np.abs(ev["angmomz"] / ev["angmomz"][0] - 1).max() < 1e-13
+
+
+def test_restart_from_any_dump_is_bitwise(in_tmp):
+    """A run continued from dump 7 ends in exactly the state of the uninterrupted run."""
+    _setup("orbit=eccentric", "rperi=8.0", "rapo=20.0", "norbits=1.0", "ndumps=15")
+    assert cli.run_main(["orbit.in", "--quiet"]) == 0
+    straight = read_dump("orbit_00015.h5")
+    ev_straight = (in_tmp / "orbit.ev").read_text()
+    os.remove("orbit_00015.h5")
+    assert cli.run_main(["orbit.in", "--quiet", "--from", "orbit_00007.h5"]) == 0
+    again = read_dump("orbit_00015.h5")
+    for name in ("xyz", "vxyz", "pxyz", "h"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(straight, name))
+    assert again.time == straight.time and again.header["nstep"] == straight.header["nstep"]
+    assert (in_tmp / "orbit.ev").read_text() == ev_straight
+
+
+def test_accretion_is_counted(in_tmp):
+    """Radial infall: the particle is accreted, and .ev counts its mass and keeps the energy it carried."""
+    _setup("orbit=infall", "r0=6.0,8.0", "norbits=1.0")
+    assert cli.run_main(["orbit.in", "--quiet"]) == 0
+    ev = read_ev("orbit.ev")
+    assert ev["nalive"][0] == 2 and ev["nalive"][-1] == 0
+    assert ev["macc"][-1] == pytest.approx(1.0)
+    # frozen at accretion, so the total still holds all the energy; it changes only by the leapfrog's
+    # O(dt^2) error, largest near the BL horizon (measured 4.5e-4 at 1.05 r_+ for a = 0.9, C_force = 0.25)
+    assert ev["eacc"][-1] == ev["etot"][-1]
+    assert ev["etot"][-1] == pytest.approx(ev["etot"][0], rel=1e-3)
+
+
+def test_bad_run_file_is_reported(in_tmp, capsys):
+    """An accretion radius inside the BL horizon is refused before the run starts, naming the key."""
+    _setup("metric=kerr")
+    text = (in_tmp / "orbit.in").read_text()
+    start = text.index("accradius1 = ")
+    end = text.index(" ", start + len("accradius1 = "))
+    (in_tmp / "orbit.in").write_text(text[:start] + "accradius1 = 0.5" + text[end:])
+    assert cli.run_main(["orbit.in", "--quiet"]) == 1
+    assert "accradius1 = 0.5: must exceed the horizon" in capsys.readouterr().err
+
+
+def test_sigterm_stops_with_a_final_dump(in_tmp):
+    """SIGTERM ends a run cleanly: a message, a complete final dump, and a restart command."""
+    _setup("orbit=circular", "r0=10.0", "norbits=20000.0", "ndumps=2")
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from grsph.cli import run_main; "
+                             "sys.exit(run_main(['orbit.in', '--quiet']))"],
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not list(in_tmp.glob("orbit_00002.h5")) and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    assert "stopped by SIGTERM" in err and "--from" in err
+    last = sorted(in_tmp.glob("orbit_*.h5"))[-1]
+    assert read_dump(last).time > 0
+    assert not list(in_tmp.glob("*.tmp"))
+
+
+def test_plot_writes_png(in_tmp):
+    """grsph-plot draws the paths up to a dump into a PNG."""
+    _setup("orbit=inclined", "r0=10.0", "norbits=1.0", "ndumps=20")
+    assert cli.run_main(["orbit.in", "--quiet"]) == 0
+    assert cli.plot_main(["orbit_00020.h5", "-o", "o.png"]) == 0
+    assert (in_tmp / "o.png").stat().st_size > 10000
