@@ -53,10 +53,10 @@ bench: install
 	PATH=$(abspath $(VENV))/bin:$$PATH grsph-bench -o docs/benchmarks.md
 
 lint: $(VENV)/.deps-ok
-	$(VENV)/bin/ruff check src setups tests
+	$(VENV)/bin/ruff check src setups tests && $(VENV)/bin/ruff format --check src setups tests
 
 format: $(VENV)/.deps-ok
-	$(VENV)/bin/ruff check --fix src setups tests
+	$(VENV)/bin/ruff format src setups tests && $(VENV)/bin/ruff check --fix src setups tests
 
 clean:
 	rm -rf build build-debug demo .pytest_cache

@@ -19,7 +19,9 @@ DEFAULT_SCENE = "orbit"
 def get(name: str) -> ModuleType:
     """The module of scene ``name``; ValueError listing the scenes otherwise."""
     if name not in SCENES:
-        raise ValueError(f"unknown scene {name!r}; available: {', '.join(SCENES)} (grsph-setup --list)")
+        raise ValueError(
+            f"unknown scene {name!r}; available: {', '.join(SCENES)} (grsph-setup --list)"
+        )
     return importlib.import_module(f"grsph.setups.{name}")
 
 

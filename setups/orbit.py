@@ -27,31 +27,65 @@ from grsph.metrics import default_accradius, horizon_radius, is_spinning
 from grsph.params import METRIC_GROUP, Key, ParamError, Schema, Values
 from grsph.particles import Particles
 
-SUMMARY = "test-particle orbits (circular, perturbed, inclined, eccentric, radial infall) in any metric"
+SUMMARY = (
+    "test-particle orbits (circular, perturbed, inclined, eccentric, radial infall) in any metric"
+)
 
 ORBITS = ("circular", "eccentric", "infall", "inclined", "perturbed_radial", "perturbed_vertical")
 
 SCHEMA: Schema = {
-    "metric": {"metric": Key("kerr", METRIC_GROUP["metric"].doc, choices=METRIC_GROUP["metric"].choices),
-               "spin": Key(0.9, METRIC_GROUP["spin"].doc, lo=-1.0, hi=1.0)},
+    "metric": {
+        "metric": Key("kerr", METRIC_GROUP["metric"].doc, choices=METRIC_GROUP["metric"].choices),
+        "spin": Key(0.9, METRIC_GROUP["spin"].doc, lo=-1.0, hi=1.0),
+    },
     "orbit": {
         "orbit": Key("eccentric", "kind of orbit", choices=ORBITS),
-        "r0": Key([10.0], "BL radius of each orbit (release radius for infall); one particle each",
-                  "GM/c^2", lo=0.0, lo_open=True, multi=True),
+        "r0": Key(
+            [10.0],
+            "BL radius of each orbit (release radius for infall); one particle each",
+            "GM/c^2",
+            lo=0.0,
+            lo_open=True,
+            multi=True,
+        ),
         "rperi": Key(10.0, "pericentre radius (eccentric)", "GM/c^2", lo=0.0, lo_open=True),
         "rapo": Key(90.0, "apocentre radius (eccentric)", "GM/c^2", lo=0.0, lo_open=True),
-        "theta0": Key(45.0, "polar angle of the highest point (inclined); inclination = 90 - theta0",
-                      "degrees", lo=0.0, hi=90.0, lo_open=True),
+        "theta0": Key(
+            45.0,
+            "polar angle of the highest point (inclined); inclination = 90 - theta0",
+            "degrees",
+            lo=0.0,
+            hi=90.0,
+            lo_open=True,
+        ),
         "phi0": Key(0.0, "starting azimuth", "degrees"),
-        "direction": Key("prograde", "orbit sense relative to the spin", choices=("prograde", "retrograde")),
-        "perturbation": Key(1e-5, "relative kick (perturbed_radial) or polar offset in radians (perturbed_vertical)",
-                            "", lo=0.0, hi=0.1),
+        "direction": Key(
+            "prograde", "orbit sense relative to the spin", choices=("prograde", "retrograde")
+        ),
+        "perturbation": Key(
+            1e-5,
+            "relative kick (perturbed_radial) or polar offset in radians (perturbed_vertical)",
+            "",
+            lo=0.0,
+            hi=0.1,
+        ),
     },
     "output": {
-        "norbits": Key(5.0, "run length in orbital periods of the outermost orbit (Keplerian estimate for eccentric)",
-                       "", lo=0.0, lo_open=True),
+        "norbits": Key(
+            5.0,
+            "run length in orbital periods of the outermost orbit (Keplerian estimate for eccentric)",
+            "",
+            lo=0.0,
+            lo_open=True,
+        ),
         "ndumps": Key(100, "dumps per orbital period", "", lo=1, hi=100000),
-        "mbh": Key(1e6, "black-hole mass, for the cgs units of the dumps only", "solar masses", lo=0.0, lo_open=True),
+        "mbh": Key(
+            1e6,
+            "black-hole mass, for the cgs units of the dumps only",
+            "solar masses",
+            lo=0.0,
+            lo_open=True,
+        ),
     },
 }
 
@@ -67,17 +101,23 @@ class Scene:
     run: dict = field(default_factory=dict)
 
 
-def _check_radius(r: float, metric: str, spin: float, prograde: bool, what: str, circular: bool) -> None:
+def _check_radius(
+    r: float, metric: str, spin: float, prograde: bool, what: str, circular: bool
+) -> None:
     rh = horizon_radius(metric, spin)
     if metric == "minkowski":
         return
     if circular and r <= kerr.r_photon(spin, prograde):
-        raise ParamError(f"&orbit {what} = {r}: no circular orbit inside the photon orbit "
-                         f"r_ph = {kerr.r_photon(spin, prograde):.6g} (spin {spin}, "
-                         f"{'prograde' if prograde else 'retrograde'})")
+        raise ParamError(
+            f"&orbit {what} = {r}: no circular orbit inside the photon orbit "
+            f"r_ph = {kerr.r_photon(spin, prograde):.6g} (spin {spin}, "
+            f"{'prograde' if prograde else 'retrograde'})"
+        )
     if r <= default_accradius(metric, spin):
-        raise ParamError(f"&orbit {what} = {r}: must lie outside the accretion radius "
-                         f"{default_accradius(metric, spin):.6g} (horizon r_+ = {rh:.6g})")
+        raise ParamError(
+            f"&orbit {what} = {r}: must lie outside the accretion radius "
+            f"{default_accradius(metric, spin):.6g} (horizon r_+ = {rh:.6g})"
+        )
 
 
 def _bl_states(values: Values) -> tuple[list[tuple[float, ...]], float]:
@@ -91,7 +131,9 @@ def _bl_states(values: Values) -> tuple[list[tuple[float, ...]], float]:
     states = []
     if kind == "eccentric":
         if not o["rperi"] < o["rapo"]:
-            raise ParamError(f"&orbit: rperi = {o['rperi']} must be smaller than rapo = {o['rapo']}")
+            raise ParamError(
+                f"&orbit: rperi = {o['rperi']} must be smaller than rapo = {o['rapo']}"
+            )
         _check_radius(o["rperi"], metric, a, prograde, "rperi", circular=False)
         energy, angmom = kerr.eccentric_equatorial_constants(o["rperi"], o["rapo"], a, prograde)
         dt, dphi = kerr.mino_rates(o["rapo"], np.pi / 2, energy, angmom, a)
@@ -125,11 +167,15 @@ def make(values: Values) -> Scene:
     """Build the particles of the orbit scene from resolved .setup values."""
     metric, spin = values["metric"]["metric"], values["metric"]["spin"]
     if not is_spinning(metric) and spin != 0.0:
-        raise ParamError(f"&metric spin = {spin}: the {metric} metric has no spin (use kerr or kerrschild)")
+        raise ParamError(
+            f"&metric spin = {spin}: the {metric} metric has no spin (use kerr or kerrschild)"
+        )
     states, period = _bl_states(values)
     p = Particles.zeros(len(states), mass=1.0 / len(states))
     for i, (r, th, ph, rdot, thdot, phdot) in enumerate(states):
-        p.xyz[i], p.vxyz[i] = coordinates.bl_to_cartesian(metric, spin, r, th, ph, rdot, thdot, phdot)
+        p.xyz[i], p.vxyz[i] = coordinates.bl_to_cartesian(
+            metric, spin, r, th, ph, rdot, thdot, phdot
+        )
     core.set_metric(metric, 1.0, spin)
     core.prim2cons_dust(p.xyz, p.vxyz, p.pxyz)
     out = values["output"]

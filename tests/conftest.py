@@ -9,7 +9,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from grsph import core  # noqa: E402
+from grsph import core
 
 
 @pytest.fixture(autouse=True)

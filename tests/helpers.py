@@ -8,8 +8,16 @@ from grsph import core
 from grsph.analytic import coordinates
 
 
-def state(metric: str, spin: float, r: float, th: float = np.pi / 2, ph: float = 0.0,
-          rdot: float = 0.0, thdot: float = 0.0, phdot: float = 0.0):
+def state(
+    metric: str,
+    spin: float,
+    r: float,
+    th: float = np.pi / 2,
+    ph: float = 0.0,
+    rdot: float = 0.0,
+    thdot: float = 0.0,
+    phdot: float = 0.0,
+):
     """(xyz, vxyz, pxyz, h) arrays of one particle from a BL state, metric already set."""
     x, v = coordinates.bl_to_cartesian(metric, spin, r, th, ph, rdot, thdot, phdot)
     xyz, vxyz, pxyz, h = x[None, :].copy(), v[None, :].copy(), np.zeros((1, 3)), np.ones(1)
@@ -61,7 +69,7 @@ def fit_sinusoid(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 
     def residual(w):
         basis = np.column_stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
-        coef, res, *_ = np.linalg.lstsq(basis, y, rcond=None)
+        coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
         return float(np.sum((basis @ coef - y) ** 2))
 
     best = minimize_scalar(residual, bracket=(0.99 * w0, w0, 1.01 * w0), tol=1e-14)

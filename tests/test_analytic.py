@@ -9,9 +9,14 @@ from grsph.analytic import kerr
 from grsph.analytic import schwarzschild as sw
 
 # (a, prograde) -> (r_isco, E_isco, L_isco), REFERENCES.md Sec. 3.1 table (6 digits)
-ISCO = {(0.0, True): (6.0, 0.942809, 3.464102), (0.5, True): (4.23300, 0.917882, 2.902866),
-        (0.9, True): (2.32088, 0.844247, 2.099785), (0.99, True): (1.45450, 0.735970, 1.568365),
-        (0.5, False): (7.55458, 0.954858, -3.884213), (0.9, False): (8.71735, 0.961002, -4.168064)}
+ISCO = {
+    (0.0, True): (6.0, 0.942809, 3.464102),
+    (0.5, True): (4.23300, 0.917882, 2.902866),
+    (0.9, True): (2.32088, 0.844247, 2.099785),
+    (0.99, True): (1.45450, 0.735970, 1.568365),
+    (0.5, False): (7.55458, 0.954858, -3.884213),
+    (0.9, False): (8.71735, 0.961002, -4.168064),
+}
 
 
 @pytest.mark.parametrize(("a", "prograde"), list(ISCO))
@@ -64,10 +69,18 @@ def test_precession_of_phantom_orbit():
 
 def test_radial_infall_times():
     """Infall from rest at r0 = 10: tau and t_BL to r = 6, 3, 2.1, and tau to 0 (REFERENCES.md Sec. 3.6)."""
-    np.testing.assert_allclose(sw.infall_proper_time([6, 3, 2.1, 0], 10), [26.2652, 32.4099, 33.5873, 35.1241], atol=1e-4)
-    np.testing.assert_allclose(sw.infall_time_bl([6, 3, 2.1], 10), [30.7041, 40.9383, 47.1540], atol=1e-4)
+    np.testing.assert_allclose(
+        sw.infall_proper_time([6, 3, 2.1, 0], 10), [26.2652, 32.4099, 33.5873, 35.1241], atol=1e-4
+    )
+    np.testing.assert_allclose(
+        sw.infall_time_bl([6, 3, 2.1], 10), [30.7041, 40.9383, 47.1540], atol=1e-4
+    )
     # Kerr-Schild time: equal to t_BL + 2 ln|r/2 - 1| - 2 ln(r0/2 - 1) away from r = 2, finite and smooth across it
     r = np.array([6.0, 3.0, 2.1])
-    np.testing.assert_allclose(sw.infall_time_ks(r, 10), sw.infall_time_bl(r, 10) + 2 * np.log(r / 2 - 1) - 2 * np.log(4), rtol=1e-13)
+    np.testing.assert_allclose(
+        sw.infall_time_ks(r, 10),
+        sw.infall_time_bl(r, 10) + 2 * np.log(r / 2 - 1) - 2 * np.log(4),
+        rtol=1e-13,
+    )
     near = sw.infall_time_ks(np.array([2.001, 2.0, 1.999]), 10)
     assert np.all(np.isfinite(near)) and np.all(np.diff(near) > 0)

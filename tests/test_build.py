@@ -23,7 +23,9 @@ def test_every_module_imports():
     for name in names:
         importlib.import_module(name)
     installed = {n.rsplit(".", 1)[-1] for n in names}
-    sources = {p.stem for p in (ROOT / "src" / "grsph").rglob("*.py")} | {p.stem for p in (ROOT / "setups").glob("*.py")}
+    sources = {p.stem for p in (ROOT / "src" / "grsph").rglob("*.py")} | {
+        p.stem for p in (ROOT / "setups").glob("*.py")
+    }
     assert sources - {"__init__"} <= installed
 
 
@@ -76,14 +78,18 @@ def test_scene_registry():
         setups.get("nonexistent")
 
 
-@pytest.mark.skipif(not core.DEBUG_BUILD, reason="FP traps are armed only in the debug build (make debug)")
+@pytest.mark.skipif(
+    not core.DEBUG_BUILD, reason="FP traps are armed only in the debug build (make debug)"
+)
 def test_debug_build_traps_floating_point_errors():
     """make debug: an invalid operation inside the core raises SIGFPE instead of returning NaN."""
     import signal
     import subprocess
     import sys
 
-    code = ("import numpy as np; from grsph import core; core.set_metric('kerr', 1.0, 0.5); "
-            "core.metric_at(np.array([[np.nan, 0.0, 0.0]]))")
+    code = (
+        "import numpy as np; from grsph import core; core.set_metric('kerr', 1.0, 0.5); "
+        "core.metric_at(np.array([[np.nan, 0.0, 0.0]]))"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True)
     assert proc.returncode == -signal.SIGFPE

@@ -30,18 +30,33 @@ def test_written_in_file_reads_back(tmp_path):
     assert params.read(path, params.RUN_SCHEMA) == values
 
 
-@pytest.mark.parametrize(("text", "match"), [
-    ("&accuracy\n C_forc = 0.3\n/\n", r"(?i)x\.in: unknown key 'C_forc' in &accuracy.*did you mean 'C_force'"),
-    ("&acuracy\n C_force = 0.3\n/\n", r"unknown group &acuracy.*did you mean 'accuracy'"),
-    ("&accuracy\n C_force = 'fast'\n/\n", r"&accuracy C_force: expected real, 0 < x <= 10, got 'fast'"),
-    ("&accuracy\n C_force = -1.0\n/\n", r"&accuracy C_force: expected real, 0 < x <= 10, got -1.0"),
-    ("&accuracy\n iorder = 3\n/\n", r"&accuracy iorder: expected one of 2 \| 4, got 3"),
-    ("&accuracy\n itsmax = 2.5\n/\n", r"&accuracy itsmax: expected integer"),
-    ("&metric\n metric = 'ker'\n/\n", r"&metric metric: expected one of .* got 'ker'; did you mean 'kerr'"),
-    ("&metric\n spin = 1.5\n/\n", r"&metric spin: expected real, -1 <= x <= 1, got 1.5"),
-    ("&run\n tmax = 1.0 2.0\n/\n", r"&run tmax: expected one real, 0 <= x, got a list"),
-    ("tmax = 3\n", r"no namelist groups"),
-])
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        (
+            "&accuracy\n C_forc = 0.3\n/\n",
+            r"(?i)x\.in: unknown key 'C_forc' in &accuracy.*did you mean 'C_force'",
+        ),
+        ("&acuracy\n C_force = 0.3\n/\n", r"unknown group &acuracy.*did you mean 'accuracy'"),
+        (
+            "&accuracy\n C_force = 'fast'\n/\n",
+            r"&accuracy C_force: expected real, 0 < x <= 10, got 'fast'",
+        ),
+        (
+            "&accuracy\n C_force = -1.0\n/\n",
+            r"&accuracy C_force: expected real, 0 < x <= 10, got -1.0",
+        ),
+        ("&accuracy\n iorder = 3\n/\n", r"&accuracy iorder: expected one of 2 \| 4, got 3"),
+        ("&accuracy\n itsmax = 2.5\n/\n", r"&accuracy itsmax: expected integer"),
+        (
+            "&metric\n metric = 'ker'\n/\n",
+            r"&metric metric: expected one of .* got 'ker'; did you mean 'kerr'",
+        ),
+        ("&metric\n spin = 1.5\n/\n", r"&metric spin: expected real, -1 <= x <= 1, got 1.5"),
+        ("&run\n tmax = 1.0 2.0\n/\n", r"&run tmax: expected one real, 0 <= x, got a list"),
+        ("tmax = 3\n", r"no namelist groups"),
+    ],
+)
 def test_bad_input_names_file_group_key(tmp_path, text, match):
     """Unknown keys, wrong types and out-of-range values are errors naming file, group, key and what is allowed."""
     with pytest.raises(ParamError, match=match):
@@ -51,7 +66,9 @@ def test_bad_input_names_file_group_key(tmp_path, text, match):
 def test_command_line_settings():
     """--set key=value finds the key's group, parses numbers and bare words, and validates."""
     base = params.defaults(params.RUN_SCHEMA)
-    values = params.parse_settings(["spin=0.5", "metric=kerr", "accuracy.iorder=4"], params.RUN_SCHEMA, base)
+    values = params.parse_settings(
+        ["spin=0.5", "metric=kerr", "accuracy.iorder=4"], params.RUN_SCHEMA, base
+    )
     assert values["metric"] == {"metric": "kerr", "mass1": 1.0, "spin": 0.5}
     assert values["accuracy"]["iorder"] == 4
     with pytest.raises(ParamError, match="did you mean 'spin'"):
@@ -80,8 +97,19 @@ def test_dump_round_trip_bitwise(tmp_path):
     for name in ("xyz", "vxyz", "pxyz", "h", "itype", "massoftype"):
         np.testing.assert_array_equal(getattr(d, name), getattr(p, name))
     assert d.time == 12.5 and d.header["metric"] == "kerr" and d.params == values
-    with h5py.File(path) as f:   # the keys PHANTOM-HDF5 readers (plonk) require
-        for key in ("udist", "umass", "utime", "time", "hfact", "gamma", "ieos", "nparttot", "massoftype", "nptmass"):
+    with h5py.File(path) as f:  # the keys PHANTOM-HDF5 readers (plonk) require
+        for key in (
+            "udist",
+            "umass",
+            "utime",
+            "time",
+            "hfact",
+            "gamma",
+            "ieos",
+            "nparttot",
+            "massoftype",
+            "nptmass",
+        ):
             assert key in f["header"]
         assert f["particles/xyz"].shape == (3, 3) and "itype" in f["particles"]
     assert not list(tmp_path.glob("*.tmp"))
@@ -107,9 +135,9 @@ def test_bad_dumps_are_clear_errors(tmp_path):
         read_dump(tmp_path / "none_00000.h5")
     junk = tmp_path / "junk_00000.h5"
     junk.write_text("not hdf5")
-    with pytest.raises(DumpError, match="junk_00000.h5: cannot read"):
+    with pytest.raises(DumpError, match=r"junk_00000\.h5: cannot read"):
         read_dump(junk)
-    with pytest.raises(DumpError, match="NAME_00012.h5"):
+    with pytest.raises(DumpError, match=r"NAME_00012\.h5"):
         split_dump_name("orbit.h5")
     assert split_dump_name("dir/orbit_00012.h5")[1] == 12
 

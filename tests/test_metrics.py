@@ -9,8 +9,16 @@ from grsph import core, metrics
 from grsph.analytic import coordinates
 from grsph.core import GrsphError
 
-CASES = [("minkowski", 0.0), ("schwarzschild", 0.0), ("kerr", 0.9), ("kerr", -0.5), ("kerr", 1.0),
-         ("kerrschild", 0.9), ("kerrschild", -0.99), ("kerrschild", 0.0)]
+CASES = [
+    ("minkowski", 0.0),
+    ("schwarzschild", 0.0),
+    ("kerr", 0.9),
+    ("kerr", -0.5),
+    ("kerr", 1.0),
+    ("kerrschild", 0.9),
+    ("kerrschild", -0.99),
+    ("kerrschild", 0.0),
+]
 EPS = np.finfo(float).eps
 
 
@@ -31,10 +39,12 @@ def test_inverse_and_determinant(metric, spin, points):
     gcov, gcon, sqrtg = core.metric_at(points)
     scale = np.abs(gcov).max(axis=(1, 2)) * np.abs(gcon).max(axis=(1, 2))
     err = np.abs(np.einsum("nab,nbc->nac", gcov, gcon) - np.eye(4)).max(axis=(1, 2))
-    assert np.all(err <= 20 * EPS * scale)   # 4-term sums of products: a few eps per entry
+    assert np.all(err <= 20 * EPS * scale)  # 4-term sums of products: a few eps per entry
     assert np.allclose(np.linalg.det(gcov), -1.0, atol=100 * EPS * scale.max() ** 2, rtol=0)
     assert np.all(sqrtg == 1.0)
-    assert np.allclose(gcov, np.swapaxes(gcov, 1, 2), atol=0) and np.allclose(gcon, np.swapaxes(gcon, 1, 2), atol=0)
+    assert np.allclose(gcov, np.swapaxes(gcov, 1, 2), atol=0) and np.allclose(
+        gcon, np.swapaxes(gcon, 1, 2), atol=0
+    )
 
 
 @pytest.mark.parametrize(("metric", "spin"), CASES)
@@ -65,11 +75,26 @@ def test_kerr_spin_zero_is_schwarzschild(points):
     np.testing.assert_allclose(dk, ds, rtol=0, atol=100 * EPS * np.abs(ds).max())
 
 
-BL_POINTS = [(5.0, 0.7, 0.3), (3.0, 2.0, -1.0), (10.0, 1.5, 2.5), (2.5, np.pi / 2, 1.0), (20.0, 0.1, 4.0)]
+BL_POINTS = [
+    (5.0, 0.7, 0.3),
+    (3.0, 2.0, -1.0),
+    (10.0, 1.5, 2.5),
+    (2.5, np.pi / 2, 1.0),
+    (20.0, 0.1, 4.0),
+]
 
 
-@pytest.mark.parametrize(("metric", "spin"), [("schwarzschild", 0.0), ("kerr", 0.9), ("kerr", -0.7),
-                                              ("kerrschild", 0.9), ("kerrschild", -0.5), ("kerrschild", 0.0)])
+@pytest.mark.parametrize(
+    ("metric", "spin"),
+    [
+        ("schwarzschild", 0.0),
+        ("kerr", 0.9),
+        ("kerr", -0.7),
+        ("kerrschild", 0.9),
+        ("kerrschild", -0.5),
+        ("kerrschild", 0.0),
+    ],
+)
 def test_metric_is_the_transformed_boyer_lindquist_metric(metric, spin):
     """g_Cart = J^-T g_BL J^-1 with J the Jacobian from BL (t,r,th,ph): fixes coordinates and spin sense."""
     core.set_metric(metric, 1.0, spin)
@@ -94,8 +119,12 @@ def test_kerr_bl_component_form():
     delta = r * r - 2 * r + a * a
     s = r * r + a * a
     g = core.metric_at(np.array([x, y, z]))[0][0]
-    assert g[1, 1] == pytest.approx(1 + 2 * r * (r * r * s * x * x + a * a * delta * y * y) / (delta * s * s * rho2), rel=1e-14)
-    assert g[1, 2] == pytest.approx(2 * r * (r**4 + a * a * (r * r - delta)) * x * y / (delta * s * s * rho2), rel=1e-14)
+    assert g[1, 1] == pytest.approx(
+        1 + 2 * r * (r * r * s * x * x + a * a * delta * y * y) / (delta * s * s * rho2), rel=1e-14
+    )
+    assert g[1, 2] == pytest.approx(
+        2 * r * (r**4 + a * a * (r * r - delta)) * x * y / (delta * s * s * rho2), rel=1e-14
+    )
     assert g[1, 3] == pytest.approx(2 * r * x * z / (delta * rho2), rel=1e-14)
     assert g[3, 3] == pytest.approx(1 + 2 * s * z * z / (delta * r * rho2), rel=1e-14)
     assert g[0, 1] == pytest.approx(2 * a * r * y / (rho2 * s), rel=1e-14)
@@ -105,36 +134,54 @@ def test_kerr_radius_solves_spheroid_equation():
     """r(x,y,z) satisfies (x^2+y^2)/(r^2+a^2) + z^2/r^2 = 1, including inside R < a (no cancellation)."""
     a = 0.99
     core.set_metric("kerrschild", 1.0, a)
-    pts = np.array([[5.0, 3.0, 2.0], [0.5, 0.3, 0.2], [0.1, 0.0, 0.05], [0.0, 0.0, 3.0], [2.0, 1.0, 1e-8]])
+    pts = np.array(
+        [[5.0, 3.0, 2.0], [0.5, 0.3, 0.2], [0.1, 0.0, 0.05], [0.0, 0.0, 3.0], [2.0, 1.0, 1e-8]]
+    )
     r = core.metric_radius(pts)[0]
     lhs = (pts[:, 0] ** 2 + pts[:, 1] ** 2) / (r * r + a * a) + pts[:, 2] ** 2 / (r * r)
     np.testing.assert_allclose(lhs, 1.0, rtol=1e-13)
     # PHANTOM's misplaced bracket would give 43.67 at (5,3,2), a = 0.9 (REFERENCES.md Sec. 1.9)
     core.set_metric("kerrschild", 1.0, 0.9)
-    assert core.metric_radius(np.array([5.0, 3.0, 2.0]))[0][0] ** 2 == pytest.approx(37.28, abs=0.01)
+    assert core.metric_radius(np.array([5.0, 3.0, 2.0]))[0][0] ** 2 == pytest.approx(
+        37.28, abs=0.01
+    )
 
 
 @pytest.mark.parametrize("spin", [0.0, 0.5, 0.9, 1.0])
 def test_horizon_radius(spin):
     """The core and Python agree on r_+ = M + sqrt(M^2 - a^2)."""
     core.set_metric("kerr", 1.0, spin)
-    assert core.metric_radius(np.zeros((1, 3)) + 5)[1] == pytest.approx(metrics.horizon_radius("kerr", spin))
+    assert core.metric_radius(np.zeros((1, 3)) + 5)[1] == pytest.approx(
+        metrics.horizon_radius("kerr", spin)
+    )
 
 
-@pytest.mark.parametrize(("metric", "mass", "spin", "match"), [
-    ("kerr", 1.0, 1.01, "spin"), ("kerr", 1.0, -1.5, "spin"), ("kerr", -1.0, 0.5, "mass"),
-    ("schwarzschild", 0.0, 0.0, "mass"), ("schwarzschild", 1.0, 0.3, "spin"), ("minkowski", 1.0, 0.1, "spin"),
-    ("kerr", float("nan"), 0.0, "non-finite")])
+@pytest.mark.parametrize(
+    ("metric", "mass", "spin", "match"),
+    [
+        ("kerr", 1.0, 1.01, "spin"),
+        ("kerr", 1.0, -1.5, "spin"),
+        ("kerr", -1.0, 0.5, "mass"),
+        ("schwarzschild", 0.0, 0.0, "mass"),
+        ("schwarzschild", 1.0, 0.3, "spin"),
+        ("minkowski", 1.0, 0.1, "spin"),
+        ("kerr", float("nan"), 0.0, "non-finite"),
+    ],
+)
 def test_bad_spacetime_parameters_raise(metric, mass, spin, match):
     """|a| > M, M <= 0 and spin in a non-rotating metric are clear errors, and leave the metric unchanged."""
     core.set_metric("kerr", 1.0, 0.5)
     with pytest.raises(GrsphError, match=match):
         core.set_metric(metric, mass, spin)
-    assert core.metric_radius(np.array([[5.0, 0, 0]]))[1] == pytest.approx(metrics.horizon_radius("kerr", 0.5))
+    assert core.metric_radius(np.array([[5.0, 0, 0]]))[1] == pytest.approx(
+        metrics.horizon_radius("kerr", 0.5)
+    )
 
 
-@pytest.mark.parametrize(("metric", "point"), [("schwarzschild", [1.5, 0, 0]), ("kerr", [0.0, 1.2, 0.0]),
-                                              ("kerrschild", [0.0, 0.0, 0.0])])
+@pytest.mark.parametrize(
+    ("metric", "point"),
+    [("schwarzschild", [1.5, 0, 0]), ("kerr", [0.0, 1.2, 0.0]), ("kerrschild", [0.0, 0.0, 0.0])],
+)
 def test_singular_points_are_reported(metric, point):
     """Inside the BL horizon, and at r = 0 in Kerr-Schild, the metric reports the particle instead of returning Inf."""
     core.set_metric(metric, 1.0, 0.9 if metric != "schwarzschild" else 0.0)

@@ -9,16 +9,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import observed_order, sample, state, unwrapped_azimuth, fit_sinusoid
+from helpers import fit_sinusoid, observed_order, sample, state, unwrapped_azimuth
 
 from grsph import core
 from grsph.analytic import kerr
 from grsph.analytic import schwarzschild as sw
 from grsph.metrics import default_accradius
 
-CIRCULAR = [("schwarzschild", 0.0, True, 10.0), ("kerr", 0.9, True, 10.0), ("kerr", 0.9, False, 10.0),
-            ("kerr", -0.9, True, 10.0), ("kerr", 0.9, True, 4.0), ("kerrschild", 0.9, True, 10.0),
-            ("kerrschild", 0.9, False, 12.0)]
+CIRCULAR = [
+    ("schwarzschild", 0.0, True, 10.0),
+    ("kerr", 0.9, True, 10.0),
+    ("kerr", 0.9, False, 10.0),
+    ("kerr", -0.9, True, 10.0),
+    ("kerr", 0.9, True, 4.0),
+    ("kerrschild", 0.9, True, 10.0),
+    ("kerrschild", 0.9, False, 12.0),
+]
 
 
 def _setup(metric, spin, **integrator):
@@ -36,12 +42,21 @@ def test_circular_orbit_radius_and_period(metric, spin, prograde, r):
     s = sample(*state(metric, spin, r, phdot=om), np.linspace(0, period, 201)[1:])
     # 4th order at 400 steps/orbit: radius and phase errors ~1e-8 (BL) to ~1e-6 (Kerr-Schild, larger constant)
     assert np.abs(s["r"][:, 0] / r - 1).max() < 1e-5
-    phase = np.arctan2(s["x"][-1, 0, 1], s["x"][-1, 0, 0]) - np.arctan2(*state(metric, spin, r)[0][0, 1::-1])
-    assert abs(np.angle(np.exp(1j * phase))) / (2 * np.pi) < 1e-6   # relative period error
+    phase = np.arctan2(s["x"][-1, 0, 1], s["x"][-1, 0, 0]) - np.arctan2(
+        *state(metric, spin, r)[0][0, 1::-1]
+    )
+    assert abs(np.angle(np.exp(1j * phase))) / (2 * np.pi) < 1e-6  # relative period error
 
 
-@pytest.mark.parametrize(("metric", "spin", "prograde"), [("schwarzschild", 0.0, True), ("kerr", 0.9, True),
-                                                          ("kerr", 0.9, False), ("kerrschild", 0.9, True)])
+@pytest.mark.parametrize(
+    ("metric", "spin", "prograde"),
+    [
+        ("schwarzschild", 0.0, True),
+        ("kerr", 0.9, True),
+        ("kerr", 0.9, False),
+        ("kerrschild", 0.9, True),
+    ],
+)
 def test_isco_separates_bound_from_plunging(metric, spin, prograde):
     """Nudged inward by 1e-4, a circular orbit at 1.03 r_isco stays bound 10 orbits; at 0.97 r_isco it plunges."""
     risco = kerr.r_isco(spin, prograde)
@@ -50,7 +65,9 @@ def test_isco_separates_bound_from_plunging(metric, spin, prograde):
         r = factor * risco
         om = float(kerr.omega_phi(r, spin, prograde))
         period = 2 * np.pi / abs(om)
-        s = sample(*state(metric, spin, r, phdot=om * (1 - 1e-4)), np.arange(1, 1001) * period / 100)
+        s = sample(
+            *state(metric, spin, r, phdot=om * (1 - 1e-4)), np.arange(1, 1001) * period / 100
+        )
         alive = s["alive"][:, 0]
         if bound:
             # linear epicycle of amplitude ~2e-4 r Omega^2/kappa^2 ~ 1e-2 r at this distance from the ISCO
@@ -63,7 +80,12 @@ def test_isco_separates_bound_from_plunging(metric, spin, prograde):
 def _phantom_precession(n_per_orbit: int, iorder: int) -> tuple[float, float]:
     """(numerical, exact) apsidal advance per radial period in degrees, PHANTOM's x0 = 90 orbit, dt = T_r/n."""
     core.set_metric("schwarzschild")
-    xyz, vxyz, pxyz, h = np.array([[90.0, 0, 0]]), np.array([[0, 0.0521157, 0]]), np.zeros((1, 3)), np.ones(1)
+    xyz, vxyz, pxyz, h = (
+        np.array([[90.0, 0, 0]]),
+        np.array([[0, 0.0521157, 0]]),
+        np.zeros((1, 3)),
+        np.ones(1),
+    )
     core.prim2cons_dust(xyz, vxyz, pxyz)
     energy, angmom = (1 - 2 / 90) / np.sqrt(1 - 2 / 90 - 0.0521157**2), pxyz[0, 1] * 90
     t_r = sw.radial_period(energy, angmom)
@@ -83,8 +105,8 @@ def test_apsidal_precession_second_order():
     results = [_phantom_precession(n, 2) for n in ns]
     assert results[0][1] == pytest.approx(82.3925, abs=1e-4)
     errs = [abs(num - exact) for num, exact in results]
-    assert 1.9 < observed_order(1 / np.array(ns), errs) < 2.1     # leapfrog: 2
-    assert errs[-1] < 2e-3                                          # measured 1.06e-3 deg at T_r/8000
+    assert 1.9 < observed_order(1 / np.array(ns), errs) < 2.1  # leapfrog: 2
+    assert errs[-1] < 2e-3  # measured 1.06e-3 deg at T_r/8000
 
 
 def test_apsidal_precession_fourth_order():
@@ -92,11 +114,17 @@ def test_apsidal_precession_fourth_order():
     ns = [500, 1000, 2000]
     errs = [abs(num - exact) for num, exact in (_phantom_precession(n, 4) for n in ns)]
     assert observed_order(1 / np.array(ns), errs) >= 3.8
-    assert errs[-1] < 2e-4                                          # measured 6.4e-5 deg at T_r/2000
+    assert errs[-1] < 2e-4  # measured 6.4e-5 deg at T_r/2000
 
 
-FREQUENCY_CASES = [("kerr", 10.0, 0.5, True), ("kerr", 10.0, 0.9, True), ("kerr", 6.0, 0.9, True),
-                   ("kerr", 10.0, 0.9, False), ("kerr", 20.0, -0.5, True), ("schwarzschild", 8.0, 0.0, True)]
+FREQUENCY_CASES = [
+    ("kerr", 10.0, 0.5, True),
+    ("kerr", 10.0, 0.9, True),
+    ("kerr", 6.0, 0.9, True),
+    ("kerr", 10.0, 0.9, False),
+    ("kerr", 20.0, -0.5, True),
+    ("schwarzschild", 8.0, 0.0, True),
+]
 
 
 @pytest.mark.parametrize(("metric", "r", "spin", "prograde"), FREQUENCY_CASES)
@@ -105,7 +133,7 @@ def test_epicyclic_and_vertical_frequencies(metric, r, spin, prograde):
     _setup(metric, spin, iorder=4)
     om = float(kerr.omega_phi(r, spin, prograde))
     kap = kerr.kappa_r(r, spin, prograde)
-    times = np.arange(1, 501) * (2 * np.pi / kap) / 100                  # 5 radial periods
+    times = np.arange(1, 501) * (2 * np.pi / kap) / 100  # 5 radial periods
     s = sample(*state(metric, spin, r, phdot=om * (1 + 1e-5)), times)
     w, r_mean = fit_sinusoid(times, s["r"][:, 0])
     # compare at the guiding-centre radius (the kick moves it by O(1e-5) r); amplitude effects O(1e-10)
@@ -114,7 +142,7 @@ def test_epicyclic_and_vertical_frequencies(metric, r, spin, prograde):
     times = np.arange(1, 501) * (2 * np.pi / omt) / 100
     s = sample(*state(metric, spin, r, th=np.pi / 2 - 1e-5, phdot=om), times)
     w, _ = fit_sinusoid(times, s["x"][:, 0, 2])
-    assert w == pytest.approx(omt, rel=1e-5)                            # measured <= 3e-7 at 4th order
+    assert w == pytest.approx(omt, rel=1e-5)  # measured <= 3e-7 at 4th order
 
 
 def _nodal_frequencies(metric, spin, r, theta0, iorder):
@@ -123,28 +151,40 @@ def _nodal_frequencies(metric, spin, r, theta0, iorder):
     w_th, _ = kerr.spherical_orbit_frequencies(r, theta0, spin)
     energy, angmom, _ = kerr.spherical_orbit_constants(r, theta0, spin)
     dt, dphi = kerr.mino_rates(r, theta0, energy, angmom, spin)
-    times = np.arange(1, 2001) * (2 * np.pi / w_th) / 200               # 10 polar periods
+    times = np.arange(1, 2001) * (2 * np.pi / w_th) / 200  # 10 polar periods
     s = sample(*state(metric, spin, r, th=theta0, phdot=dphi / dt), times)
     z, phi = s["x"][:, 0, 2], unwrapped_azimuth(s["x"][:, 0])
     up = np.nonzero((z[:-1] < 0) & (z[1:] >= 0))[0]
-    frac = -z[up] / (z[up + 1] - z[up])   # z and phi are odd/even about the node: linear interpolation error O(dt^3)
+    frac = -z[up] / (
+        z[up + 1] - z[up]
+    )  # z and phi are odd/even about the node: linear interpolation error O(dt^3)
     t_node = times[up] + frac * (times[up + 1] - times[up])
     phi_node = phi[up] + frac * (phi[up + 1] - phi[up])
     k = np.arange(len(up))
     t_theta = np.polyfit(k, t_node, 1)[0]
-    return 2 * np.pi / t_theta, np.polyfit(k, phi_node, 1)[0] / t_theta, np.abs(s["r"][:, 0] / r - 1).max()
+    return (
+        2 * np.pi / t_theta,
+        np.polyfit(k, phi_node, 1)[0] / t_theta,
+        np.abs(s["r"][:, 0] / r - 1).max(),
+    )
 
 
-@pytest.mark.parametrize(("metric", "iorder", "tol"), [("kerr", 2, 2e-4), ("kerr", 4, 1e-6), ("kerrschild", 4, 5e-6)])
+@pytest.mark.parametrize(
+    ("metric", "iorder", "tol"), [("kerr", 2, 2e-4), ("kerr", 4, 1e-6), ("kerrschild", 4, 5e-6)]
+)
 def test_lense_thirring_nodal_precession(metric, iorder, tol):
     """a = 1, r = 10, 45 deg inclined circular orbit: node advances at Omega_phi - Omega_theta (exact spherical orbit)."""
     r, theta0, spin = 10.0, np.radians(45.0), 1.0
     w_th_num, w_ph_num, rdev = _nodal_frequencies(metric, spin, r, theta0, iorder)
     w_th, w_ph = kerr.spherical_orbit_frequencies(r, theta0, spin)
-    assert 2 * np.pi / (w_ph - w_th) == pytest.approx(3816.24, rel=1e-5)   # T_nod for a -> 1 (3819 at a = 0.999)
+    assert 2 * np.pi / (w_ph - w_th) == pytest.approx(
+        3816.24, rel=1e-5
+    )  # T_nod for a -> 1 (3819 at a = 0.999)
     # tol: phase error per orbit x (Omega/Omega_nod ~ 20); measured 4.6e-5 (2nd), 2.4e-8 and 4.5e-7 (4th)
     assert (w_ph_num - w_th_num) == pytest.approx(w_ph - w_th, rel=tol)
-    assert rdev < 50 * tol   # the exact spherical-orbit start keeps r constant to the integration error
+    assert (
+        rdev < 50 * tol
+    )  # the exact spherical-orbit start keeps r constant to the integration error
 
 
 def test_kerr_and_kerrschild_give_the_same_frequencies():
@@ -172,7 +212,9 @@ def test_radial_infall_schwarzschild(iorder):
     times = np.linspace(0, sw.infall_time_bl(2.2, 10.0), 400)[1:]
     s = sample(*state("schwarzschild", 0.0, 10.0), times)
     err = np.abs(sw.infall_time_bl(s["r"][:, 0], 10.0) - times).max()
-    assert err < (1e-3 if iorder == 2 else 1e-6)   # measured 1.3e-4 and 2.4e-8 (400 steps per local orbit)
+    assert err < (
+        1e-3 if iorder == 2 else 1e-6
+    )  # measured 1.3e-4 and 2.4e-8 (400 steps per local orbit)
 
 
 @pytest.mark.parametrize("spin", [0.0, 0.9])
@@ -183,7 +225,7 @@ def test_radial_infall_through_the_kerrschild_horizon(spin):
         times = np.linspace(0, sw.infall_time_ks(1.2, 10.0), 400)[1:]
         s = sample(*state("kerrschild", 0.0, 10.0), times)
         assert np.all(np.isfinite(s["x"])) and s["alive"].all()
-        assert s["r"][:, 0].min() < 2.0 - 0.5          # well inside the horizon, still integrated
+        assert s["r"][:, 0].min() < 2.0 - 0.5  # well inside the horizon, still integrated
         # ingoing KS time, smooth through r = 2M (4th-order-free bound: measured 6e-5 at 2nd order)
         assert np.abs(sw.infall_time_ks(s["r"][:, 0], 10.0) - times).max() < 1e-3
     xyz, vxyz, pxyz, h = state("kerrschild", spin, 10.0)
@@ -191,19 +233,26 @@ def test_radial_infall_through_the_kerrschild_horizon(spin):
     assert h[0] < 0 and core.metric_radius(xyz)[0][0] < 1.0 and np.all(np.isfinite(pxyz))
 
 
-@pytest.mark.parametrize(("metric", "kind", "iorder", "etol"), [
-    ("kerr", "circular", 2, 1e-10), ("kerrschild", "circular", 2, 1e-8),
-    ("kerr", "eccentric", 2, 1e-5), ("kerrschild", "eccentric", 2, 1e-4), ("kerrschild", "eccentric", 4, 1e-7)])
+@pytest.mark.parametrize(
+    ("metric", "kind", "iorder", "etol"),
+    [
+        ("kerr", "circular", 2, 1e-10),
+        ("kerrschild", "circular", 2, 1e-8),
+        ("kerr", "eccentric", 2, 1e-5),
+        ("kerrschild", "eccentric", 2, 1e-4),
+        ("kerrschild", "eccentric", 4, 1e-7),
+    ],
+)
 def test_energy_and_angular_momentum_conserved_over_100_orbits(metric, kind, iorder, etol):
     """E = -p_t bounded (symplectic step, no drift) and L_z = x p_y - y p_x exact to round-off over 100 orbits."""
     spin = 0.9
     core.set_metric(metric, 1.0, spin)
-    if kind == "circular":     # constant step; energy error O(dt^2) but bounded
+    if kind == "circular":  # constant step; energy error O(dt^2) but bounded
         r = 10.0
         om = float(kerr.omega_phi(r, spin))
         st, period = state(metric, spin, r, phdot=om), 2 * np.pi / om
         core.set_integrator(iorder=iorder)
-    else:                      # rperi = 10, rapo = 30 with a fixed step (symplecticity needs it)
+    else:  # rperi = 10, rapo = 30 with a fixed step (symplecticity needs it)
         energy, angmom = kerr.eccentric_equatorial_constants(10.0, 30.0, spin)
         dt, dphi = kerr.mino_rates(30.0, np.pi / 2, energy, angmom, spin)
         st, period = state(metric, spin, 30.0, phdot=dphi / dt), 2 * np.pi * 20.0**1.5
@@ -213,7 +262,7 @@ def test_energy_and_angular_momentum_conserved_over_100_orbits(metric, kind, ior
     lz = x[:, 0] * p[:, 1] - x[:, 1] * p[:, 0]
     de = np.abs(e / e[0] - 1)
     assert de.max() < etol
-    assert de[50:].max() < 2 * max(de[:50].max(), 1e-15)   # no secular drift
+    assert de[50:].max() < 2 * max(de[:50].max(), 1e-15)  # no secular drift
     # the step is a partitioned RK method: L_z (a p^T C x invariant) is conserved to round-off and ptol
     assert np.abs(lz / lz[0] - 1).max() < 1e-11
 

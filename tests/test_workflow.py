@@ -49,15 +49,27 @@ def test_setup_file_edits_and_settings_take_effect(in_tmp):
     assert params.read("orbit.in", params.RUN_SCHEMA)["metric"]["spin"] == -0.3
 
 
-@pytest.mark.parametrize(("setting", "message"), [
-    ("spn=0.5", "did you mean 'spin'"), ("orbit=elliptic", "expected one of"),
-    ("r0=1.3", "photon orbit"), ("metric=schwarzschild", "has no spin")])
+@pytest.mark.parametrize(
+    ("setting", "message"),
+    [
+        ("spn=0.5", "did you mean 'spin'"),
+        ("orbit=elliptic", "expected one of"),
+        ("r0=1.3", "photon orbit"),
+        ("metric=schwarzschild", "has no spin"),
+    ],
+)
 def test_setup_errors_are_clear_and_keep_files(in_tmp, capsys, setting, message):
     """A bad setting fails with a message naming the key, and leaves an existing .setup untouched."""
     _setup("spin=0.9")
     before = (in_tmp / "orbit.setup").read_text()
-    assert cli.setup_main(["orbit", "--set", setting, "--set", "orbit=circular"] if "r0" in setting
-                          else ["orbit", "--set", setting]) == 1
+    assert (
+        cli.setup_main(
+            ["orbit", "--set", setting, "--set", "orbit=circular"]
+            if "r0" in setting
+            else ["orbit", "--set", setting]
+        )
+        == 1
+    )
     assert message in capsys.readouterr().err
     assert (in_tmp / "orbit.setup").read_text() == before
 
@@ -69,10 +81,14 @@ def test_run_writes_dumps_and_ev(in_tmp):
     dumps = sorted(in_tmp.glob("orbit_*.h5"))
     assert len(dumps) == 21
     last = read_dump(dumps[-1])
-    assert last.time == pytest.approx(params.read("orbit.in", params.RUN_SCHEMA)["run"]["tmax"], rel=1e-14)
+    assert last.time == pytest.approx(
+        params.read("orbit.in", params.RUN_SCHEMA)["run"]["tmax"], rel=1e-14
+    )
     ev = read_ev("orbit.ev")
     assert len(ev["time"]) == 21
-    assert np.abs(ev["etot"] / ev["etot"][0] - 1).max() < 1e-9     # circular orbit, bounded leapfrog error
+    assert (
+        np.abs(ev["etot"] / ev["etot"][0] - 1).max() < 1e-9
+    )  # circular orbit, bounded leapfrog error
     assert np.abs(ev["angmomz"] / ev["angmomz"][0] - 1).max() < 1e-13
 
 
@@ -118,9 +134,16 @@ def test_bad_run_file_is_reported(in_tmp, capsys):
 def test_sigterm_stops_with_a_final_dump(in_tmp):
     """SIGTERM ends a run cleanly: a message, a complete final dump, and a restart command."""
     _setup("orbit=circular", "r0=10.0", "norbits=20000.0", "ndumps=2")
-    proc = subprocess.Popen([sys.executable, "-c", "import sys; from grsph.cli import run_main; "
-                             "sys.exit(run_main(['orbit.in', '--quiet']))"],
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys; from grsph.cli import run_main; "
+            "sys.exit(run_main(['orbit.in', '--quiet']))",
+        ],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 60
     while not list(in_tmp.glob("orbit_00002.h5")) and time.time() < deadline:
         time.sleep(0.05)

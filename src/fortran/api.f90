@@ -16,6 +16,13 @@ subroutine api_omp_max_threads(nthreads)
  nthreads = max_threads()
 end subroutine api_omp_max_threads
 
+!> Use nthreads OpenMP threads from now on.
+subroutine api_set_num_threads(nthreads)
+ use omp_info, only: set_threads
+ integer, intent(in) :: nthreads
+ call set_threads(nthreads)
+end subroutine api_set_num_threads
+
 !> 1 for a debug build (-fcheck=all, FP traps expected), 0 otherwise.
 subroutine api_debug_build(idebug)
  use build_config, only: debug_build

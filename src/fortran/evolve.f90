@@ -52,7 +52,7 @@ subroutine evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ib
     return
  endif
  allocate(ierrs(n))
- !$omp parallel do default(none) schedule(dynamic, 1) &
+ !$omp parallel do default(none) schedule(dynamic, 16) &
  !$omp shared(n, t, tout, xyz, pxyz, vxyz, h, ierrs) private(i, nstepi) reduction(+:nsteps)
  do i = 1, n
     ierrs(i) = ierr_ok
@@ -64,36 +64,44 @@ subroutine evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ib
  call first_error(ierrs, ierr, ibad)
 end subroutine evolve_testparticles
 
-!> Advance one particle from t to tout (or until it is accreted).
+!> Advance one particle from t to tout (or until it is accreted). x, p, v are written back
+!! once, at the end (or at the start of a failing step), so that threads working on
+!! neighbouring particles do not share cache lines step after step.
 subroutine evolve_one(t, tout, x, p, v, h, nstep, ierr)
  real(dp),    intent(in)    :: t, tout
  real(dp),    intent(inout) :: x(3), p(3), v(3), h
  integer(i8), intent(out)   :: nstep
  integer,     intent(out)   :: ierr
  type(geo_state) :: s
- real(dp) :: ti, dt
+ real(dp) :: ti, dt, xl(3), pl(3), vl(3)
  nstep = 0
  call init_geo_state(x, p, s, ierr)
  if (ierr /= ierr_ok) return
+ xl = x
+ pl = p
+ vl = s%v
  ti = t
  do while (ti < tout)
     dt = get_dt_geodesic(metric_radius(s%x), ti, tout)
     call step_geodesic(dt, s, ierr)
-    if (ierr /= ierr_ok) return
+    if (ierr /= ierr_ok) exit
     if (dt >= tout - ti) then
        ti = tout
     else
        ti = ti + dt
     endif
     nstep = nstep + 1
-    x = s%x
-    p = s%p
-    v = s%v
+    xl = s%x
+    pl = s%p
+    vl = s%v
     if (metric_radius(s%x) < accradius1) then
        h = -abs(h)
-       return
+       exit
     endif
  enddo
+ x = xl
+ p = pl
+ v = vl
 end subroutine evolve_one
 
 end module evolve

@@ -1,4 +1,129 @@
-"""Benchmarks (written in bench.py)."""
+"""``make bench``: speed against error, written to docs/benchmarks.md. Never part of the tests.
+
+1. The precession orbit of REFERENCES.md Sec. 3.5 (Schwarzschild, r_apo = 90, r_peri = 10):
+   error in the apsidal advance per radial period against wall time, for the 2nd-order
+   leapfrog and the 4th-order (Yoshida) step at four fixed step sizes.
+2. Throughput: N test particles on circular orbits in Kerr (a = 0.9), particle-steps per
+   second on 1 and 2 OpenMP threads.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
 from pathlib import Path
+
+import numpy as np
+
+from grsph import core
+from grsph.analytic import coordinates, kerr
+from grsph.analytic import schwarzschild as sw
+
+
+def _phantom_orbit():
+    core.set_metric("schwarzschild")
+    xyz, vxyz = np.array([[90.0, 0, 0]]), np.array([[0, 0.0521157, 0]])
+    pxyz, h = np.zeros((1, 3)), np.ones(1)
+    core.prim2cons_dust(xyz, vxyz, pxyz)
+    energy = (1 - 2 / 90) / np.sqrt(1 - 2 / 90 - 0.0521157**2)
+    return xyz, vxyz, pxyz, h, energy, pxyz[0, 1] * 90
+
+
+def precession_error(n_per_orbit: int, iorder: int) -> tuple[float, float, int]:
+    """(|error| in degrees, wall seconds, steps) for the precession orbit at dt = T_r/n."""
+    xyz, vxyz, pxyz, h, energy, angmom = _phantom_orbit()
+    t_r = sw.radial_period(energy, angmom)
+    core.set_integrator(dtfixed=t_r / n_per_orbit, iorder=iorder)
+    t_end = 1.25 * t_r
+    # speed: one call over the whole interval, best of three
+    walls = []
+    for _ in range(3):
+        x, v, p, hh = xyz.copy(), vxyz.copy(), pxyz.copy(), h.copy()
+        t0 = time.perf_counter()
+        steps = core.evolve_dust(0.0, t_end, x, p, v, hh)
+        walls.append(time.perf_counter() - t0)
+    # error: sample every T_r/100 to unwrap the azimuth, then the osculating apocentre
+    x, v, p, hh = xyz.copy(), vxyz.copy(), pxyz.copy(), h.copy()
+    phi, t = [], 0.0
+    for k in range(1, 126):
+        core.evolve_dust(t, k * t_r / 100, x, p, v, hh)
+        t = k * t_r / 100
+        phi.append(np.arctan2(x[0, 1], x[0, 0]))
+    e, lor, vv = np.zeros(1), np.zeros(1), np.zeros((1, 3))
+    core.cons2prim_dust(x, p, vv, e, lor)
+    since = sw.azimuth_since_apocentre(
+        np.linalg.norm(x[0]), e[0], x[0, 0] * p[0, 1] - x[0, 1] * p[0, 0], True
+    )
+    advance = np.unwrap(phi)[-1] - since - 2 * np.pi
+    err = abs(np.degrees(advance - sw.precession_per_orbit(energy, angmom)))
+    return err, min(walls), steps
+
+
+def throughput(n: int, threads: int, tend: float = 200.0) -> float:
+    """Particle-steps per second for n test particles on circular Kerr (a = 0.9) orbits, r in [6, 30]."""
+    core.set_metric("kerr", 1.0, 0.9)
+    core.set_integrator(accradius1=1.6)
+    rng = np.random.default_rng(1)
+    r = rng.uniform(6, 30, n)
+    ph = rng.uniform(0, 2 * np.pi, n)
+    xyz, vxyz = np.zeros((n, 3)), np.zeros((n, 3))
+    for i in range(n):
+        xyz[i], vxyz[i] = coordinates.bl_to_cartesian(
+            "kerr", 0.9, r[i], np.pi / 2, ph[i], phdot=float(kerr.omega_phi(r[i], 0.9))
+        )
+    pxyz, h = np.zeros((n, 3)), np.ones(n)
+    core.prim2cons_dust(xyz, vxyz, pxyz)
+    core.set_num_threads(threads)
+    t0 = time.perf_counter()
+    steps = core.evolve_dust(0.0, tend, xyz, pxyz, vxyz, h)
+    wall = time.perf_counter() - t0
+    core.set_num_threads(core.omp_max_threads() if threads else 1)
+    return steps / wall
+
+
 def main(out: Path) -> None:
-    raise NotImplementedError
+    """Run the benchmarks and write the Markdown report to ``out``."""
+    lines = [
+        "# grsph benchmarks",
+        "",
+        f"Written by `make bench` on {time.strftime('%Y-%m-%d')}, {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}. "
+        "Wall times are the best of three; the machine may be shared, so read them as upper bounds.",
+        "",
+        "## 1. Apsidal precession, Schwarzschild r_apo = 90, r_peri = 10 (exact 82.3925 deg per radial period)",
+        "",
+        "Integrated over 1.25 radial periods (T_r = 2389.998 M) with a fixed step dt = T_r/N.",
+        "",
+        "| order | N steps per T_r | error [deg] | wall [ms] | steps/s | error x wall |",
+        "|---|---|---|---|---|---|",
+    ]
+    for iorder, ns in ((2, (1000, 2000, 4000, 8000)), (4, (250, 500, 1000, 2000))):
+        for n in ns:
+            err, wall, steps = precession_error(n, iorder)
+            lines.append(
+                f"| {iorder} | {n} | {err:.3e} | {1e3 * wall:.3f} | {steps / wall:.3e} | {err * wall:.2e} |"
+            )
+    lines += [
+        "",
+        "The 4th-order step costs three leapfrog steps; it wins once the error wanted is below "
+        "about 1e-2 deg (compare equal-error rows).",
+        "",
+        "## 2. Throughput: test particles on circular Kerr (a = 0.9) orbits, r in [6, 30] M",
+        "",
+        "Default step (C_force = 0.25, >= 400 steps per local orbit), evolved to t = 200 M.",
+        "",
+        "| particles | threads | particle-steps/s | speed-up |",
+        "|---|---|---|---|",
+    ]
+    maxthreads = core.omp_max_threads()
+    for n in (10_000, 100_000):
+        one = throughput(n, 1)
+        lines.append(f"| {n} | 1 | {one:.3e} | 1.00 |")
+        if maxthreads > 1:
+            many = throughput(n, maxthreads)
+            lines.append(f"| {n} | {maxthreads} | {many:.3e} | {many / one:.2f} |")
+    lines.append("")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines))
+    print("\n".join(lines))

@@ -97,10 +97,19 @@ def omp_max_threads() -> int:
     return int(api.api_omp_max_threads())
 
 
+def set_num_threads(n: int) -> None:
+    """Use n OpenMP threads in later core calls."""
+    api.api_set_num_threads(int(n))
+
+
 def metric_ids() -> dict[str, int]:
     """The core's metric selectors by name."""
     ids = api.api_metric_ids()
-    return dict(zip(("minkowski", "schwarzschild", "kerr", "kerrschild"), (int(i) for i in ids)))
+    return dict(
+        zip(
+            ("minkowski", "schwarzschild", "kerr", "kerrschild"), (int(i) for i in ids), strict=True
+        )
+    )
 
 
 def set_metric(name: str, mass: float = 1.0, spin: float = 0.0) -> None:
@@ -114,12 +123,24 @@ def set_metric(name: str, mass: float = 1.0, spin: float = 0.0) -> None:
     check(ierr, 0, f"set_metric({name!r}, mass={mass}, spin={spin})")
 
 
-def set_integrator(c_force: float = 0.25, dtfixed: float = 0.0, ptol: float = 1e-13,
-                   xtol: float = 1e-13, itsmax: int = 50, iorder: int = 2,
-                   accradius1: float = 0.0) -> None:
+def set_integrator(
+    c_force: float = 0.25,
+    dtfixed: float = 0.0,
+    ptol: float = 1e-13,
+    xtol: float = 1e-13,
+    itsmax: int = 50,
+    iorder: int = 2,
+    accradius1: float = 0.0,
+) -> None:
     """Set the timestep, implicit-iteration and accretion parameters."""
-    _require_finite("set_integrator", c_force=c_force, dtfixed=dtfixed, ptol=ptol, xtol=xtol,
-                    accradius1=accradius1)
+    _require_finite(
+        "set_integrator",
+        c_force=c_force,
+        dtfixed=dtfixed,
+        ptol=ptol,
+        xtol=xtol,
+        accradius1=accradius1,
+    )
     with fortran_call():
         ierr = api.api_set_integrator(c_force, dtfixed, ptol, xtol, itsmax, iorder, accradius1)
     check(ierr, 0, "set_integrator")
@@ -158,21 +179,25 @@ def prim2cons_dust(xyz: np.ndarray, vxyz: np.ndarray, pxyz: np.ndarray) -> None:
     check(ierr, ibad, "prim2cons", _state_describer(xyz=xyz, vxyz=vxyz))
 
 
-def cons2prim_dust(xyz: np.ndarray, pxyz: np.ndarray, vxyz: np.ndarray,
-                   energy: np.ndarray, lorentz: np.ndarray) -> None:
+def cons2prim_dust(
+    xyz: np.ndarray, pxyz: np.ndarray, vxyz: np.ndarray, energy: np.ndarray, lorentz: np.ndarray
+) -> None:
     """Fill vxyz, the canonical energy e = -p_0 and the Lorentz factor in place from pxyz."""
     with fortran_call():
         ierr, ibad = api.api_cons2prim_dust(_f(xyz), _f(pxyz), _f(vxyz), energy, lorentz)
     check(ierr, ibad, "cons2prim", _state_describer(xyz=xyz, pxyz=pxyz))
 
 
-def evolve_dust(t: float, tout: float, xyz: np.ndarray, pxyz: np.ndarray,
-                vxyz: np.ndarray, h: np.ndarray) -> int:
+def evolve_dust(
+    t: float, tout: float, xyz: np.ndarray, pxyz: np.ndarray, vxyz: np.ndarray, h: np.ndarray
+) -> int:
     """Advance test particles from t to tout in place; returns the particle-steps taken."""
     for name, arr in (("h", h),):
         if arr.dtype != np.float64 or not arr.flags.c_contiguous:
             raise TypeError(f"{name} must be a contiguous float64 array")
     with fortran_call():
         nsteps, ierr, ibad = api.api_evolve_dust(t, tout, _f(xyz), _f(pxyz), _f(vxyz), h)
-    check(ierr, ibad, f"evolve from t={t} to {tout}", _state_describer(xyz=xyz, pxyz=pxyz, vxyz=vxyz))
+    check(
+        ierr, ibad, f"evolve from t={t} to {tout}", _state_describer(xyz=xyz, pxyz=pxyz, vxyz=vxyz)
+    )
     return int(nsteps)

@@ -90,10 +90,20 @@ def write_dump(path: str | Path, dump: Dump) -> Path:
     with h5py.File(tmp, "w") as f:
         hdr = f.create_group("header")
         standard = {
-            "fileident": FILEIDENT, "grsph_format_version": FORMAT_VERSION,
-            "nparttot": p.n, "ntypes": NTYPES, "npartoftype": p.npartoftype,
-            "massoftype": p.massoftype, "nptmass": 0, "ndustsmall": 0, "ndustlarge": 0,
-            "idust": 7, "hfact": 1.2, "gamma": 1.0, "ieos": 11, **units_cgs(1.0),
+            "fileident": FILEIDENT,
+            "grsph_format_version": FORMAT_VERSION,
+            "nparttot": p.n,
+            "ntypes": NTYPES,
+            "npartoftype": p.npartoftype,
+            "massoftype": p.massoftype,
+            "nptmass": 0,
+            "ndustsmall": 0,
+            "ndustlarge": 0,
+            "idust": 7,
+            "hfact": 1.2,
+            "gamma": 1.0,
+            "ieos": 11,
+            **units_cgs(1.0),
         }
         for key, value in {**standard, **dump.header}.items():
             hdr.create_dataset(key, data=value)
@@ -137,11 +147,21 @@ def read_dump(path: str | Path) -> Dump:
             header = {k: _value(v) for k, v in f["header"].items()}
             version = header.get("grsph_format_version")
             if version != FORMAT_VERSION:
-                raise DumpError(f"{path}: dump format version {version}, this grsph reads {FORMAT_VERSION}")
+                raise DumpError(
+                    f"{path}: dump format version {version}, this grsph reads {FORMAT_VERSION}"
+                )
             parts = f["particles"]
-            p = Particles(parts["xyz"][()], parts["vxyz"][()], parts["pxyz"][()], parts["h"][()],
-                          parts["itype"][()], header["massoftype"])
-            params = {g: {k: _value(v) for k, v in grp.items()} for g, grp in f.get("params", {}).items()}
+            p = Particles(
+                parts["xyz"][()],
+                parts["vxyz"][()],
+                parts["pxyz"][()],
+                parts["h"][()],
+                parts["itype"][()],
+                header["massoftype"],
+            )
+            params = {
+                g: {k: _value(v) for k, v in grp.items()} for g, grp in f.get("params", {}).items()
+            }
     except OSError as exc:
         raise DumpError(f"{path}: cannot read as HDF5 ({exc})") from exc
     for g in params.values():

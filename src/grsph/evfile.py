@@ -72,8 +72,11 @@ class EvFile:
         if not self.path.is_file():
             self.start()
             return
-        kept = [line for line in self.path.read_text().splitlines()
-                if line.startswith("#") or (line.strip() and float(line.split()[0]) <= t)]
+        kept = [
+            line
+            for line in self.path.read_text().splitlines()
+            if line.startswith("#") or (line.strip() and float(line.split()[0]) <= t)
+        ]
         self.path.write_text("\n".join(kept) + "\n")
 
     def last_nsteps(self) -> int:
@@ -90,5 +93,8 @@ class EvFile:
 def read_ev(path: str | Path) -> dict[str, np.ndarray]:
     """Columns of a .ev file by name."""
     data = np.loadtxt(path, comments="#", ndmin=2)
-    return {name: data[:, i] for i, (name, _) in enumerate(COLUMNS)} if data.size else \
-        {name: np.zeros(0) for name, _ in COLUMNS}
+    return (
+        {name: data[:, i] for i, (name, _) in enumerate(COLUMNS)}
+        if data.size
+        else {name: np.zeros(0) for name, _ in COLUMNS}
+    )

@@ -8,6 +8,7 @@ py.install_sources(
   'evfile.py',
   'run.py',
   'scene.py',
+  'docgen.py',
   'plot.py',
   'bench.py',
   'cli.py',

@@ -33,10 +33,10 @@ class Key:
     default: Any
     doc: str
     units: str = ""
-    lo: float | None = None       #: smallest allowed value (inclusive unless lo_open)
-    hi: float | None = None       #: largest allowed value (inclusive)
+    lo: float | None = None  #: smallest allowed value (inclusive unless lo_open)
+    hi: float | None = None  #: largest allowed value (inclusive)
     choices: tuple | None = None  #: the only allowed values
-    multi: bool = False           #: accepts a list of values
+    multi: bool = False  #: accepts a list of values
     lo_open: bool = False
 
     @property
@@ -62,8 +62,16 @@ Schema = dict[str, dict[str, Key]]
 
 METRIC_GROUP: dict[str, Key] = {
     "metric": Key("schwarzschild", "spacetime", choices=tuple(METRICS)),
-    "mass1": Key(1.0, "black-hole mass (sets the code unit of length GM/c^2)", "code units", lo=0.0, lo_open=True),
-    "spin": Key(0.0, "dimensionless spin a/M (0 in minkowski and schwarzschild)", "", lo=-1.0, hi=1.0),
+    "mass1": Key(
+        1.0,
+        "black-hole mass (sets the code unit of length GM/c^2)",
+        "code units",
+        lo=0.0,
+        lo_open=True,
+    ),
+    "spin": Key(
+        0.0, "dimensionless spin a/M (0 in minkowski and schwarzschild)", "", lo=-1.0, hi=1.0
+    ),
 }
 
 RUN_SCHEMA: Schema = {
@@ -77,11 +85,34 @@ RUN_SCHEMA: Schema = {
         "ieos": Key(11, "equation of state: 11 = zero pressure (test particles)", choices=(11,)),
     },
     "accuracy": {
-        "C_force": Key(0.25, "metric-force timestep factor: >= 100/C_force steps per local orbit", "", lo=0.0, hi=10.0, lo_open=True),
+        "C_force": Key(
+            0.25,
+            "metric-force timestep factor: >= 100/C_force steps per local orbit",
+            "",
+            lo=0.0,
+            hi=10.0,
+            lo_open=True,
+        ),
         "dtfixed": Key(0.0, "fixed timestep instead of C_force (0 = off)", "GM/c^3", lo=0.0),
-        "iorder": Key(2, "order of the integrator: 2 = leapfrog, 4 = Yoshida triple jump", choices=(2, 4)),
-        "ptol": Key(1e-13, "relative tolerance of the implicit momentum step", "", lo=0.0, hi=1e-3, lo_open=True),
-        "xtol": Key(1e-13, "relative tolerance of the implicit position step", "", lo=0.0, hi=1e-3, lo_open=True),
+        "iorder": Key(
+            2, "order of the integrator: 2 = leapfrog, 4 = Yoshida triple jump", choices=(2, 4)
+        ),
+        "ptol": Key(
+            1e-13,
+            "relative tolerance of the implicit momentum step",
+            "",
+            lo=0.0,
+            hi=1e-3,
+            lo_open=True,
+        ),
+        "xtol": Key(
+            1e-13,
+            "relative tolerance of the implicit position step",
+            "",
+            lo=0.0,
+            hi=1e-3,
+            lo_open=True,
+        ),
         "itsmax": Key(50, "maximum iterations of each implicit step", "", lo=1, hi=1000),
     },
     "accretion": {
@@ -126,8 +157,10 @@ def _check_value(value: Any, key: Key, where: str) -> Any:
         if not isinstance(item, kind) or (kind is int and isinstance(item, bool)):
             raise ParamError(f"{where}: expected {key.allowed()}, got {item!r}")
         if key.choices is not None and item not in key.choices:
-            raise ParamError(f"{where}: expected one of {key.allowed()}, got {item!r}"
-                             + (_did_you_mean(item, list(key.choices)) if isinstance(item, str) else ""))
+            raise ParamError(
+                f"{where}: expected one of {key.allowed()}, got {item!r}"
+                + (_did_you_mean(item, list(key.choices)) if isinstance(item, str) else "")
+            )
         if key.lo is not None and (item < key.lo or (key.lo_open and item == key.lo)):
             raise ParamError(f"{where}: expected {key.allowed()}, got {item!r}")
         if key.hi is not None and item > key.hi:
@@ -139,25 +172,32 @@ def _check_value(value: Any, key: Key, where: str) -> Any:
 def _find(schema: Schema, group: str, key: str, source: str) -> tuple[str, str]:
     groups = {g.lower(): g for g in schema}
     if group.lower() not in groups:
-        raise ParamError(f"{source}: unknown group &{group}; expected one of "
-                         f"{', '.join('&' + g for g in schema)}{_did_you_mean(group, list(schema))}")
+        raise ParamError(
+            f"{source}: unknown group &{group}; expected one of "
+            f"{', '.join('&' + g for g in schema)}{_did_you_mean(group, list(schema))}"
+        )
     g = groups[group.lower()]
     keys = {k.lower(): k for k in schema[g]}
     if key.lower() not in keys:
         every = [k for grp in schema.values() for k in grp]
-        raise ParamError(f"{source}: unknown key '{key}' in &{g}; expected one of "
-                         f"{', '.join(schema[g])}{_did_you_mean(key, every)}")
+        raise ParamError(
+            f"{source}: unknown key '{key}' in &{g}; expected one of "
+            f"{', '.join(schema[g])}{_did_you_mean(key, every)}"
+        )
     return g, keys[key.lower()]
 
 
 def defaults(schema: Schema) -> Values:
     """Every key at its default."""
-    return {g: {k: (list(key.default) if key.multi else key.default) for k, key in keys.items()}
-            for g, keys in schema.items()}
+    return {
+        g: {k: (list(key.default) if key.multi else key.default) for k, key in keys.items()}
+        for g, keys in schema.items()
+    }
 
 
-def validate(raw: dict[str, dict[str, Any]], schema: Schema, source: str,
-             base: Values | None = None) -> Values:
+def validate(
+    raw: dict[str, dict[str, Any]], schema: Schema, source: str, base: Values | None = None
+) -> Values:
     """Check raw {group: {key: value}} against the schema, filling missing keys from ``base``
     (or the defaults). Returns a fully resolved copy."""
     values = {g: dict(v) for g, v in (base or defaults(schema)).items()}
@@ -200,7 +240,9 @@ def parse_settings(settings: list[str], schema: Schema, base: Values) -> Values:
             owners = [g for g, keys in schema.items() if name.lower() in (k.lower() for k in keys)]
             if not owners:
                 every = [k for grp in schema.values() for k in grp]
-                raise ParamError(f"--set {item!r}: unknown key '{name}'{_did_you_mean(name, every)}")
+                raise ParamError(
+                    f"--set {item!r}: unknown key '{name}'{_did_you_mean(name, every)}"
+                )
             if len(owners) > 1:
                 raise ParamError(f"--set {item!r}: '{name}' is in several groups; write group.key")
             group, key = owners[0], name
@@ -216,8 +258,10 @@ def _as_namelist_text(text: str) -> str:
     except Exception:
         return repr(text)
     words = [w.strip() for w in text.split(",")]
-    if all(w and (w[0].isalpha() and w.lower() not in (".true.", ".false.", "t", "f", "true", "false"))
-           for w in words):
+    if all(
+        w and (w[0].isalpha() and w.lower() not in (".true.", ".false.", "t", "f", "true", "false"))
+        for w in words
+    ):
         return ", ".join(repr(w) for w in words)
     return text
 
@@ -234,13 +278,22 @@ def _format(value: Any) -> str:
     return str(value)
 
 
-def write(path: str | Path, values: Values, schema: Schema, title: str,
-          group_docs: dict[str, str] | None = None) -> None:
+def write(
+    path: str | Path,
+    values: Values,
+    schema: Schema,
+    title: str,
+    group_docs: dict[str, str] | None = None,
+) -> None:
     """Write a fully resolved, commented namelist file (atomically)."""
     path = Path(path)
     docs = {**GROUP_DOCS, **(group_docs or {})}
     stamp = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
-    lines = [f"! {title}", f"! written by grsph on {stamp}; every key is shown, with its default if not set", ""]
+    lines = [
+        f"! {title}",
+        f"! written by grsph on {stamp}; every key is shown, with its default if not set",
+        "",
+    ]
     for g, keys in schema.items():
         lines.append(f"! {docs.get(g, g)}")
         lines.append(f"&{g}")
@@ -254,3 +307,17 @@ def write(path: str | Path, values: Values, schema: Schema, title: str,
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("\n".join(lines))
     tmp.replace(path)
+
+
+def markdown_table(schema: Schema, group_docs: dict[str, str] | None = None) -> str:
+    """A Markdown table of every key: group, name, default, units, allowed values and meaning."""
+    docs = {**GROUP_DOCS, **(group_docs or {})}
+    rows = ["| group | key | default | units | allowed | meaning |", "|---|---|---|---|---|---|"]
+    for g, keys in schema.items():
+        for k, key in keys.items():
+            default = _format(list(key.default) if key.multi else key.default)
+            allowed = key.allowed().replace("|", "\\|")
+            rows.append(
+                f"| &{g} ({docs.get(g, g)}) | `{k}` | `{default}` | {key.units} | {allowed} | {key.doc} |"
+            )
+    return "\n".join(rows)

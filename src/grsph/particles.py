@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-NTYPES = 8           #: PHANTOM's maxtypes in a dust-free build
-ITYPE_GAS = 1        #: PHANTOM's gas type; test particles are gas with ieos = 11 (zero pressure)
+NTYPES = 8  #: PHANTOM's maxtypes in a dust-free build
+ITYPE_GAS = 1  #: PHANTOM's gas type; test particles are gas with ieos = 11 (zero pressure)
 VECTORS = ("xyz", "vxyz", "pxyz")
 SCALARS = ("h",)
 
@@ -49,8 +49,14 @@ class Particles:
         """n gas particles at rest at the origin, each of mass ``mass``."""
         massoftype = np.zeros(NTYPES)
         massoftype[ITYPE_GAS - 1] = mass
-        return cls(np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.full(n, h),
-                   np.full(n, ITYPE_GAS, dtype=np.int8), massoftype)
+        return cls(
+            np.zeros((n, 3)),
+            np.zeros((n, 3)),
+            np.zeros((n, 3)),
+            np.full(n, h),
+            np.full(n, ITYPE_GAS, dtype=np.int8),
+            massoftype,
+        )
 
     @property
     def n(self) -> int:

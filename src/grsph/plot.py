@@ -43,10 +43,13 @@ def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
     prefix, _ = split_dump_name(last_dump)
     ev_path = prefix.with_suffix(".ev")
     fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
-    rh = horizon_radius(str(header.get("metric", "minkowski")), float(header.get("spin", 0.0)),
-                        float(header.get("mass1", 1.0)))
+    rh = horizon_radius(
+        str(header.get("metric", "minkowski")),
+        float(header.get("spin", 0.0)),
+        float(header.get("mass1", 1.0)),
+    )
     planar = np.nanmax(np.abs(xyz[..., 2])) <= 1e-3 * np.nanmax(np.abs(xyz))
-    for ax, (i, j, label) in zip(axes[:2], ((0, 1, "y"), (0, 2, "z"))):
+    for ax, (i, j, label) in zip(axes[:2], ((0, 1, "y"), (0, 2, "z")), strict=True):
         if planar and j == 2:  # an equatorial run: show r(t) instead of a flat x-z view
             for k in range(xyz.shape[1]):
                 ax.plot(times, np.linalg.norm(xyz[:, k], axis=1), lw=0.8)
@@ -61,7 +64,9 @@ def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
         ax.set_aspect("equal")
         ax.set_xlabel("x [GM/c$^2$]")
         ax.set_ylabel(f"{label} [GM/c$^2$]")
-    axes[0].set_title(f"{header.get('metric', '')}, a = {float(header.get('spin', 0)):g}, t = {times[-1]:.6g}")
+    axes[0].set_title(
+        f"{header.get('metric', '')}, a = {float(header.get('spin', 0)):g}, t = {times[-1]:.6g}"
+    )
     ax = axes[2]
     if ev_path.is_file():
         ev = read_ev(ev_path)

@@ -42,21 +42,31 @@ def check_run_values(values: params.Values, source: str) -> None:
     """Cross-key checks that a schema cannot express."""
     m = values["metric"]
     if not is_spinning(m["metric"]) and m["spin"] != 0.0:
-        raise params.ParamError(f"{source}: &metric spin = {m['spin']}: the {m['metric']} metric has no spin")
+        raise params.ParamError(
+            f"{source}: &metric spin = {m['spin']}: the {m['metric']} metric has no spin"
+        )
     racc = values["accretion"]["accradius1"]
     rh = horizon_radius(m["metric"], m["spin"], m["mass1"])
     if m["metric"] in BOYER_LINDQUIST and racc <= rh:
         raise params.ParamError(
             f"{source}: &accretion accradius1 = {racc}: must exceed the horizon r_+ = {rh:.6g} in "
-            f"Boyer-Lindquist coordinates (the horizon is a coordinate singularity there)")
+            f"Boyer-Lindquist coordinates (the horizon is a coordinate singularity there)"
+        )
 
 
 def configure_core(values: params.Values) -> None:
     """Send the run parameters to the core."""
     m, acc = values["metric"], values["accuracy"]
     core.set_metric(m["metric"], m["mass1"], m["spin"])
-    core.set_integrator(acc["C_force"], acc["dtfixed"], acc["ptol"], acc["xtol"], acc["itsmax"],
-                        acc["iorder"], values["accretion"]["accradius1"])
+    core.set_integrator(
+        acc["C_force"],
+        acc["dtfixed"],
+        acc["ptol"],
+        acc["xtol"],
+        acc["itsmax"],
+        acc["iorder"],
+        values["accretion"]["accradius1"],
+    )
 
 
 def output_times(t: float, tmax: float, dtmax: float) -> Iterator[float]:
@@ -90,7 +100,9 @@ def stop_signals() -> Iterator[dict[str, str | None]]:
             signal.signal(s, h)
 
 
-def run(infile: str | Path, restart_from: str | Path | None = None, progress: bool = True) -> RunResult:
+def run(
+    infile: str | Path, restart_from: str | Path | None = None, progress: bool = True
+) -> RunResult:
     """Run the .in file ``infile``; ``restart_from`` overrides its dumpfile."""
     infile = Path(infile)
     values = params.read(infile, params.RUN_SCHEMA)
@@ -100,10 +112,16 @@ def run(infile: str | Path, restart_from: str | Path | None = None, progress: bo
         raise params.ParamError(f"{infile}: &run dumpfile = '{start}': no such dump")
     dump = read_dump(start)
     prefix, idump = split_dump_name(start)
-    if dump.header.get("metric") != values["metric"]["metric"] or dump.header.get("spin") != values["metric"]["spin"]:
-        print(f"grsph-run: note: {start} was set up for metric {dump.header.get('metric')!r}, spin "
-              f"{dump.header.get('spin')}; running with {values['metric']['metric']!r}, spin "
-              f"{values['metric']['spin']} from {infile}", file=sys.stderr)
+    if (
+        dump.header.get("metric") != values["metric"]["metric"]
+        or dump.header.get("spin") != values["metric"]["spin"]
+    ):
+        print(
+            f"grsph-run: note: {start} was set up for metric {dump.header.get('metric')!r}, spin "
+            f"{dump.header.get('spin')}; running with {values['metric']['metric']!r}, spin "
+            f"{values['metric']['spin']} from {infile}",
+            file=sys.stderr,
+        )
     configure_core(values)
 
     p, t = dump.particles, dump.time
@@ -115,15 +133,25 @@ def run(infile: str | Path, restart_from: str | Path | None = None, progress: bo
         ev.append(diagnostics(p, t, nsteps))
     else:
         ev.restart_at(t)
-    header = {**dump.header, "metric": values["metric"]["metric"], "mass1": values["metric"]["mass1"],
-              "spin": values["metric"]["spin"], "accradius1": values["accretion"]["accradius1"]}
+    header = {
+        **dump.header,
+        "metric": values["metric"]["metric"],
+        "mass1": values["metric"]["mass1"],
+        "spin": values["metric"]["spin"],
+        "accradius1": values["accretion"]["accradius1"],
+    }
 
     result = RunResult(time=t, nsteps=nsteps)
     t0 = wallclock.perf_counter()
-    bar = tqdm(total=tmax, initial=t, unit="t", disable=not progress or not sys.stderr.isatty(),
-               bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}] {postfix}")
+    bar = tqdm(
+        total=tmax,
+        initial=t,
+        unit="t",
+        disable=not progress or not sys.stderr.isatty(),
+        bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}] {postfix}",
+    )
     with stop_signals() as flag, bar:
-        for tout in (output_times(t, tmax, dtmax) if t < tmax else ()):
+        for tout in output_times(t, tmax, dtmax) if t < tmax else ():
             nsteps += core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h)
             t = tout
             idump += 1
@@ -133,7 +161,9 @@ def run(infile: str | Path, restart_from: str | Path | None = None, progress: bo
             result.dumps.append(path)
             bar.update(t - bar.n)
             rate = (nsteps - result.nsteps) / max(wallclock.perf_counter() - t0, 1e-9)
-            bar.set_postfix_str(f"{path.name}, {rate:.3g} particle-steps/s, {int(p.alive.sum())} alive")
+            bar.set_postfix_str(
+                f"{path.name}, {rate:.3g} particle-steps/s, {int(p.alive.sum())} alive"
+            )
             if flag["signal"]:
                 result.stopped_by = flag["signal"]
                 break

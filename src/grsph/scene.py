@@ -29,8 +29,12 @@ def run_values(scene_run: dict, dumpfile: str) -> params.Values:
     return params.validate(raw, params.RUN_SCHEMA, "setup")
 
 
-def setup(name: str, settings: list[str] | None = None, directory: str | Path = ".",
-          prefix: str | None = None) -> SetupFiles:
+def setup(
+    name: str,
+    settings: list[str] | None = None,
+    directory: str | Path = ".",
+    prefix: str | None = None,
+) -> SetupFiles:
     """Build scene ``name`` in ``directory``; files are called ``prefix`` (default: the scene name)."""
     module = setups.get(name)
     directory = Path(directory)
@@ -46,14 +50,30 @@ def setup(name: str, settings: list[str] | None = None, directory: str | Path = 
     dumpfile = dump_name(directory / prefix, 0)
     runvals = run_values(scene.run, dumpfile.name)
     m = runvals["metric"]
-    header = {"time": 0.0, "nstep": 0, "metric": m["metric"], "mass1": m["mass1"], "spin": m["spin"],
-              "accradius1": runvals["accretion"]["accradius1"], "scene": name,
-              **units_cgs(scene.header.get("mbh_msun", 1.0)), **scene.header}
+    header = {
+        "time": 0.0,
+        "nstep": 0,
+        "metric": m["metric"],
+        "mass1": m["mass1"],
+        "spin": m["spin"],
+        "accradius1": runvals["accretion"]["accradius1"],
+        "scene": name,
+        **units_cgs(scene.header.get("mbh_msun", 1.0)),
+        **scene.header,
+    }
     write_dump(dumpfile, Dump(header, scene.particles, runvals))
-    params.write(setupfile, values, module.SCHEMA,
-                 f"{prefix}.setup: parameters of the '{name}' scene; edit, then re-run 'grsph-setup {name}'",
-                 module.GROUP_DOCS)
+    params.write(
+        setupfile,
+        values,
+        module.SCHEMA,
+        f"{prefix}.setup: parameters of the '{name}' scene; edit, then re-run 'grsph-setup {name}'",
+        module.GROUP_DOCS,
+    )
     infile = directory / f"{prefix}.in"
-    params.write(infile, runvals, params.RUN_SCHEMA,
-                 f"{prefix}.in: run-time parameters; run with 'grsph-run {infile.name}'")
+    params.write(
+        infile,
+        runvals,
+        params.RUN_SCHEMA,
+        f"{prefix}.in: run-time parameters; run with 'grsph-run {infile.name}'",
+    )
     return SetupFiles(setupfile, infile, dumpfile)

@@ -42,13 +42,23 @@ def position(metric: str, a: float, r: float, th: float, ph: float) -> np.ndarra
     """Cartesian position of the BL point (r, th, ph) (phi_KS = ph at the point itself)."""
     st, ct = np.sin(th), np.cos(th)
     if metric == "kerrschild":
-        return np.array([st * (r * np.cos(ph) - a * np.sin(ph)), st * (r * np.sin(ph) + a * np.cos(ph)), r * ct])
+        return np.array(
+            [st * (r * np.cos(ph) - a * np.sin(ph)), st * (r * np.sin(ph) + a * np.cos(ph)), r * ct]
+        )
     s = np.sqrt(r * r + a * a) if metric != "minkowski" else r
     return np.array([s * st * np.cos(ph), s * st * np.sin(ph), r * ct])
 
 
-def bl_to_cartesian(metric: str, a: float, r: float, th: float, ph: float,
-                    rdot: float = 0.0, thdot: float = 0.0, phdot: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def bl_to_cartesian(
+    metric: str,
+    a: float,
+    r: float,
+    th: float,
+    ph: float,
+    rdot: float = 0.0,
+    thdot: float = 0.0,
+    phdot: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Position and coordinate velocity dx^i/dT of a particle given BL (r, th, ph) and d/dt_BL rates."""
     jac = jacobian(metric, a, r, th, ph)
     u = jac @ np.array([1.0, rdot, thdot, phdot])

@@ -54,7 +54,9 @@ def omega_theta(r, a: float, prograde: bool = True, m: float = 1.0):
     """Vertical epicyclic frequency; Omega_th^2 = Omega^2 (1 -+ 4a M^(3/2)/r^(3/2) + 3a^2M^2/r^2)."""
     s = _sign(prograde)
     am = a * m
-    w2 = omega_phi(r, a, prograde, m) ** 2 * (1 - s * 4 * am * np.sqrt(m) / r**1.5 + 3 * am * am / r**2)
+    w2 = omega_phi(r, a, prograde, m) ** 2 * (
+        1 - s * 4 * am * np.sqrt(m) / r**1.5 + 3 * am * am / r**2
+    )
     return np.sqrt(w2)
 
 
@@ -95,8 +97,10 @@ def eccentric_equatorial_constants(rperi: float, rapo: float, a: float, prograde
     guess = [np.sqrt(e2), _sign(prograde) * p / np.sqrt(p - 3 - e * e)]
 
     def eqs(c):
-        return [radial_potential(rperi, c[0], c[1], 0.0, a) / rperi**4,
-                radial_potential(rapo, c[0], c[1], 0.0, a) / rapo**4]
+        return [
+            radial_potential(rperi, c[0], c[1], 0.0, a) / rperi**4,
+            radial_potential(rapo, c[0], c[1], 0.0, a) / rapo**4,
+        ]
 
     sol, _, ok, msg = fsolve(eqs, guess, full_output=True, xtol=1e-14)
     if ok != 1 and max(abs(np.array(eqs(sol)))) > 1e-13:
@@ -131,8 +135,9 @@ def spherical_orbit_constants(r: float, theta_min: float, a: float, prograde: bo
     return float(sol[0]), float(sol[1]), float(carter(sol))
 
 
-def spherical_orbit_frequencies(r: float, theta_min: float, a: float, prograde: bool = True,
-                                npts: int = 128) -> tuple[float, float]:
+def spherical_orbit_frequencies(
+    r: float, theta_min: float, a: float, prograde: bool = True, npts: int = 128
+) -> tuple[float, float]:
     """(Omega_theta, Omega_phi) in BL coordinate time of a spherical orbit (exact).
 
     With z = cos(theta) = z_m sin(chi), one polar period is chi in [0, 2 pi] and

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import quad
-from scipy.special import ellipkinc, ellipk
+from scipy.special import ellipk, ellipkinc
 
 
 def orbit_roots(energy: float, angmom: float, m: float = 1.0) -> tuple[float, float, float]:
@@ -37,7 +37,9 @@ def precession_per_orbit(energy: float, angmom: float, m: float = 1.0) -> float:
     return azimuth_per_radial_period(energy, angmom, m) - 2 * np.pi
 
 
-def azimuth_since_apocentre(r: float, energy: float, angmom: float, inward: bool, m: float = 1.0) -> float:
+def azimuth_since_apocentre(
+    r: float, energy: float, angmom: float, inward: bool, m: float = 1.0
+) -> float:
     """Azimuth swept from the last apocentre to radius r on the exact orbit (E, L).
 
     Inward leg: 2 F(psi | k^2)/sqrt(2M(u3 - u1)), sin^2 psi = (u - u1)/(u2 - u1); outward leg: Phi minus that.
@@ -75,7 +77,11 @@ def infall_time_bl(r, r0: float, m: float = 1.0):
     eta = infall_eta(r, r0, m)
     c = np.sqrt(r0 / (2 * m) - 1)
     tan = np.tan(eta / 2)
-    return 2 * m * (np.log(np.abs((c + tan) / (c - tan))) + c * (eta + r0 / (4 * m) * (eta + np.sin(eta))))
+    return (
+        2
+        * m
+        * (np.log(np.abs((c + tan) / (c - tan))) + c * (eta + r0 / (4 * m) * (eta + np.sin(eta))))
+    )
 
 
 def infall_time_ks(r, r0: float, m: float = 1.0):
@@ -90,4 +96,6 @@ def infall_time_ks(r, r0: float, m: float = 1.0):
     tan = np.tan(eta / 2)
     # (c - tan)/(r/2M - 1) is regular at r = 2M: r/2M - 1 = (c^2 - tan^2)/(1 + tan^2) (cycloid)
     log_term = np.log(np.abs((c + tan) * (c + tan) / (1 + tan * tan)))
-    return 2 * m * (log_term + c * (eta + r0 / (4 * m) * (eta + np.sin(eta)))) - 2 * m * np.log(r0 / (2 * m) - 1)
+    return 2 * m * (log_term + c * (eta + r0 / (4 * m) * (eta + np.sin(eta)))) - 2 * m * np.log(
+        r0 / (2 * m) - 1
+    )
