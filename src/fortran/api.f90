@@ -150,4 +150,62 @@ subroutine api_evolve_dust(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
  call evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
 end subroutine api_evolve_dust
 
+!> Choose the SPH kernel (1 cubic, 2 quintic, 3 Wendland C4) and the number of dimensions.
+subroutine api_set_kernel(ikern, ndim, ierr)
+ use kernel, only: set_kernel
+ integer, intent(in)  :: ikern, ndim
+ integer, intent(out) :: ierr
+ call set_kernel(ikern, ndim, ierr)
+end subroutine api_set_kernel
+
+!> The chosen kernel: f(q), df/dq at n values of q, support radius, C_d and default hfact.
+subroutine api_kernel(n, q, f, df, radkern_out, cnormk_out, hfact_out)
+ use kernel, only: get_kernel, radkern, cnormk, hfact_default
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: q(n)
+ real(dp), intent(out) :: f(n), df(n), radkern_out, cnormk_out, hfact_out
+ integer :: i
+ do i = 1, n
+    call get_kernel(q(i), f(i), df(i))
+ enddo
+ radkern_out = radkern
+ cnormk_out = cnormk
+ hfact_out = hfact_default
+end subroutine api_kernel
+
+!> Choose the equation of state (2 adiabatic ideal gas, 11 zero pressure) and gamma.
+subroutine api_set_eos(ieos, gamma, ierr)
+ use eos, only: set_eos
+ integer,  intent(in)  :: ieos
+ real(dp), intent(in)  :: gamma
+ integer,  intent(out) :: ierr
+ call set_eos(ieos, gamma, ierr)
+end subroutine api_set_eos
+
+!> Conserved variables (rho*, p_i, entropy or energy) of fluid particles, in place.
+subroutine api_prim2cons(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, ierr, ibad)
+ use cons2prim, only: prim2cons_fluid
+ use errors,    only: first_error
+ integer,  intent(in)    :: n, ien_type
+ real(dp), intent(in)    :: xyz(3,n), vxyz(3,n), dens(n), u(n)
+ real(dp), intent(inout) :: rhostar(n), pxyz(3,n), en(n)
+ integer,  intent(out)   :: ierr, ibad
+ integer :: ierrs(n)
+ call prim2cons_fluid(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, ierrs)
+ call first_error(ierrs, ierr, ibad)
+end subroutine api_prim2cons
+
+!> Primitive variables of fluid particles, in place; w holds the enthalpy guesses and results.
+subroutine api_cons2prim(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierr, ibad)
+ use cons2prim, only: cons2prim_fluid
+ use errors,    only: first_error
+ integer,  intent(in)    :: n, ien_type
+ real(dp), intent(in)    :: xyz(3,n), rhostar(n), pxyz(3,n), en(n)
+ real(dp), intent(inout) :: w(n), vxyz(3,n), dens(n), u(n), pr(n)
+ integer,  intent(out)   :: ierr, ibad
+ integer :: ierrs(n)
+ call cons2prim_fluid(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+ call first_error(ierrs, ierr, ibad)
+end subroutine api_cons2prim
+
 end module api

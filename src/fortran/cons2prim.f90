@@ -4,17 +4,32 @@
 !!   p_i = w U^0 (g_{i0} + g_{ij} v^j),
 !! and its inverse for a known specific enthalpy w, via the 3+1 split (REFERENCES.md Sec. 1.5,
 !! step 7):  Gamma = sqrt(1 + gamma^{ij} p_i p_j / w^2),  v^i = alpha gamma^{ij} p_j/(w Gamma) - beta^i.
-!! For test particles (pressureless dust) w = 1 and the inversion is exact and explicit; the
-!! hydro recovers w first by Newton-Raphson and then calls the same velocity_from_momentum.
+!! For test particles (pressureless dust) w = 1 and the inversion is exact and explicit.
+!!
+!! For a fluid (ideal gas, eos.f90) the evolved variables are rho* = sqrt(-g) rho U^0, p_i and
+!! either the entropy K = P/rho^gamma (ien_entropy, LP19's choice) or the canonical energy
+!! e = p_i v^i + (1 + u)/U^0 (ien_energy). The enthalpy w is recovered by Newton-Raphson on
+!!   f(w) = 1 + gamma/(gamma-1) P/rho - w,   Gamma = sqrt(1 + p^2/w^2),  rho = rho* alpha/(sqrt(-g) Gamma),
+!!   entropy:  P = K rho^gamma,                       f' = -1 + gamma P p^2/(rho Gamma^2 w^3)
+!!   energy:   P = (rho*/sqrt(-g)) (w Gamma alpha - e - p_i beta^i),
+!!             f' = -1 + gamma/(gamma-1) [1 - p^2 P/(rho Gamma^2 w^3)]
+!! (REFERENCES.md Sec. 1.5), to |dw|/w < tol_c2p, safeguarded by bisection inside a bracket
+!! (entropy: [1, 1 + gamma/(gamma-1) K rho_max^(gamma-1)], where f changes sign; energy: the
+!! sign change of f found by a geometric scan), so that it converges for every physical state.
 module cons2prim
  use grsph_kinds,  only: dp
- use errors,       only: ierr_ok
+ use errors,       only: ierr_ok, ierr_c2p_noconv, ierr_bad_param
  use metric,       only: get_metric
  use metric_tools, only: unpack_metric, get_u0
+ use eos,          only: gamma, ieos, ieos_dust, equation_of_state
  implicit none
  private
+ integer,  parameter, public :: ien_entropy = 1, ien_energy = 2
+ real(dp), parameter, public :: tol_c2p = 1.e-12_dp   !< relative tolerance on w (PHANTOM's)
+ integer,  parameter :: itsmax_c2p = 100
  public :: velocity_from_momentum, momentum_from_velocity
  public :: prim2cons_dust, cons2prim_dust
+ public :: primitive_to_conservative, conservative_to_primitive, prim2cons_fluid, cons2prim_fluid
 
 contains
 
@@ -86,5 +101,201 @@ subroutine cons2prim_dust(n, xyz, pxyz, vxyz, energy, lorentz, ierrs)
  enddo
  !$omp end parallel do
 end subroutine cons2prim_dust
+
+!> Conserved variables (rho*, p_i, K or e) from v^i, rho and u at a point of the metric.
+pure subroutine primitive_to_conservative(gcov, sqrtg, v, dens, u, ien_type, rhostar, pmom, en, ierr)
+ real(dp), intent(in)  :: gcov(0:3,0:3), sqrtg, v(3), dens, u
+ integer,  intent(in)  :: ien_type
+ real(dp), intent(out) :: rhostar, pmom(3), en
+ integer,  intent(out) :: ierr
+ real(dp) :: pr, w, cs, u0
+ call equation_of_state(dens, u, pr, w, cs)
+ call momentum_from_velocity(gcov, w, v, pmom, u0, ierr)
+ rhostar = sqrtg*dens*u0
+ if (ien_type == ien_entropy) then
+    en = pr/dens**gamma
+ else
+    en = dot_product(pmom, v) + (1._dp + u)/u0
+ endif
+end subroutine primitive_to_conservative
+
+!> Primitive variables from (rho*, p_i, K or e); w is the starting guess on entry and the
+!! solution on exit. ierr_c2p_noconv if no physical state matches the conserved variables.
+pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_type, w, v, dens, u, pr, ierr)
+ real(dp), intent(in)    :: gcon(0:3,0:3), sqrtg, rhostar, pmom(3), en
+ integer,  intent(in)    :: ien_type
+ real(dp), intent(inout) :: w
+ real(dp), intent(out)   :: v(3), dens, u, pr
+ integer,  intent(out)   :: ierr
+ real(dp) :: alpha, betaup(3), gammaup(3,3), p2, pbeta, gfac, lo, hi, fhi, df, lorentz, u0
+ integer  :: k
+ logical  :: converged
+
+ ierr = ierr_ok
+ call unpack_metric(gcon, alpha, betaup, gammaup)
+ p2 = dot_product(pmom, matmul(gammaup, pmom))
+ pbeta = dot_product(pmom, betaup)
+ gfac = gamma/(gamma - 1._dp)
+ if (ieos == ieos_dust) then
+    w = 1._dp
+ elseif (ien_type == ien_entropy) then
+    lo = 1._dp
+    ! f(w) <= 1 + gfac K rho_max^(gamma-1) - w, so f < 0 just beyond that (rounding margin)
+    hi = (1._dp + gfac*max(en, 0._dp)*(rhostar*alpha/sqrtg)**(gamma - 1._dp))*(1._dp + 1.e-10_dp)
+    call safe_newton(lo, hi, w, converged)
+    if (.not. converged) ierr = ierr_c2p_noconv
+ elseif (ien_type == ien_energy) then
+    call plain_newton(w, converged)
+    if (.not. converged) then
+       ! scan up from w = 1 to where f turns positive: the physical root has f' > 0
+       ! (f' = 1/(gamma - 1) in the Newtonian limit)
+       lo = 1._dp
+       hi = 1._dp
+       do k = 1, 1000
+          hi = 1.05_dp*hi
+          call residual(hi, fhi, df)
+          if (fhi >= 0._dp) exit
+          lo = hi
+       enddo
+       call safe_newton(lo, hi, w, converged)
+    endif
+    if (.not. converged) ierr = ierr_c2p_noconv
+ else
+    ierr = ierr_bad_param
+ endif
+ if (ierr /= ierr_ok) return
+ call velocity_from_momentum(gcon, w, pmom, v, lorentz, u0)
+ dens = rhostar/(sqrtg*u0)
+ if (ieos == ieos_dust) then
+    pr = 0._dp
+    u = 0._dp
+ else
+    pr = (w - 1._dp)*dens/gfac
+    u = pr/((gamma - 1._dp)*dens)
+ endif
+ if (.not.(pr >= 0._dp) .or. .not.(dens > 0._dp)) ierr = ierr_c2p_noconv
+
+contains
+
+ !> Newton-Raphson from the guess w, kept at w >= 1; converged when |dw| < tol_c2p w.
+ pure subroutine plain_newton(w, ok)
+  real(dp), intent(inout) :: w
+  logical,  intent(out)   :: ok
+  real(dp) :: wnew, fw, dfw
+  integer  :: its
+  ok = .false.
+  w = max(w, 1._dp)
+  do its = 1, itsmax_c2p
+     call residual(w, fw, dfw)
+     if (.not.(dfw > 0._dp)) return       ! off the physical branch: the bracketed solver decides
+     wnew = max(w - fw/dfw, 0.5_dp*(1._dp + w))
+     if (abs(wnew - w) < tol_c2p*wnew) then
+        w = wnew
+        ok = .true.
+        return
+     endif
+     w = wnew
+  enddo
+ end subroutine plain_newton
+
+ !> Newton-Raphson kept inside [a, b], where f changes sign, falling back to bisection.
+ pure subroutine safe_newton(a, b, w, ok)
+  real(dp), intent(in)    :: a, b
+  real(dp), intent(inout) :: w
+  logical,  intent(out)   :: ok
+  real(dp) :: wl, wh, fl, fh, fw, dfw, wnew
+  integer  :: its
+  ok = .false.
+  wl = a
+  wh = b
+  call residual(wl, fl, dfw)
+  call residual(wh, fh, dfw)
+  if (fl == 0._dp .or. fh == 0._dp) then
+     w = merge(wl, wh, fl == 0._dp)
+     ok = .true.
+     return
+  elseif (fl*fh > 0._dp) then
+     return
+  endif
+  if (.not.(w > wl .and. w < wh)) w = 0.5_dp*(wl + wh)
+  do its = 1, 4*itsmax_c2p
+     call residual(w, fw, dfw)
+     if (fw == 0._dp) then
+        ok = .true.
+        return
+     endif
+     if ((fw > 0._dp) .eqv. (fl > 0._dp)) then
+        wl = w
+        fl = fw
+     else
+        wh = w
+     endif
+     wnew = w - fw/dfw
+     if (.not.(wnew > wl .and. wnew < wh)) wnew = 0.5_dp*(wl + wh)   ! Newton left the bracket
+     if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl) then
+        w = wnew
+        ok = .true.
+        return
+     endif
+     w = wnew
+  enddo
+ end subroutine safe_newton
+
+ !> f(w) and f'(w) of the module header for the current conserved state.
+ pure subroutine residual(wtry, fw, dfw)
+  real(dp), intent(in)  :: wtry
+  real(dp), intent(out) :: fw, dfw
+  real(dp) :: gam, rho, p
+  gam = sqrt(1._dp + p2/(wtry*wtry))
+  rho = rhostar*alpha/(sqrtg*gam)
+  if (ien_type == ien_entropy) then
+     p = en*rho**gamma
+     dfw = -1._dp + gamma*p*p2/(rho*gam*gam*wtry**3)
+  else
+     p = rhostar/sqrtg*(wtry*gam*alpha - en - pbeta)
+     dfw = -1._dp + gfac*(1._dp - p2*p/(wtry**3*gam*gam*rho))
+  endif
+  fw = 1._dp + gfac*p/rho - wtry
+ end subroutine residual
+
+end subroutine conservative_to_primitive
+
+
+!> Array driver: conserved variables of n fluid particles (metric evaluated at each).
+subroutine prim2cons_fluid(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, ierrs)
+ integer,  intent(in)  :: n, ien_type
+ real(dp), intent(in)  :: xyz(3,n), vxyz(3,n), dens(n), u(n)
+ real(dp), intent(out) :: rhostar(n), pxyz(3,n), en(n)
+ integer,  intent(out) :: ierrs(n)
+ real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), sqrtg
+ integer  :: i
+ !$omp parallel do default(none) shared(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, ierrs) &
+ !$omp private(i, gcov, gcon, sqrtg)
+ do i = 1, n
+    call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
+    if (ierrs(i) == ierr_ok) call primitive_to_conservative(gcov, sqrtg, vxyz(:,i), dens(i), u(i), ien_type, &
+                                                            rhostar(i), pxyz(:,i), en(i), ierrs(i))
+ enddo
+ !$omp end parallel do
+end subroutine prim2cons_fluid
+
+!> Array driver: primitive variables of n fluid particles; w holds the guesses on entry.
+subroutine cons2prim_fluid(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+ integer,  intent(in)    :: n, ien_type
+ real(dp), intent(in)    :: xyz(3,n), rhostar(n), pxyz(3,n), en(n)
+ real(dp), intent(inout) :: w(n)
+ real(dp), intent(out)   :: vxyz(3,n), dens(n), u(n), pr(n)
+ integer,  intent(out)   :: ierrs(n)
+ real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), sqrtg
+ integer  :: i
+ !$omp parallel do default(none) shared(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs) &
+ !$omp private(i, gcov, gcon, sqrtg)
+ do i = 1, n
+    call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
+    if (ierrs(i) == ierr_ok) call conservative_to_primitive(gcon, sqrtg, rhostar(i), pxyz(:,i), en(i), ien_type, &
+                                                            w(i), vxyz(:,i), dens(i), u(i), pr(i), ierrs(i))
+ enddo
+ !$omp end parallel do
+end subroutine cons2prim_fluid
 
 end module cons2prim

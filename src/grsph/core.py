@@ -201,3 +201,50 @@ def evolve_dust(
         ierr, ibad, f"evolve from t={t} to {tout}", _state_describer(xyz=xyz, pxyz=pxyz, vxyz=vxyz)
     )
     return int(nsteps)
+
+
+KERNELS: dict[str, int] = {"cubic": 1, "quintic": 2, "wendlandc4": 3}
+ENERGY_VARIABLES: dict[str, int] = {"entropy": 1, "energy": 2}
+
+
+def set_kernel(name: str, ndim: int) -> None:
+    """Choose the SPH kernel and the number of dimensions."""
+    if name not in KERNELS:
+        raise ValueError(f"unknown kernel {name!r}; expected one of {', '.join(KERNELS)}")
+    check(api.api_set_kernel(KERNELS[name], int(ndim)), 0, f"set_kernel({name!r}, ndim={ndim})")
+
+
+def kernel_values(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+    """(f(q), df/dq, support radius, normalisation C_d, default hfact) of the chosen kernel."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    f, df, radkern, cnorm, hfact = api.api_kernel(q)
+    return f, df, float(radkern), float(cnorm), float(hfact)
+
+
+def set_eos(ieos: int, gamma: float) -> None:
+    """Choose the equation of state (2: ideal gas, 11: zero pressure) and the adiabatic index."""
+    _require_finite("set_eos", gamma=gamma)
+    check(api.api_set_eos(int(ieos), float(gamma)), 0, f"set_eos(ieos={ieos}, gamma={gamma})")
+
+
+def prim2cons(xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en) -> None:
+    """Fill rho*, p_i and the entropy or energy variable in place from v, rho and u."""
+    with fortran_call():
+        ierr, ibad = api.api_prim2cons(
+            _f(xyz), _f(vxyz), dens, u, ENERGY_VARIABLES[ien_type], rhostar, _f(pxyz), en
+        )
+    check(ierr, ibad, "prim2cons", _state_describer(xyz=xyz, vxyz=vxyz, dens=dens, u=u))
+
+
+def cons2prim(xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr) -> None:
+    """Recover v, rho, u, P (and the enthalpy w, used as the next guess) in place."""
+    with fortran_call():
+        ierr, ibad = api.api_cons2prim(
+            _f(xyz), rhostar, _f(pxyz), en, ENERGY_VARIABLES[ien_type], w, _f(vxyz), dens, u, pr
+        )
+    check(
+        ierr,
+        ibad,
+        f"cons2prim ({ien_type})",
+        _state_describer(xyz=xyz, rhostar=rhostar, pxyz=pxyz, **{ien_type: en}),
+    )

@@ -18,4 +18,5 @@ py.install_sources(
   'analytic/kerr.py',
   'analytic/schwarzschild.py',
   'analytic/coordinates.py',
+  'analytic/riemann.py',
   subdir: 'grsph/analytic')

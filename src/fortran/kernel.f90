@@ -1,0 +1,107 @@
+!> SPH smoothing kernels W(r, h) = C_d f(q) / h^d, q = r/h, in d = 1, 2 or 3 dimensions,
+!! chosen at run time (set_kernel). Support radius R = radkern (W = 0 for q >= R).
+!!
+!!   cubic M4 (R = 2, hfact 1.2):   f = 1 - 3/2 q^2 + 3/4 q^3 (q < 1),  (2 - q)^3/4 (q < 2)
+!!   quintic M6 (R = 3, hfact 1.0): f = (3-q)^5 - 6 (2-q)^5 + 15 (1-q)^5, terms dropping out
+!!                                  beyond q = 1 and q = 2 (Schoenberg 1946; Price 2012)
+!!   Wendland C4 (R = 2, hfact 1.5): d = 2, 3: f = (1 - q/2)^6 (1 + 3q + 35 q^2/12),
+!!                                   d = 1:    f = (1 - q/2)^5 (1 + 5q/2 + 2 q^2)
+!!                                   (Wendland 1995; Dehnen & Aly 2012, Table 1)
+!! Normalisations C_d (exact; checked by quadrature in tests/test_kernel.py):
+!!   cubic 2/3, 10/(7 pi), 1/pi;  quintic 1/120, 7/(478 pi), 1/(120 pi);
+!!   Wendland C4 3/4, 9/(4 pi), 495/(256 pi).
+!! get_kernel returns f and df/dq; dW/dr = C_d f'(q)/h^(d+1) and
+!! dW/dh = -C_d (d f + q f')/h^(d+1) (the grad-h term).
+module kernel
+ use grsph_kinds, only: dp
+ use physcon,     only: pi
+ use errors,      only: ierr_ok, ierr_bad_param
+ implicit none
+ private
+ integer, parameter, public :: ikern_cubic = 1, ikern_quintic = 2, ikern_wendlandc4 = 3
+ integer,  public, protected :: ikernel = ikern_cubic
+ integer,  public, protected :: ndim = 3
+ real(dp), public, protected :: radkern = 2._dp       !< support radius in units of h
+ real(dp), public, protected :: radkern2 = 4._dp
+ real(dp), public, protected :: cnormk = 1._dp/pi     !< C_d
+ real(dp), public, protected :: hfact_default = 1.2_dp
+ public :: set_kernel, get_kernel
+
+contains
+
+!> Choose the kernel (ikern_*) and the number of dimensions (1, 2, 3).
+subroutine set_kernel(ikern, nd, ierr)
+ integer, intent(in)  :: ikern, nd
+ integer, intent(out) :: ierr
+ real(dp) :: c(3)
+ ierr = ierr_ok
+ if (nd < 1 .or. nd > 3 .or. ikern < ikern_cubic .or. ikern > ikern_wendlandc4) then
+    ierr = ierr_bad_param
+    return
+ endif
+ select case(ikern)
+ case(ikern_quintic)
+    radkern = 3._dp
+    hfact_default = 1.0_dp
+    c = [1._dp/120._dp, 7._dp/(478._dp*pi), 1._dp/(120._dp*pi)]
+ case(ikern_wendlandc4)
+    radkern = 2._dp
+    hfact_default = 1.5_dp
+    c = [0.75_dp, 9._dp/(4._dp*pi), 495._dp/(256._dp*pi)]
+ case default
+    radkern = 2._dp
+    hfact_default = 1.2_dp
+    c = [2._dp/3._dp, 10._dp/(7._dp*pi), 1._dp/pi]
+ end select
+ ikernel = ikern
+ ndim = nd
+ radkern2 = radkern*radkern
+ cnormk = c(nd)
+end subroutine set_kernel
+
+!> Dimensionless kernel f(q) and its derivative df/dq (zero outside the support).
+pure subroutine get_kernel(q, f, df)
+ real(dp), intent(in)  :: q
+ real(dp), intent(out) :: f, df
+ real(dp) :: t, t1, t2, t3
+ f = 0._dp
+ df = 0._dp
+ select case(ikernel)
+ case(ikern_quintic)
+    if (q >= 3._dp) return
+    t3 = 3._dp - q
+    f = t3**5
+    df = -5._dp*t3**4
+    if (q < 2._dp) then
+       t2 = 2._dp - q
+       f = f - 6._dp*t2**5
+       df = df + 30._dp*t2**4
+       if (q < 1._dp) then
+          t1 = 1._dp - q
+          f = f + 15._dp*t1**5
+          df = df - 75._dp*t1**4
+       endif
+    endif
+ case(ikern_wendlandc4)
+    if (q >= 2._dp) return
+    t = 1._dp - 0.5_dp*q
+    if (ndim == 1) then
+       f = t**5*(1._dp + 2.5_dp*q + 2._dp*q*q)
+       df = -3.5_dp*q*(1._dp + 2._dp*q)*t**4
+    else
+       f = t**6*(1._dp + 3._dp*q + 35._dp/12._dp*q*q)
+       df = -14._dp/3._dp*q*(1._dp + 2.5_dp*q)*t**5
+    endif
+ case default
+    if (q < 1._dp) then
+       f = 1._dp - 1.5_dp*q*q + 0.75_dp*q*q*q
+       df = -3._dp*q + 2.25_dp*q*q
+    elseif (q < 2._dp) then
+       t2 = 2._dp - q
+       f = 0.25_dp*t2**3
+       df = -0.75_dp*t2*t2
+    endif
+ end select
+end subroutine get_kernel
+
+end module kernel
