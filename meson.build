@@ -48,6 +48,8 @@ core_sources = files(
   'src/fortran/metric_tools.f90',
   'src/fortran/kernel.f90',
   'src/fortran/eos.f90',
+  'src/fortran/boundary.f90',
+  'src/fortran/linklist.f90',
   'src/fortran/cons2prim.f90',
   'src/fortran/extern_gr.f90',
   'src/fortran/step_leapfrog.f90',

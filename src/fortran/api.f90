@@ -208,4 +208,24 @@ subroutine api_cons2prim(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, 
  call first_error(ierrs, ierr, ibad)
 end subroutine api_cons2prim
 
+!> Periodic directions and box of the SPH scene (iperiodic(d) /= 0: periodic in d).
+subroutine api_set_boundaries(iperiodic, xmin, xmax, ierr)
+ use boundary, only: set_boundaries
+ integer,  intent(in)  :: iperiodic(3)
+ real(dp), intent(in)  :: xmin(3), xmax(3)
+ integer,  intent(out) :: ierr
+ call set_boundaries(iperiodic, xmin, xmax, ierr)
+end subroutine api_set_boundaries
+
+!> Build the neighbour tree and count each particle's neighbours (isym = 1: symmetric search).
+subroutine api_neighbour_count(n, xyz, h, isym, nneigh, ierr)
+ use linklist, only: build_tree, count_neighbours
+ !f2py threadsafe
+ integer,  intent(in)  :: n, isym
+ real(dp), intent(in)  :: xyz(3,n), h(n)
+ integer,  intent(out) :: nneigh(n), ierr
+ call build_tree(n, xyz, h, ierr)
+ if (ierr == 0) call count_neighbours(n, xyz, h, isym /= 0, nneigh)
+end subroutine api_neighbour_count
+
 end module api

@@ -248,3 +248,23 @@ def cons2prim(xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr) -> None:
         f"cons2prim ({ien_type})",
         _state_describer(xyz=xyz, rhostar=rhostar, pxyz=pxyz, **{ien_type: en}),
     )
+
+
+def set_boundaries(
+    periodic=(False, False, False), xmin=(0.0, 0.0, 0.0), xmax=(1.0, 1.0, 1.0)
+) -> None:
+    """Periodic directions and the box they wrap."""
+    ierr = api.api_set_boundaries(
+        np.array([int(bool(p)) for p in periodic], dtype=np.int32),
+        np.asarray(xmin, dtype=float),
+        np.asarray(xmax, dtype=float),
+    )
+    check(ierr, 0, f"set_boundaries(periodic={periodic}, xmin={xmin}, xmax={xmax})")
+
+
+def neighbour_count(xyz: np.ndarray, h: np.ndarray, symmetric: bool = False) -> np.ndarray:
+    """Neighbours j != i within radkern h_i (or radkern max(h_i, h_j)) of each particle, via the tree."""
+    with fortran_call():
+        nneigh, ierr = api.api_neighbour_count(_f(xyz), h, int(symmetric))
+    check(ierr, 0, "neighbour tree")
+    return nneigh

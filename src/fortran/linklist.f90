@@ -1,0 +1,250 @@
+!> Neighbour finding with a k-d tree (one per rebuild), for uniform and strongly clustered
+!! particle sets alike, with periodic directions (boundary.f90).
+!!
+!! The tree splits the particles at the median along the longest side of their bounding box
+!! until a node holds at most nleafmax particles, so depth and leaf occupancy do not depend on
+!! how clustered the particles are (a fixed grid would). Nodes carry their tight bounding box
+!! and the largest smoothing length inside. Neighbour loops work leaf by leaf, as PHANTOM's
+!! do: get_candidates returns every particle that can lie within the search radius of any
+!! particle of the leaf (radius_fac * radkern * max h of the leaf, or of the other node too for
+!! symmetric searches); each particle of the leaf then tests the candidates exactly. The
+!! candidate list is shared by the leaf's particles, so no per-particle lists are stored.
+module linklist
+ use grsph_kinds, only: dp
+ use errors,      only: ierr_ok, ierr_bad_size
+ use kernel,      only: ndim, radkern
+ use boundary,    only: periodic, boxsize
+ implicit none
+ private
+ integer, parameter, public :: nleafmax = 16
+ integer, public, protected :: nnodes = 0, nleaves = 0, npart_tree = 0
+ integer,  allocatable, public, protected :: iorder(:)     !< particles in tree (spatial) order
+ integer,  allocatable, public, protected :: leaf_node(:)  !< node index of each leaf
+ integer,  allocatable, public, protected :: node_istart(:), node_iend(:)  !< range in iorder
+ integer,  allocatable :: node_left(:), node_right(:)
+ real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:)
+ public :: build_tree, update_hmax, get_candidates, count_neighbours
+
+contains
+
+!> Build the tree over n particles at xyz(3,n) with smoothing lengths h (h <= 0: dead, skipped).
+subroutine build_tree(n, xyz, h, ierr)
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n), h(n)
+ integer,  intent(out) :: ierr
+ integer :: maxnodes, nstack, node, i0, i1, m, d, k, nlive
+ integer, allocatable :: stack(:)
+ real(dp) :: lo(3), hi(3)
+
+ ierr = ierr_ok
+ nlive = count(h > 0._dp)
+ maxnodes = max(1, 4*(nlive/(nleafmax/2) + 1))
+ if (allocated(iorder)) deallocate(iorder, leaf_node, node_istart, node_iend, node_left, node_right, &
+                                   node_lo, node_hi, node_hmax)
+ allocate(iorder(max(nlive, 1)), leaf_node(maxnodes), node_istart(maxnodes), node_iend(maxnodes), &
+          node_left(maxnodes), node_right(maxnodes), node_lo(3,maxnodes), node_hi(3,maxnodes), &
+          node_hmax(maxnodes), stack(maxnodes))
+ k = 0
+ do i0 = 1, n
+    if (h(i0) > 0._dp) then
+       k = k + 1
+       iorder(k) = i0
+    endif
+ enddo
+ npart_tree = nlive
+ nnodes = 0
+ nleaves = 0
+ if (nlive == 0) return
+ nnodes = 1
+ node_istart(1) = 1
+ node_iend(1) = nlive
+ nstack = 1
+ stack(1) = 1
+ do while (nstack > 0)
+    node = stack(nstack)
+    nstack = nstack - 1
+    i0 = node_istart(node)
+    i1 = node_iend(node)
+    lo = huge(1._dp)
+    hi = -huge(1._dp)
+    node_hmax(node) = 0._dp
+    do k = i0, i1
+       lo = min(lo, xyz(:,iorder(k)))
+       hi = max(hi, xyz(:,iorder(k)))
+       node_hmax(node) = max(node_hmax(node), h(iorder(k)))
+    enddo
+    node_lo(:,node) = lo
+    node_hi(:,node) = hi
+    node_left(node) = 0
+    node_right(node) = 0
+    if (i1 - i0 + 1 <= nleafmax) then
+       nleaves = nleaves + 1
+       leaf_node(nleaves) = node
+       cycle
+    endif
+    if (nnodes + 2 > maxnodes) then
+       ierr = ierr_bad_size
+       return
+    endif
+    d = maxloc(hi(1:ndim) - lo(1:ndim), dim=1)
+    m = (i0 + i1)/2
+    call select_kth(iorder(i0:i1), xyz(d,:), m - i0 + 1)
+    node_left(node) = nnodes + 1
+    node_right(node) = nnodes + 2
+    node_istart(nnodes + 1) = i0
+    node_iend(nnodes + 1) = m
+    node_istart(nnodes + 2) = m + 1
+    node_iend(nnodes + 2) = i1
+    nnodes = nnodes + 2
+    ! right first, so that the left child is processed next: leaves come out in depth-first,
+    ! i.e. spatial, order
+    stack(nstack + 1) = nnodes
+    stack(nstack + 2) = nnodes - 1
+    nstack = nstack + 2
+ enddo
+end subroutine build_tree
+
+!> Refresh the largest smoothing length of every node after h has changed.
+subroutine update_hmax(n, h)
+ integer,  intent(in) :: n
+ real(dp), intent(in) :: h(n)
+ integer :: node, k
+ do node = nnodes, 1, -1           ! children are created after their parents
+    if (node_left(node) == 0) then
+       node_hmax(node) = 0._dp
+       do k = node_istart(node), node_iend(node)
+          node_hmax(node) = max(node_hmax(node), h(iorder(k)))
+       enddo
+    else
+       node_hmax(node) = max(node_hmax(node_left(node)), node_hmax(node_right(node)))
+    endif
+ enddo
+end subroutine update_hmax
+
+!> Candidate neighbours of the particles of leaf number ileaf: every particle within
+!! radius_fac*radkern*hmax(leaf) of the leaf's box, or (symmetric) within
+!! radius_fac*radkern*hmax(node) for the nodes holding it. ncand > size(cand) on return means
+!! the buffer was too small (nothing else is valid; call again with ncand entries).
+subroutine get_candidates(ileaf, radius_fac, symmetric, cand, ncand)
+ integer,  intent(in)  :: ileaf
+ real(dp), intent(in)  :: radius_fac
+ logical,  intent(in)  :: symmetric
+ integer,  intent(out) :: cand(:), ncand
+ integer  :: stack(64), nstack, node, leaf, k
+ real(dp) :: rleaf, r, gap2, dc, g
+ integer  :: d
+
+ leaf = leaf_node(ileaf)
+ rleaf = radius_fac*radkern*node_hmax(leaf)
+ ncand = 0
+ nstack = 1
+ stack(1) = 1
+ do while (nstack > 0)
+    node = stack(nstack)
+    nstack = nstack - 1
+    r = rleaf
+    if (symmetric) r = max(r, radius_fac*radkern*node_hmax(node))
+    gap2 = 0._dp
+    do d = 1, ndim
+       dc = 0.5_dp*(node_lo(d,node) + node_hi(d,node) - node_lo(d,leaf) - node_hi(d,leaf))
+       if (periodic(d)) dc = dc - boxsize(d)*anint(dc/boxsize(d))
+       g = abs(dc) - 0.5_dp*(node_hi(d,node) - node_lo(d,node) + node_hi(d,leaf) - node_lo(d,leaf))
+       if (g > 0._dp) gap2 = gap2 + g*g
+    enddo
+    if (gap2 >= r*r) cycle
+    if (node_left(node) == 0) then
+       do k = node_istart(node), node_iend(node)
+          ncand = ncand + 1
+          if (ncand <= size(cand)) cand(ncand) = iorder(k)
+       enddo
+    else
+       stack(nstack + 1) = node_left(node)
+       stack(nstack + 2) = node_right(node)
+       nstack = nstack + 2
+    endif
+ enddo
+end subroutine get_candidates
+
+!> Number of neighbours j /= i of every live particle: |r_ij| < radkern h_i (gather) or
+!! < radkern max(h_i, h_j) (symmetric), minimum image in periodic directions. Uses the tree
+!! built by build_tree; a diagnostic and the reference for the brute-force tests.
+subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
+ use boundary, only: min_image
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n), h(n)
+ logical,  intent(in)  :: symmetric
+ integer,  intent(out) :: nneigh(n)
+ integer, allocatable :: cand(:)
+ integer  :: ileaf, ncand, k, kk, i, j
+ real(dp) :: dx(3), r2, hij
+ nneigh = 0
+ !$omp parallel default(none) shared(n, xyz, h, symmetric, nneigh, nleaves, leaf_node, node_istart, node_iend, &
+ !$omp iorder, radkern, ndim) private(cand, ileaf, ncand, k, kk, i, j, dx, r2, hij)
+ allocate(cand(1024))
+ !$omp do schedule(dynamic, 4)
+ do ileaf = 1, nleaves
+    call get_candidates(ileaf, 1._dp, symmetric, cand, ncand)
+    if (ncand > size(cand)) then
+       deallocate(cand)
+       allocate(cand(2*ncand))
+       call get_candidates(ileaf, 1._dp, symmetric, cand, ncand)
+    endif
+    do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
+       i = iorder(k)
+       do kk = 1, ncand
+          j = cand(kk)
+          if (j == i) cycle
+          dx = 0._dp
+          dx(1:ndim) = xyz(1:ndim,i) - xyz(1:ndim,j)
+          call min_image(dx)
+          r2 = dot_product(dx, dx)
+          hij = h(i)
+          if (symmetric) hij = max(hij, h(j))
+          if (r2 < (radkern*hij)**2) nneigh(i) = nneigh(i) + 1
+       enddo
+    enddo
+ enddo
+ !$omp end do
+ deallocate(cand)
+ !$omp end parallel
+end subroutine count_neighbours
+
+!> Reorder idx so that idx(k) holds the k-th smallest key(idx(:)) (Hoare's quickselect).
+pure subroutine select_kth(idx, key, k)
+ integer,  intent(inout) :: idx(:)
+ real(dp), intent(in)    :: key(:)
+ integer,  intent(in)    :: k
+ integer  :: l, r, i, j, tmp
+ real(dp) :: pivot
+ l = 1
+ r = size(idx)
+ do while (l < r)
+    pivot = key(idx((l + r)/2))
+    i = l
+    j = r
+    do while (i <= j)
+       do while (key(idx(i)) < pivot)
+          i = i + 1
+       enddo
+       do while (key(idx(j)) > pivot)
+          j = j - 1
+       enddo
+       if (i <= j) then
+          tmp = idx(i)
+          idx(i) = idx(j)
+          idx(j) = tmp
+          i = i + 1
+          j = j - 1
+       endif
+    enddo
+    if (k <= j) then
+       r = j
+    elseif (k >= i) then
+       l = i
+    else
+       return
+    endif
+ enddo
+end subroutine select_kth
+
+end module linklist
