@@ -50,6 +50,7 @@ core_sources = files(
   'src/fortran/eos.f90',
   'src/fortran/boundary.f90',
   'src/fortran/linklist.f90',
+  'src/fortran/density.f90',
   'src/fortran/cons2prim.f90',
   'src/fortran/extern_gr.f90',
   'src/fortran/step_leapfrog.f90',

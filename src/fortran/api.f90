@@ -228,4 +228,23 @@ subroutine api_neighbour_count(n, xyz, h, isym, nneigh, ierr)
  if (ierr == 0) call count_neighbours(n, xyz, h, isym /= 0, nneigh)
 end subroutine api_neighbour_count
 
+!> hfact and the h tolerance of the density iteration.
+subroutine api_set_density_params(hfact, tolh, ierr)
+ use density, only: set_density_params
+ real(dp), intent(in)  :: hfact, tolh
+ integer,  intent(out) :: ierr
+ call set_density_params(hfact, tolh, ierr)
+end subroutine api_set_density_params
+
+!> Density summation with self-consistent h (h: guesses in, solutions out), Omega.
+subroutine api_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
+ use density, only: get_density
+ !f2py threadsafe
+ integer,  intent(in)    :: n
+ real(dp), intent(in)    :: xyz(3,n), pmass
+ real(dp), intent(inout) :: h(n), rhostar(n), omega(n)
+ integer,  intent(out)   :: ierr, ibad
+ call get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
+end subroutine api_density
+
 end module api

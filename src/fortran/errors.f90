@@ -17,7 +17,8 @@ module errors
  integer, parameter, public :: ierr_nonfinite       = 8  !< NaN or Inf produced in the state
  integer, parameter, public :: ierr_metric_singular = 9  !< point where the metric is singular (horizon in BL, r=0)
  integer, parameter, public :: ierr_bad_size        = 10 !< inconsistent array sizes
- integer, parameter, public :: nerr = 10
+ integer, parameter, public :: ierr_h_noconv        = 11 !< smoothing-length iteration did not converge
+ integer, parameter, public :: nerr = 11
  public :: first_error
 
 contains

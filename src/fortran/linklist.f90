@@ -23,7 +23,7 @@ module linklist
  integer,  allocatable, public, protected :: node_istart(:), node_iend(:)  !< range in iorder
  integer,  allocatable :: node_left(:), node_right(:)
  real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:)
- public :: build_tree, update_hmax, get_candidates, count_neighbours
+ public :: build_tree, update_hmax, get_candidates, count_neighbours, leaf_hmax
 
 contains
 
@@ -121,13 +121,19 @@ subroutine update_hmax(n, h)
  enddo
 end subroutine update_hmax
 
-!> Candidate neighbours of the particles of leaf number ileaf: every particle within
-!! radius_fac*radkern*hmax(leaf) of the leaf's box, or (symmetric) within
-!! radius_fac*radkern*hmax(node) for the nodes holding it. ncand > size(cand) on return means
-!! the buffer was too small (nothing else is valid; call again with ncand entries).
-subroutine get_candidates(ileaf, radius_fac, symmetric, cand, ncand)
+!> Largest smoothing length in leaf ileaf (as of the last build_tree or update_hmax).
+pure real(dp) function leaf_hmax(ileaf)
+ integer, intent(in) :: ileaf
+ leaf_hmax = node_hmax(leaf_node(ileaf))
+end function leaf_hmax
+
+!> Candidate neighbours of the particles of leaf number ileaf: every particle within rsearch
+!! of the leaf's box, or (symmetric) within max(rsearch, radkern*hmax(node)) for the nodes
+!! holding it. ncand > size(cand) on return means the buffer was too small (nothing else is
+!! valid; call again with ncand entries).
+subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand)
  integer,  intent(in)  :: ileaf
- real(dp), intent(in)  :: radius_fac
+ real(dp), intent(in)  :: rsearch
  logical,  intent(in)  :: symmetric
  integer,  intent(out) :: cand(:), ncand
  integer  :: stack(64), nstack, node, leaf, k
@@ -135,7 +141,7 @@ subroutine get_candidates(ileaf, radius_fac, symmetric, cand, ncand)
  integer  :: d
 
  leaf = leaf_node(ileaf)
- rleaf = radius_fac*radkern*node_hmax(leaf)
+ rleaf = rsearch
  ncand = 0
  nstack = 1
  stack(1) = 1
@@ -143,7 +149,7 @@ subroutine get_candidates(ileaf, radius_fac, symmetric, cand, ncand)
     node = stack(nstack)
     nstack = nstack - 1
     r = rleaf
-    if (symmetric) r = max(r, radius_fac*radkern*node_hmax(node))
+    if (symmetric) r = max(r, radkern*node_hmax(node))
     gap2 = 0._dp
     do d = 1, ndim
        dc = 0.5_dp*(node_lo(d,node) + node_hi(d,node) - node_lo(d,leaf) - node_hi(d,leaf))
@@ -183,11 +189,11 @@ subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
  allocate(cand(1024))
  !$omp do schedule(dynamic, 4)
  do ileaf = 1, nleaves
-    call get_candidates(ileaf, 1._dp, symmetric, cand, ncand)
+    call get_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, cand, ncand)
     if (ncand > size(cand)) then
        deallocate(cand)
        allocate(cand(2*ncand))
-       call get_candidates(ileaf, 1._dp, symmetric, cand, ncand)
+       call get_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, cand, ncand)
     endif
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        i = iorder(k)

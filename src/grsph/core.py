@@ -30,6 +30,7 @@ ERROR_MESSAGES: dict[int, str] = {
     8: "non-finite value (NaN or Inf) produced",
     9: "metric is singular here (inside the horizon in Boyer-Lindquist coordinates, or r = 0)",
     10: "inconsistent array sizes",
+    11: "smoothing-length iteration did not converge",
 }
 
 DEBUG_BUILD: bool = bool(api.api_debug_build())
@@ -268,3 +269,22 @@ def neighbour_count(xyz: np.ndarray, h: np.ndarray, symmetric: bool = False) -> 
         nneigh, ierr = api.api_neighbour_count(_f(xyz), h, int(symmetric))
     check(ierr, 0, "neighbour tree")
     return nneigh
+
+
+def set_density_params(hfact: float, tolh: float = 1e-4) -> None:
+    """h = hfact (m/rho*)^(1/d), iterated to |dh|/h < tolh."""
+    _require_finite("set_density_params", hfact=hfact, tolh=tolh)
+    check(
+        api.api_set_density_params(float(hfact), float(tolh)),
+        0,
+        f"set_density_params({hfact}, {tolh})",
+    )
+
+
+def density(
+    xyz: np.ndarray, pmass: float, h: np.ndarray, rhostar: np.ndarray, omega: np.ndarray
+) -> None:
+    """SPH summation for rho* with h iterated to self-consistency (h, rho*, Omega in place)."""
+    with fortran_call():
+        ierr, ibad = api.api_density(_f(xyz), float(pmass), h, rhostar, omega)
+    check(ierr, ibad, "density", _state_describer(xyz=xyz, h=h))

@@ -1,0 +1,218 @@
+!> SPH density summation with variable smoothing length (LP19 Sec. 3; REFERENCES.md Sec. 1.3):
+!!
+!!   rho*_a = sum_b m W(|x_a - x_b|, h_a),   h_a = hfact (m/rho*_a)^(1/d),
+!!   Omega_a = 1 - (dh_a/drho*_a) sum_b m dW_ab(h_a)/dh_a = 1 + h_a/(d rho*_a) sum_b m dW_ab/dh_a,
+!!
+!! solved for h_a by Newton-Raphson on f(h) = rho*_sum(h) - m (hfact/h)^d, f'(h) = (d rho*_h/h) Omega,
+!! to |dh|/h < tolh. When Newton fails (a non-positive f', or no convergence in itsmax_h steps)
+!! the root is bracketed by doubling/halving h and bisected, which always converges. The
+!! particles of a tree leaf share one candidate list, fetched with a margin so that h may grow
+!! during the iteration; a particle whose h outgrows it is solved again with a wider list.
+module density
+ use grsph_kinds, only: dp
+ use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
+ use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
+ use boundary,    only: min_image
+ use linklist,    only: build_tree, get_candidates, nleaves, leaf_node, node_istart, node_iend, iorder
+ implicit none
+ private
+ real(dp), public, protected :: hfact = 1.2_dp    !< h = hfact (m/rho*)^(1/d)
+ real(dp), public, protected :: tolh = 1.e-4_dp   !< relative tolerance on h (PHANTOM's default)
+ integer,  parameter :: itsmax_h = 50
+ real(dp), parameter :: hmargin = 1.2_dp          !< candidate radius, in units of the leaf's max h
+ public :: set_density_params, get_density
+
+contains
+
+!> Set hfact (> 0) and tolh (0 < tolh < 0.1).
+subroutine set_density_params(hfact_in, tolh_in, ierr)
+ real(dp), intent(in)  :: hfact_in, tolh_in
+ integer,  intent(out) :: ierr
+ ierr = ierr_ok
+ if (.not.(hfact_in > 0._dp) .or. .not.(tolh_in > 0._dp .and. tolh_in < 0.1_dp)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ hfact = hfact_in
+ tolh = tolh_in
+end subroutine set_density_params
+
+!> rho*, Omega and h of every live particle (h > 0) of mass pmass; h holds the guesses on
+!! entry. Builds the neighbour tree. ierr names the first failing particle in ibad.
+subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
+ integer,  intent(in)    :: n
+ real(dp), intent(in)    :: xyz(3,n), pmass
+ real(dp), intent(inout) :: h(n)
+ real(dp), intent(out)   :: rhostar(n), omega(n)
+ integer,  intent(out)   :: ierr, ibad
+ integer, allocatable :: cand(:), ierrs(:)
+ integer  :: ileaf, ncand, k, i, ntry
+ real(dp) :: rsearch
+ logical  :: fits
+
+ ibad = 0
+ call build_tree(n, xyz, h, ierr)
+ if (ierr /= ierr_ok) return
+ allocate(ierrs(n))
+ ierrs = ierr_ok
+ where (h <= 0._dp)
+    rhostar = 0._dp
+    omega = 1._dp
+ end where
+ !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, nleaves, leaf_node, node_istart, &
+ !$omp node_iend, iorder, radkern) private(cand, ileaf, ncand, k, i, rsearch, fits, ntry)
+ allocate(cand(2048))
+ !$omp do schedule(dynamic, 2)
+ do ileaf = 1, nleaves
+    rsearch = 0._dp
+    do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
+       rsearch = max(rsearch, hmargin*radkern*h(iorder(k)))
+    enddo
+    call fetch_candidates(ileaf, rsearch, cand, ncand)
+    do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
+       i = iorder(k)
+       do ntry = 1, 30
+          call solve_h(n, xyz, pmass, i, cand, ncand, rsearch, h(i), rhostar(i), omega(i), fits, ierrs(i))
+          if (fits .or. ierrs(i) /= ierr_ok) exit
+          rsearch = 1.5_dp*rsearch          ! h outgrew the candidate list: widen it and redo
+          call fetch_candidates(ileaf, rsearch, cand, ncand)
+       enddo
+    enddo
+ enddo
+ !$omp end do
+ deallocate(cand)
+ !$omp end parallel
+ call first_error(ierrs, ierr, ibad)
+end subroutine get_density
+
+!> Candidates within rsearch of leaf ileaf, growing the buffer as needed.
+subroutine fetch_candidates(ileaf, rsearch, cand, ncand)
+ integer,  intent(in)                 :: ileaf
+ real(dp), intent(in)                 :: rsearch
+ integer,  allocatable, intent(inout) :: cand(:)
+ integer,  intent(out)                :: ncand
+ call get_candidates(ileaf, rsearch, .false., cand, ncand)
+ if (ncand > size(cand)) then
+    deallocate(cand)
+    allocate(cand(2*ncand))
+    call get_candidates(ileaf, rsearch, .false., cand, ncand)
+ endif
+end subroutine fetch_candidates
+
+!> h, rho* and Omega of particle i over the candidates cand(1:ncand) (all within rcand).
+!! fits = .false. when the solution needs neighbours beyond rcand.
+pure subroutine solve_h(n, xyz, pmass, i, cand, ncand, rcand, h, rhostar, omega, fits, ierr)
+ integer,  intent(in)    :: n, i, cand(:), ncand
+ real(dp), intent(in)    :: xyz(3,n), pmass, rcand
+ real(dp), intent(inout) :: h
+ real(dp), intent(out)   :: rhostar, omega
+ logical,  intent(out)   :: fits
+ integer,  intent(out)   :: ierr
+ real(dp) :: hi, hnew, rho, drhodh, rhoh, f, df, hlo, hhi, flo, fhi
+ integer  :: its, kb
+ logical  :: converged
+
+ ierr = ierr_ok
+ rhostar = 0._dp
+ omega = 1._dp
+ hi = h
+ converged = .false.
+ do its = 1, itsmax_h
+    if (radkern*hi > rcand) exit
+    call density_sums(n, xyz, pmass, i, cand, ncand, hi, rho, drhodh)
+    rhoh = pmass*(hfact/hi)**ndim
+    f = rho - rhoh
+    df = drhodh + ndim*rhoh/hi
+    if (.not.(df > 0._dp)) exit
+    hnew = min(max(hi - f/df, 0.5_dp*hi), 2._dp*hi)
+    if (abs(hnew - hi) < tolh*hi) then
+       hi = hnew
+       converged = .true.
+       exit
+    endif
+    hi = hnew
+ enddo
+ if (.not. converged .and. radkern*hi <= rcand) then
+    ! bracket by doubling or halving from the guess, then bisect in log h
+    hlo = h
+    flo = residual(hlo)
+    hhi = hlo
+    fhi = flo
+    do kb = 1, 60
+       if (flo < 0._dp) then
+          hhi = 2._dp*hlo
+          if (radkern*hhi > rcand) exit
+          fhi = residual(hhi)
+          if (fhi >= 0._dp) exit
+          hlo = hhi
+          flo = fhi
+       else
+          hhi = hlo
+          fhi = flo
+          hlo = 0.5_dp*hhi
+          flo = residual(hlo)
+          if (flo < 0._dp) exit
+       endif
+    enddo
+    if (radkern*hhi > rcand) then
+       hi = hhi                           ! needs a wider candidate list first
+    elseif (flo < 0._dp .and. fhi >= 0._dp) then
+       do kb = 1, 200
+          hi = sqrt(hlo*hhi)
+          if (hhi - hlo < tolh*hlo) exit
+          if (residual(hi) < 0._dp) then
+             hlo = hi
+          else
+             hhi = hi
+          endif
+       enddo
+       converged = .true.
+    else
+       ierr = ierr_h_noconv
+    endif
+ endif
+ h = hi
+ fits = (radkern*hi <= rcand)
+ if (.not. fits .or. ierr /= ierr_ok) return
+ call density_sums(n, xyz, pmass, i, cand, ncand, hi, rho, drhodh)
+ rhostar = rho
+ omega = 1._dp + hi/(ndim*rho)*drhodh
+
+contains
+
+ pure real(dp) function residual(hh)
+  real(dp), intent(in) :: hh
+  real(dp) :: rr, dr
+  call density_sums(n, xyz, pmass, i, cand, ncand, hh, rr, dr)
+  residual = rr - pmass*(hfact/hh)**ndim
+ end function residual
+
+end subroutine solve_h
+
+!> sum_b m W(r_ib, hh) and sum_b m dW(r_ib, hh)/dh over the candidates (self included).
+pure subroutine density_sums(n, xyz, pmass, i, cand, ncand, hh, rho, drhodh)
+ integer,  intent(in)  :: n, i, cand(:), ncand
+ real(dp), intent(in)  :: xyz(3,n), pmass, hh
+ real(dp), intent(out) :: rho, drhodh
+ real(dp) :: dx(3), q2, q, f, df, h1
+ integer  :: kk, j
+ h1 = 1._dp/hh
+ rho = 0._dp
+ drhodh = 0._dp
+ do kk = 1, ncand
+    j = cand(kk)
+    dx = 0._dp
+    dx(1:ndim) = xyz(1:ndim,i) - xyz(1:ndim,j)
+    call min_image(dx)
+    q2 = dot_product(dx, dx)*h1*h1
+    if (q2 >= radkern2) cycle
+    q = sqrt(q2)
+    call get_kernel(q, f, df)
+    rho = rho + f
+    drhodh = drhodh - (ndim*f + q*df)
+ enddo
+ rho = pmass*cnormk*h1**ndim*rho
+ drhodh = pmass*cnormk*h1**(ndim + 1)*drhodh
+end subroutine density_sums
+
+end module density
