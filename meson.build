@@ -55,6 +55,8 @@ core_sources = files(
   'src/fortran/extern_gr.f90',
   'src/fortran/step_leapfrog.f90',
   'src/fortran/timestep.f90',
+  'src/fortran/force.f90',
+  'src/fortran/step_sph.f90',
   'src/fortran/evolve.f90',
 )
 core_lib = static_library('grsphcore', [core_sources, build_config],

@@ -5,15 +5,28 @@ Each scene module defines
     SCHEMA: grsph.params.Schema        the groups and keys of NAME.setup
     GROUP_DOCS: dict[str, str]         a comment line per group
     make(values) -> Scene              particles, header extras and run-file settings
+    exact_solution(header, x, t)       optional: the exact solution, for plots and tests
 """
 
 from __future__ import annotations
 
 import importlib
+from dataclasses import dataclass, field
 from types import ModuleType
 
-SCENES: tuple[str, ...] = ("orbit",)
+from grsph.particles import Particles
+
+SCENES: tuple[str, ...] = ("orbit", "shocktube")
 DEFAULT_SCENE = "orbit"
+
+
+@dataclass
+class Scene:
+    """What a setup produces: particles, extra dump-header entries and .in settings."""
+
+    particles: Particles
+    header: dict = field(default_factory=dict)
+    run: dict = field(default_factory=dict)
 
 
 def get(name: str) -> ModuleType:

@@ -2,4 +2,5 @@
 py.install_sources(
   '__init__.py',
   'orbit.py',
+  'shocktube.py',
   subdir: 'grsph/setups')

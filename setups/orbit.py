@@ -17,9 +17,8 @@ accretion).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
+from grsph.setups import Scene
 
 from grsph import core
 from grsph.analytic import coordinates, kerr
@@ -90,15 +89,6 @@ SCHEMA: Schema = {
 }
 
 GROUP_DOCS = {"metric": "the spacetime", "orbit": "the orbits", "output": "run length and units"}
-
-
-@dataclass
-class Scene:
-    """What a setup produces: particles, extra header entries and .in settings."""
-
-    particles: Particles
-    header: dict = field(default_factory=dict)
-    run: dict = field(default_factory=dict)
 
 
 def _check_radius(

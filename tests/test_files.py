@@ -26,7 +26,7 @@ def test_written_in_file_reads_back(tmp_path):
     path = tmp_path / "a.in"
     params.write(path, values, params.RUN_SCHEMA, "test")
     text = path.read_text()
-    assert "C_force = 0.25" in text and "! metric-force timestep factor" in text
+    assert "C_force = 0.25" in text and "! force timestep factor" in text
     assert params.read(path, params.RUN_SCHEMA) == values
 
 

@@ -4,7 +4,7 @@
 !! `ibad` is the 1-based index of the first failing particle (0 if none). Every routine here
 !! has one Python wrapper in grsph/core.py, which raises on ierr /= 0.
 module api
- use grsph_kinds, only: dp, i8
+ use grsph_kinds, only: dp, i8, i1
  implicit none
 
 contains
@@ -246,5 +246,50 @@ subroutine api_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  integer,  intent(out)   :: ierr, ibad
  call get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
 end subroutine api_density
+
+!> SPH parameters: hfact, tolh, alpha, alphau, beta, C_cour, tolv.
+subroutine api_set_hydro_params(hfact, tolh, alpha, alphau, beta, c_cour, tolv, ierr)
+ use density,  only: set_density_params
+ use force,    only: set_force_params
+ use step_sph, only: set_step_params
+ real(dp), intent(in)  :: hfact, tolh, alpha, alphau, beta, c_cour, tolv
+ integer,  intent(out) :: ierr
+ call set_density_params(hfact, tolh, ierr)
+ if (ierr == 0) call set_force_params(alpha, alphau, beta, c_cour, ierr)
+ if (ierr == 0) call set_step_params(tolv, ierr)
+end subroutine api_set_hydro_params
+
+!> Density, primitives and forces of the current fluid state (before the first step).
+subroutine api_derivs_hydro(n, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, ifixed, &
+                            fxyz, den, dtcourant, ierr, ibad)
+ use step_sph, only: derivs_hydro
+ !f2py threadsafe
+ integer,     intent(in)    :: n, ien_type
+ real(dp),    intent(in)    :: pmass, xyz(3,n), pxyz(3,n), en(n)
+ real(dp),    intent(inout) :: h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n), pr(n), w(n)
+ integer(i1), intent(in)    :: ifixed(n)
+ real(dp),    intent(inout) :: fxyz(3,n), den(n)
+ real(dp),    intent(out)   :: dtcourant
+ integer,     intent(out)   :: ierr, ibad
+ call derivs_hydro(n, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, ifixed, &
+                   fxyz, den, dtcourant, ierr, ibad)
+end subroutine api_derivs_hydro
+
+!> Evolve an SPH fluid from clock(1) to tout in place (clock(2): Courant step in and out).
+subroutine api_evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, &
+                            w, ifixed, fxyz, den, nsteps, nupdates, ierr, ibad)
+ use evolve, only: evolve_hydro
+ !f2py threadsafe
+ integer,     intent(in)    :: n, ien_type
+ real(dp),    intent(inout) :: clock(2)
+ real(dp),    intent(in)    :: tout, pmass
+ real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), en(n), h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n)
+ real(dp),    intent(inout) :: pr(n), w(n), fxyz(3,n), den(n)
+ integer(i1), intent(in)    :: ifixed(n)
+ integer(i8), intent(out)   :: nsteps, nupdates
+ integer,     intent(out)   :: ierr, ibad
+ call evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
+                   ifixed, fxyz, den, nsteps, nupdates, ierr, ibad)
+end subroutine api_evolve_hydro
 
 end module api

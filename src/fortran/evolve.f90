@@ -12,10 +12,12 @@ module evolve
  use metric,        only: metric_radius
  use timestep,      only: get_dt_geodesic
  use step_leapfrog, only: geo_state, init_geo_state, step_geodesic
+ use step_sph,      only: step_hydro
+ use grsph_kinds,   only: i1
  implicit none
  private
  real(dp), public, protected :: accradius1 = 0._dp  !< accretion radius (metric r, code units)
- public :: set_accretion_params, evolve_testparticles
+ public :: set_accretion_params, evolve_testparticles, evolve_hydro
 
 contains
 
@@ -103,5 +105,46 @@ subroutine evolve_one(t, tout, x, p, v, h, nstep, ierr)
  p = pl
  v = vl
 end subroutine evolve_one
+
+!> Advance an SPH fluid from clock(1) = t to tout with global steps; clock(2) holds the
+!! Courant step of the last force evaluation (in: for the first step, out: for the next call).
+!! nsteps counts the steps taken, nupdates the particle-updates.
+subroutine evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
+                        ifixed, fxyz, den, nsteps, nupdates, ierr, ibad)
+ integer,     intent(in)    :: n, ien_type
+ real(dp),    intent(inout) :: clock(2)
+ real(dp),    intent(in)    :: tout, pmass
+ real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), en(n), h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n)
+ real(dp),    intent(inout) :: pr(n), w(n), fxyz(3,n), den(n)
+ integer(i1), intent(in)    :: ifixed(n)
+ integer(i8), intent(out)   :: nsteps, nupdates
+ integer,     intent(out)   :: ierr, ibad
+ real(dp) :: t, dt, dtnext
+ nsteps = 0
+ nupdates = 0
+ ierr = ierr_ok
+ ibad = 0
+ t = clock(1)
+ dtnext = clock(2)
+ if (.not.(tout >= t) .or. .not.(dtnext > 0._dp)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ do while (t < tout)
+    dt = dtnext
+    if (tout - t <= dt*(1._dp + 1.e-6_dp)) dt = tout - t
+    call step_hydro(n, dt, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, ifixed, &
+                    fxyz, den, dtnext, ierr, ibad)
+    if (ierr /= ierr_ok) exit
+    if (dt >= tout - t) then
+       t = tout
+    else
+       t = t + dt
+    endif
+    nsteps = nsteps + 1
+    nupdates = nupdates + count(h > 0._dp)
+ enddo
+ clock = [t, dtnext]
+end subroutine evolve_hydro
 
 end module evolve

@@ -5,4 +5,5 @@ module grsph_kinds
  private
  integer, parameter, public :: dp = kind(1.d0)
  integer, parameter, public :: i8 = selected_int_kind(18)   !< step counters (int64)
+ integer, parameter, public :: i1 = selected_int_kind(2)    !< particle flags (int8)
 end module grsph_kinds

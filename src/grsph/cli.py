@@ -98,13 +98,22 @@ def plot_main(argv: list[str] | None = None) -> int:
         "dump", help="last dump to include (orbit_00100.h5), or a run name (orbit: its latest dump)"
     )
     ap.add_argument("-o", "--output", help="PNG file (default: DUMP with .png)")
+    ap.add_argument(
+        "--exact",
+        action="store_true",
+        help="SPH dumps: draw the scene's exact solution over the profiles",
+    )
     args = ap.parse_args(argv)
-    from grsph.dump import latest_dump
-    from grsph.plot import orbit_figure
+    from grsph.dump import latest_dump, read_dump
+    from grsph.plot import orbit_figure, profile_figure
 
     try:
         dump = Path(args.dump) if Path(args.dump).is_file() else latest_dump(args.dump)
-        out = orbit_figure(dump, args.output or dump.with_suffix(".png"))
+        out = args.output or dump.with_suffix(".png")
+        if read_dump(dump).particles.is_fluid:
+            out = profile_figure(dump, out, exact=args.exact)
+        else:
+            out = orbit_figure(dump, out)
     except (DumpError, OSError) as exc:
         return _fail("grsph-plot", exc)
     print(f"wrote {out}")

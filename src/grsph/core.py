@@ -288,3 +288,73 @@ def density(
     with fortran_call():
         ierr, ibad = api.api_density(_f(xyz), float(pmass), h, rhostar, omega)
     check(ierr, ibad, "density", _state_describer(xyz=xyz, h=h))
+
+
+def set_hydro_params(
+    hfact: float, tolh: float, alpha: float, alphau: float, beta: float, c_cour: float, tolv: float
+) -> None:
+    """Density, dissipation, Courant and predictor-corrector parameters of the SPH solver."""
+    _require_finite(
+        "set_hydro_params",
+        hfact=hfact,
+        tolh=tolh,
+        alpha=alpha,
+        alphau=alphau,
+        beta=beta,
+        c_cour=c_cour,
+        tolv=tolv,
+    )
+    ierr = api.api_set_hydro_params(hfact, tolh, alpha, alphau, beta, c_cour, tolv)
+    check(ierr, 0, "set_hydro_params")
+
+
+def _fluid_args(p, ien_type: str):
+    f = p.fluid
+    return (
+        ENERGY_VARIABLES[ien_type],
+        _f(p.xyz),
+        _f(p.pxyz),
+        f["en"],
+        p.h,
+        f["rhostar"],
+        f["omega"],
+        _f(p.vxyz),
+        f["dens"],
+        f["u"],
+        f["pr"],
+        f["w"],
+        p.ifixed,
+        _f(f["fxyz"]),
+        f["den"],
+    )
+
+
+def _fluid_describer(p, ien_type):
+    return _state_describer(
+        xyz=p.xyz, pxyz=p.pxyz, h=p.h, rhostar=p.fluid["rhostar"], **{ien_type: p.fluid["en"]}
+    )
+
+
+def derivs_hydro(p, pmass: float, ien_type: str) -> float:
+    """Density, primitives and forces of the current state in place; returns the next Courant step."""
+    with fortran_call():
+        dtc, ierr, ibad = api.api_derivs_hydro(pmass, *_fluid_args(p, ien_type))
+    check(ierr, ibad, "derivs", _fluid_describer(p, ien_type))
+    return float(dtc)
+
+
+def evolve_hydro(
+    p, t: float, tout: float, dtnext: float, pmass: float, ien_type: str
+) -> tuple[float, int, int]:
+    """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates)."""
+    clock = np.array([t, dtnext])
+    args = _fluid_args(p, ien_type)
+    with fortran_call():
+        nsteps, nupdates, ierr, ibad = api.api_evolve_hydro(clock, tout, pmass, *args)
+    check(
+        ierr,
+        ibad,
+        f"evolve from t={t} to {tout} (stopped at t={clock[0]})",
+        _fluid_describer(p, ien_type),
+    )
+    return float(clock[1]), int(nsteps), int(nupdates)

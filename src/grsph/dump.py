@@ -17,10 +17,10 @@ from typing import Any
 import h5py
 import numpy as np
 
-from grsph.particles import NTYPES, Particles
+from grsph.particles import FLUID, NTYPES, Particles
 
 FORMAT_VERSION = 1
-FILEIDENT = "FT:grsph:0.1.0 (gr, test particles)"
+FILEIDENT = "FT:grsph:0.1.0 (gr)"
 _DUMP_NAME = re.compile(r"^(?P<prefix>.+)_(?P<num>\d{5})\.h5$")
 
 
@@ -113,6 +113,8 @@ def write_dump(path: str | Path, dump: Dump) -> Path:
         parts.create_dataset("pxyz", data=p.pxyz)
         parts.create_dataset("h", data=p.h)
         parts.create_dataset("itype", data=p.itype)
+        for name, arr in (p.fluid or {}).items():
+            parts.create_dataset(name, data=arr)
         f.create_group("sinks")
         prm = f.create_group("params")
         for group, keys in dump.params.items():
@@ -151,6 +153,7 @@ def read_dump(path: str | Path) -> Dump:
                     f"{path}: dump format version {version}, this grsph reads {FORMAT_VERSION}"
                 )
             parts = f["particles"]
+            fluid = {name: parts[name][()] for name in FLUID if name in parts} or None
             p = Particles(
                 parts["xyz"][()],
                 parts["vxyz"][()],
@@ -158,6 +161,7 @@ def read_dump(path: str | Path) -> Dump:
                 parts["h"][()],
                 parts["itype"][()],
                 header["massoftype"],
+                fluid,
             )
             params = {
                 g: {k: _value(v) for k, v in grp.items()} for g, grp in f.get("params", {}).items()

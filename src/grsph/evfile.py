@@ -26,16 +26,26 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("lzacc", "angular momentum carried into the hole"),
     ("nalive", "number of live particles"),
     ("lorentzmax", "largest normal-frame Lorentz factor of live particles"),
-    ("nsteps", "particle-steps taken since the start of the run"),
+    ("nsteps", "particle-steps (test particles) or particle-updates (SPH) since the start"),
 )
+
+
+def energy_and_lorentz(p: Particles) -> tuple[np.ndarray, np.ndarray]:
+    """Canonical energy e = p_i v^i + (1 + u)/U^0 and Lorentz factor Gamma = alpha U^0 of every particle."""
+    if not p.is_fluid:
+        energy, lorentz, v = np.zeros(p.n), np.zeros(p.n), np.zeros_like(p.vxyz)
+        core.cons2prim_dust(p.xyz, p.pxyz, v, energy, lorentz)
+        return energy, lorentz
+    gcov, gcon, _ = core.metric_at(p.xyz)
+    v4 = np.column_stack([np.ones(p.n), p.vxyz])
+    u0 = 1 / np.sqrt(-np.einsum("na,nab,nb->n", v4, gcov, v4))
+    energy = np.einsum("ni,ni->n", p.pxyz, p.vxyz) + (1 + p.fluid["u"]) / u0
+    return energy, u0 / np.sqrt(-gcon[:, 0, 0])
 
 
 def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
     """One .ev row for the particles at time t."""
-    energy = np.zeros(p.n)
-    lorentz = np.zeros(p.n)
-    v = np.zeros_like(p.vxyz)
-    core.cons2prim_dust(p.xyz, p.pxyz, v, energy, lorentz)
+    energy, lorentz = energy_and_lorentz(p)
     m = p.mass
     lz = p.xyz[:, 0] * p.pxyz[:, 1] - p.xyz[:, 1] * p.pxyz[:, 0]
     live = p.alive

@@ -82,15 +82,57 @@ RUN_SCHEMA: Schema = {
     },
     "metric": METRIC_GROUP,
     "eos": {
-        "ieos": Key(11, "equation of state: 11 = zero pressure (test particles)", choices=(11,)),
+        "ieos": Key(
+            11,
+            "equation of state: 2 = adiabatic ideal gas, 11 = zero pressure (test particles)",
+            choices=(2, 11),
+        ),
+        "gamma": Key(5.0 / 3.0, "adiabatic index (ieos = 2)", "", lo=1.0, hi=3.0, lo_open=True),
     },
-    "accuracy": {
-        "C_force": Key(
-            0.25,
-            "metric-force timestep factor: >= 100/C_force steps per local orbit",
+    "hydro": {
+        "kernel": Key("quintic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
+        "hfact": Key(
+            1.0,
+            "h = hfact (m/rho*)^(1/d): 1.2 cubic, 1.0 quintic, 1.5 Wendland C4",
+            "",
+            lo=0.5,
+            hi=3.0,
+        ),
+        "ien_type": Key("entropy", "evolved energy variable", choices=("entropy", "energy")),
+        "alpha": Key(1.0, "artificial viscosity", "", lo=0.0, hi=10.0),
+        "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
+        "beta": Key(
+            1.0,
+            "factor on the approach speed in the signal speed (1 = Liptai & Price 2019)",
             "",
             lo=0.0,
             hi=10.0,
+        ),
+    },
+    "accuracy": {
+        "C_cour": Key(0.3, "Courant factor", "", lo=0.0, hi=1.0, lo_open=True),
+        "C_force": Key(
+            0.25,
+            "force timestep factor; metric force: >= 100/C_force steps per local orbit",
+            "",
+            lo=0.0,
+            hi=10.0,
+            lo_open=True,
+        ),
+        "tolh": Key(
+            1e-4,
+            "relative tolerance on h in the density iteration",
+            "",
+            lo=0.0,
+            hi=0.1,
+            lo_open=True,
+        ),
+        "tolv": Key(
+            1e-2,
+            "tolerance of the predictor-corrector of the SPH step",
+            "",
+            lo=0.0,
+            hi=1.0,
             lo_open=True,
         ),
         "dtfixed": Key(0.0, "fixed timestep instead of C_force (0 = off)", "GM/c^3", lo=0.0),
@@ -124,6 +166,7 @@ GROUP_DOCS: dict[str, str] = {
     "run": "job control",
     "metric": "the spacetime",
     "eos": "equation of state",
+    "hydro": "hydrodynamics and artificial dissipation",
     "accuracy": "options controlling accuracy",
     "accretion": "accretion onto the black hole",
 }

@@ -13,8 +13,11 @@ import numpy as np
 
 NTYPES = 8  #: PHANTOM's maxtypes in a dust-free build
 ITYPE_GAS = 1  #: PHANTOM's gas type; test particles are gas with ieos = 11 (zero pressure)
+ITYPE_BOUNDARY = 3  #: PHANTOM's boundary type: fixed wall particles (shock-tube ends)
 VECTORS = ("xyz", "vxyz", "pxyz")
 SCALARS = ("h",)
+#: fluid arrays (None for test particles): name -> number of components (1 or 3)
+FLUID = {"u": 1, "dens": 1, "pr": 1, "rhostar": 1, "omega": 1, "en": 1, "w": 1, "fxyz": 3, "den": 1}
 
 
 @dataclass
@@ -28,6 +31,8 @@ class Particles:
     h: np.ndarray
     itype: np.ndarray
     massoftype: np.ndarray = field(default_factory=lambda: np.zeros(NTYPES))
+    #: fluid state (u, dens = rho, pr, rhostar = rho*, omega, en = entropy K or energy e, w, fxyz, den)
+    fluid: dict[str, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.xyz)
@@ -43,6 +48,28 @@ class Particles:
             raise ValueError(f"h and itype must have shape ({n},)")
         if self.massoftype.shape != (NTYPES,):
             raise ValueError(f"massoftype must have {NTYPES} entries")
+        if self.fluid is not None:
+            for name, ncomp in FLUID.items():
+                shape = (n, 3) if ncomp == 3 else (n,)
+                arr = np.ascontiguousarray(self.fluid.get(name, np.zeros(shape)), dtype=np.float64)
+                if arr.shape != shape:
+                    raise ValueError(f"fluid array {name} has shape {arr.shape}, expected {shape}")
+                self.fluid[name] = arr
+
+    def add_fluid(self) -> None:
+        """Allocate the fluid arrays (zeros)."""
+        self.fluid = {}
+        self.__post_init__()
+
+    @property
+    def is_fluid(self) -> bool:
+        """True for SPH particles, False for test particles."""
+        return self.fluid is not None
+
+    @property
+    def ifixed(self) -> np.ndarray:
+        """int8 flags of the particles the integrator does not move (boundary type)."""
+        return (self.itype == ITYPE_BOUNDARY).astype(np.int8)
 
     @classmethod
     def zeros(cls, n: int, mass: float = 1.0, h: float = 1.0) -> Particles:

@@ -2,6 +2,8 @@
 
 - ``orbit_figure``: the paths of test particles read from a run's dumps (x-y and x-z),
   with the horizon, and the conserved-energy and angular-momentum errors from the .ev file.
+- ``profile_figure``: rho, v_x, P and u of an SPH dump against x, with the scene's exact
+  solution drawn over them when it has one (shock tubes).
 """
 
 from __future__ import annotations
@@ -77,6 +79,41 @@ def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
             ax.legend()
     ax.set_xlabel("t [GM/c$^3$]")
     ax.set_title("conservation (from .ev)")
+    out = Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def profile_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """Profiles of a fluid dump along x, and the exact solution of its scene if there is one."""
+    from grsph import setups
+
+    d = read_dump(dump_path)
+    f = d.particles.fluid
+    x = d.xyz[:, 0]
+    live = (d.h > 0) & (d.itype != 3)
+    fields = (
+        ("rho", f["dens"], r"$\rho$"),
+        ("v", d.vxyz[:, 0], "$v_x$"),
+        ("p", f["pr"], "$P$"),
+        ("u", f["u"], "$u$"),
+    )
+    ref = None
+    scene = str(d.header.get("scene", ""))
+    if exact and scene in setups.SCENES and hasattr(setups.get(scene), "exact_solution"):
+        xs = np.linspace(x[live].min(), x[live].max(), 2000)
+        ref = setups.get(scene).exact_solution(d.header, xs, d.time)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
+    for ax, (key, values, label) in zip(axes.flat, fields, strict=True):
+        ax.plot(x[live], values[live], ".", ms=2.5, label="grsph")
+        if ref is not None and key in ref:
+            ax.plot(xs, ref[key], "k-", lw=0.8, label="exact")
+        ax.set_ylabel(label)
+    axes[0, 0].legend()
+    for ax in axes[1]:
+        ax.set_xlabel("x")
+    fig.suptitle(f"{Path(dump_path).name}: t = {d.time:.4g}, {int(live.sum())} particles")
     out = Path(out)
     fig.savefig(out, dpi=110)
     plt.close(fig)

@@ -19,6 +19,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from grsph import core, params
@@ -67,6 +68,71 @@ def configure_core(values: params.Values) -> None:
         acc["iorder"],
         values["accretion"]["accradius1"],
     )
+
+
+class DustStepper:
+    """Advances test particles (ieos = 11): each particle independently to the output time."""
+
+    def __init__(self, dump: Dump, values: params.Values):
+        self.p = dump.particles
+
+    def advance(self, t: float, tout: float) -> int:
+        """Evolve to tout; returns particle-steps taken."""
+        p = self.p
+        return core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h)
+
+    def header(self) -> dict:
+        return {}
+
+
+class HydroStepper:
+    """Advances an SPH fluid (ieos = 2) with global steps (step_sph.f90)."""
+
+    def __init__(self, dump: Dump, values: params.Values):
+        p, hdr, hyd, acc, eos = (
+            dump.particles,
+            dump.header,
+            values["hydro"],
+            values["accuracy"],
+            values["eos"],
+        )
+        if not p.is_fluid:
+            raise params.ParamError(
+                f"&eos ieos = {eos['ieos']}: the dump holds test particles, not a fluid "
+                "(use ieos = 11, or set up an SPH scene)"
+            )
+        if hdr.get("ien_type") != hyd["ien_type"]:
+            raise params.ParamError(
+                f"&hydro ien_type = '{hyd['ien_type']}': the dump's energy variable is "
+                f"'{hdr.get('ien_type')}'; it cannot change during a run"
+            )
+        self.p, self.ien = p, hyd["ien_type"]
+        self.pmass = float(p.massoftype[0])
+        core.set_eos(eos["ieos"], eos["gamma"])
+        core.set_kernel(hyd["kernel"], int(hdr["ndim"]))
+        core.set_boundaries(np.asarray(hdr["periodic"]) != 0, hdr["xmin"], hdr["xmax"])
+        core.set_hydro_params(
+            hyd["hfact"],
+            acc["tolh"],
+            hyd["alpha"],
+            hyd["alphau"],
+            hyd["beta"],
+            acc["C_cour"],
+            acc["tolv"],
+        )
+        self.dtnext = float(hdr.get("dtnext", 0.0))
+        if not self.dtnext > 0:  # a fresh initial dump: forces of the starting state
+            self.dtnext = core.derivs_hydro(p, self.pmass, self.ien)
+
+    def advance(self, t: float, tout: float) -> int:
+        """Evolve to tout; returns particle-updates."""
+        self.dtnext, _, nupdates = core.evolve_hydro(
+            self.p, t, tout, self.dtnext, self.pmass, self.ien
+        )
+        return nupdates
+
+    def header(self) -> dict:
+        return {"dtnext": self.dtnext}
 
 
 def output_times(t: float, tmax: float, dtmax: float) -> Iterator[float]:
@@ -123,6 +189,7 @@ def run(
             file=sys.stderr,
         )
     configure_core(values)
+    stepper = (DustStepper if values["eos"]["ieos"] == 11 else HydroStepper)(dump, values)
 
     p, t = dump.particles, dump.time
     tmax, dtmax = values["run"]["tmax"], values["run"]["dtmax"]
@@ -152,10 +219,10 @@ def run(
     )
     with stop_signals() as flag, bar:
         for tout in output_times(t, tmax, dtmax) if t < tmax else ():
-            nsteps += core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h)
+            nsteps += stepper.advance(t, tout)
             t = tout
             idump += 1
-            header.update(time=t, nstep=nsteps)
+            header.update(time=t, nstep=nsteps, **stepper.header())
             path = write_dump(dump_name(prefix, idump), Dump(header, p, values))
             ev.append(diagnostics(p, t, nsteps))
             result.dumps.append(path)

@@ -38,6 +38,7 @@ def setup(
     """Build scene ``name`` in ``directory``; files are called ``prefix`` (default: the scene name)."""
     module = setups.get(name)
     directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
     prefix = prefix or name
     setupfile = directory / f"{prefix}.setup"
     if setupfile.is_file():

@@ -1,0 +1,84 @@
+"""Tier 2/3: 1D special-relativistic shock tubes against the exact Riemann solution.
+
+Errors are L1 norms over -0.4 < x < 0.4 (away from the walls), weighted by particle volume
+m/rho*. SPH with artificial viscosity smears each discontinuity over a few h, so L1 errors
+fall as the first power of the particle spacing (observed 0.93-0.98 for MM1); the bounds are
+the measured errors (docs/benchmarks.md) plus 20 %.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from grsph.setups import shocktube
+
+from grsph import read_dump
+from grsph.run import run
+from grsph.scene import setup
+
+
+def _l1(tmp_path, *settings) -> dict[str, float]:
+    files = setup("shocktube", ["ndumps=1", *settings], tmp_path)
+    run(files.infile, progress=False)
+    d = read_dump(files.dumpfile.with_name("shocktube_00001.h5"))
+    x = d.xyz[:, 0]
+    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
+    f = d.particles.fluid
+    vol = d.mass[m] / f["rhostar"][m]
+    exact = shocktube.exact_solution(d.header, x[m], d.time)
+    got = {"rho": f["dens"][m], "v": d.vxyz[m, 0], "p": f["pr"][m]}
+    return {k: float(np.sum(np.abs(got[k] - exact[k]) * vol) / np.sum(vol)) for k in got}
+
+
+MM1_BOUNDS = {
+    200: {"rho": 0.184, "v": 0.028, "p": 0.100},
+    400: {"rho": 0.095, "v": 0.0145, "p": 0.052},
+}
+
+
+def test_mm1_entropy_errors_and_convergence(tmp_path):
+    """Marti & Mueller problem 1 (entropy form): L1 errors of rho, v, P below the bounds at nx = 200, 400, order > 0.85."""
+    errs = {nx: _l1(tmp_path / str(nx), "preset=mm1", f"nx={nx}") for nx in (200, 400)}
+    for nx, bounds in MM1_BOUNDS.items():
+        for key, bound in bounds.items():
+            assert errs[nx][key] < bound, (nx, key, errs[nx][key])
+    for key in ("rho", "v", "p"):
+        assert np.log2(errs[200][key] / errs[400][key]) > 0.85  # measured 0.96, 0.94, 0.96
+
+
+def test_mm1_energy_form(tmp_path):
+    """The energy form solves MM1 as well (measured L1(rho) = 0.158 at nx = 200, 3 % above the entropy form)."""
+    errs = _l1(tmp_path, "preset=mm1", "nx=200", "ien_type=energy")
+    assert errs["rho"] < 0.19 and errs["v"] < 0.029 and errs["p"] < 0.106
+
+
+def test_mm2_blast_wave(tmp_path):
+    """Marti & Mueller problem 2 (P ratio 1e5, shell Lorentz factor 3.59), entropy form, nx = 200: bounded L1 errors."""
+    errs = _l1(tmp_path, "preset=mm2", "nx=200")
+    # the shell (width 0.0106 at t = 0.4) spans only ~2 particles here; measured 0.144, 0.0120, 6.08
+    assert errs["rho"] < 0.173 and errs["v"] < 0.0144 and errs["p"] < 7.3
+
+
+@pytest.mark.slow
+def test_mm2_converges(tmp_path):
+    """MM2 at nx = 400 and 800 (about a minute): errors fall at first order once the shell is resolved."""
+    errs = {nx: _l1(tmp_path / str(nx), "preset=mm2", f"nx={nx}") for nx in (400, 800)}
+    for key in ("rho", "v", "p"):
+        assert np.log2(errs[400][key] / errs[800][key]) > 0.85
+
+
+def test_newtonian_limit_is_classical_sod(tmp_path):
+    """With c_s ~ 1e-2 the SR code reproduces the classical Sod solution (gamma = 1.4), nx = 200."""
+    files = setup("shocktube", ["preset=sod_nr", "nx=200", "ndumps=1"], tmp_path)
+    run(files.infile, progress=False)
+    d = read_dump(files.dumpfile.with_name("shocktube_00001.h5"))
+    x = d.xyz[:, 0]
+    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
+    newton = shocktube.newtonian_solution(d.header, x[m], d.time)
+    sr = shocktube.exact_solution(d.header, x[m], d.time)
+    # the SR and Newtonian solutions differ by O(c_s^2) ~ 1e-4 relative: the comparison is meaningful
+    assert np.abs(sr["rho"] - newton["rho"]).mean() < 1e-3
+    f = d.particles.fluid
+    vol = d.mass[m] / f["rhostar"][m]
+    l1 = np.sum(np.abs(f["dens"][m] - newton["rho"]) * vol) / np.sum(vol)
+    assert l1 < 0.0097  # measured 0.0081 (the jumps smeared over ~3 h)
