@@ -5,6 +5,10 @@
    leapfrog and the 4th-order (Yoshida) step at four fixed step sizes.
 2. Throughput: N test particles on circular orbits in Kerr (a = 0.9), particle-steps per
    second on 1 and 2 OpenMP threads.
+3. 1D shock tubes (Marti & Mueller problems 1 and 2): L1 errors against wall time and
+   particle-updates per second at several resolutions.
+4. Density (tree build + neighbour search + h iteration) per particle, 1e4 to 1e6 particles,
+   uniform and clustered, to show the cost stays flat.
 """
 
 from __future__ import annotations
@@ -82,6 +86,53 @@ def throughput(n: int, threads: int, tend: float = 200.0) -> float:
     return steps / wall
 
 
+def shocktube_row(preset: str, nx: int) -> tuple[dict[str, float], float, int]:
+    """(L1 errors, wall seconds, particle-updates) of a 1D shock tube run to t = 0.4."""
+    import tempfile
+
+    from grsph import read_dump
+    from grsph.run import run
+    from grsph.scene import setup
+    from grsph.setups import shocktube
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = setup("shocktube", [f"preset={preset}", f"nx={nx}", "ndumps=1"], tmp)
+        t0 = time.perf_counter()
+        result = run(files.infile, progress=False)
+        wall = time.perf_counter() - t0
+        d = read_dump(Path(tmp) / "shocktube_00001.h5")
+    x = d.xyz[:, 0]
+    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
+    f = d.particles.fluid
+    vol = d.mass[m] / f["rhostar"][m]
+    ex = shocktube.exact_solution(d.header, x[m], d.time)
+    got = {"rho": f["dens"][m], "v": d.vxyz[m, 0], "p": f["pr"][m]}
+    return (
+        {k: float(np.sum(np.abs(got[k] - ex[k]) * vol) / np.sum(vol)) for k in got},
+        wall,
+        result.nsteps,
+    )
+
+
+def density_cost(n: int, kind: str) -> float:
+    """Microseconds per particle of one density call (tree, neighbours, h iteration from h = 1.3 h_exact)."""
+    rng = np.random.default_rng(2)
+    core.set_kernel("cubic", 3)
+    core.set_density_params(1.2, 1e-4)
+    core.set_boundaries((True, True, True), (0, 0, 0), (1, 1, 1))
+    x = rng.random((n, 3))
+    if kind == "clustered":  # a thin stream: 1e-2 wide in y and z, 1e4 times denser
+        x[:, 1:] = 0.5 + 0.01 * rng.standard_normal((n, 2))
+        x %= 1.0
+    h = np.full(n, 1.2 * n ** (-1 / 3)) * (0.03 if kind == "clustered" else 1.0)
+    rho, omega = np.zeros(n), np.zeros(n)
+    core.density(x, 1.0 / n, h, rho, omega)  # converge h once
+    h *= 1.3
+    t0 = time.perf_counter()
+    core.density(x, 1.0 / n, h, rho, omega)
+    return (time.perf_counter() - t0) / n * 1e6
+
+
 def main(out: Path) -> None:
     """Run the benchmarks and write the Markdown report to ``out``."""
     lines = [
@@ -123,6 +174,37 @@ def main(out: Path) -> None:
         if maxthreads > 1:
             many = throughput(n, maxthreads)
             lines.append(f"| {n} | {maxthreads} | {many:.3e} | {many / one:.2f} |")
+    lines += [
+        "",
+        "## 3. 1D shock tubes (quintic kernel, entropy form, t = 0.4)",
+        "",
+        "L1 errors over -0.4 < x < 0.4; nx particles in the left half.",
+        "",
+        "| problem | nx | L1(rho) | L1(v) | L1(P) | wall [s] | particle-updates/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for preset, nxs in (("mm1", (100, 200, 400, 800)), ("mm2", (100, 200, 400))):
+        for nx in nxs:
+            err, wall, nup = shocktube_row(preset, nx)
+            lines.append(
+                f"| {preset} | {nx} | {err['rho']:.3e} | {err['v']:.3e} | {err['p']:.3e} | {wall:.2f} | {nup / wall:.3e} |"
+            )
+    lines += [
+        "",
+        "MM2 takes many more steps than MM1: the force condition C_force sqrt(h/|dp/dt|) limits the step "
+        "while the contact is accelerated to Lorentz factor 3.6.",
+        "",
+        "## 4. Density cost per particle (3D, cubic kernel, periodic box)",
+        "",
+        "One density call from h 30 % too large: tree build, candidates, Newton-Raphson on h.",
+        "",
+        "| particles | uniform [us/particle] | clustered stream [us/particle] |",
+        "|---|---|---|",
+    ]
+    for n in (10_000, 100_000, 1_000_000):
+        lines.append(
+            f"| {n} | {density_cost(n, 'uniform'):.2f} | {density_cost(n, 'clustered'):.2f} |"
+        )
     lines.append("")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines))
