@@ -46,8 +46,9 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  real(dp), intent(out)   :: rhostar(n), omega(n)
  integer,  intent(out)   :: ierr, ibad
  integer, allocatable :: cand(:), ierrs(:)
- integer  :: ileaf, ncand, k, i, ntry
- real(dp) :: rsearch
+ real(dp), allocatable :: r2loc(:)
+ integer  :: ileaf, ncand, k, i, ntry, nloc
+ real(dp) :: rsearch, rcand
  logical  :: fits
 
  ibad = 0
@@ -60,8 +61,8 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
     omega = 1._dp
  end where
  !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, nleaves, leaf_node, node_istart, &
- !$omp node_iend, iorder, radkern) private(cand, ileaf, ncand, k, i, rsearch, fits, ntry)
- allocate(cand(2048))
+ !$omp node_iend, iorder, radkern) private(cand, r2loc, ileaf, ncand, k, i, rsearch, rcand, fits, ntry, nloc)
+ allocate(cand(2048), r2loc(2048))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, nleaves
     rsearch = 0._dp
@@ -69,18 +70,32 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
        rsearch = max(rsearch, hmargin*radkern*h(iorder(k)))
     enddo
     call fetch_candidates(ileaf, rsearch, cand, ncand)
+    if (size(r2loc) < size(cand)) then
+       deallocate(r2loc)
+       allocate(r2loc(size(cand)))
+    endif
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        i = iorder(k)
+       rcand = min(rsearch, hmargin*radkern*h(i))
        do ntry = 1, 30
-          call solve_h(n, xyz, pmass, i, cand, ncand, rsearch, h(i), rhostar(i), omega(i), fits, ierrs(i))
+          ! the distances that can matter, once: the h iteration then touches no other memory
+          call local_distances(n, xyz, i, cand, ncand, rcand, r2loc, nloc)
+          call solve_h(r2loc(1:nloc), pmass, rcand, h(i), rhostar(i), omega(i), fits, ierrs(i))
           if (fits .or. ierrs(i) /= ierr_ok) exit
-          rsearch = 1.5_dp*rsearch          ! h outgrew the candidate list: widen it and redo
-          call fetch_candidates(ileaf, rsearch, cand, ncand)
+          rcand = 1.5_dp*rcand                ! h outgrew the list: widen it and redo
+          if (rcand > rsearch) then
+             rsearch = rcand
+             call fetch_candidates(ileaf, rsearch, cand, ncand)
+             if (size(r2loc) < size(cand)) then
+                deallocate(r2loc)
+                allocate(r2loc(size(cand)))
+             endif
+          endif
        enddo
     enddo
  enddo
  !$omp end do
- deallocate(cand)
+ deallocate(cand, r2loc)
  !$omp end parallel
  call first_error(ierrs, ierr, ibad)
 end subroutine get_density
@@ -99,11 +114,33 @@ subroutine fetch_candidates(ileaf, rsearch, cand, ncand)
  endif
 end subroutine fetch_candidates
 
-!> h, rho* and Omega of particle i over the candidates cand(1:ncand) (all within rcand).
-!! fits = .false. when the solution needs neighbours beyond rcand.
-pure subroutine solve_h(n, xyz, pmass, i, cand, ncand, rcand, h, rhostar, omega, fits, ierr)
- integer,  intent(in)    :: n, i, cand(:), ncand
- real(dp), intent(in)    :: xyz(3,n), pmass, rcand
+!> Squared distances (minimum image) from particle i to the candidates closer than rcand.
+pure subroutine local_distances(n, xyz, i, cand, ncand, rcand, r2loc, nloc)
+ integer,  intent(in)  :: n, i, cand(:), ncand
+ real(dp), intent(in)  :: xyz(3,n), rcand
+ real(dp), intent(out) :: r2loc(:)
+ integer,  intent(out) :: nloc
+ real(dp) :: dx(3), r2, rc2
+ integer  :: kk, j
+ rc2 = rcand*rcand
+ nloc = 0
+ do kk = 1, ncand
+    j = cand(kk)
+    dx = 0._dp
+    dx(1:ndim) = xyz(1:ndim,i) - xyz(1:ndim,j)
+    call min_image(dx)
+    r2 = dot_product(dx, dx)
+    if (r2 < rc2) then
+       nloc = nloc + 1
+       r2loc(nloc) = r2
+    endif
+ enddo
+end subroutine local_distances
+
+!> h, rho* and Omega of one particle from the squared distances r2 (self included) to every
+!! particle closer than rcand. fits = .false. when the solution needs neighbours beyond rcand.
+pure subroutine solve_h(r2, pmass, rcand, h, rhostar, omega, fits, ierr)
+ real(dp), intent(in)    :: r2(:), pmass, rcand
  real(dp), intent(inout) :: h
  real(dp), intent(out)   :: rhostar, omega
  logical,  intent(out)   :: fits
@@ -119,7 +156,7 @@ pure subroutine solve_h(n, xyz, pmass, i, cand, ncand, rcand, h, rhostar, omega,
  converged = .false.
  do its = 1, itsmax_h
     if (radkern*hi > rcand) exit
-    call density_sums(n, xyz, pmass, i, cand, ncand, hi, rho, drhodh)
+    call density_sums(r2, pmass, hi, rho, drhodh)
     rhoh = pmass*(hfact/hi)**ndim
     f = rho - rhoh
     df = drhodh + ndim*rhoh/hi
@@ -174,7 +211,7 @@ pure subroutine solve_h(n, xyz, pmass, i, cand, ncand, rcand, h, rhostar, omega,
  h = hi
  fits = (radkern*hi <= rcand)
  if (.not. fits .or. ierr /= ierr_ok) return
- call density_sums(n, xyz, pmass, i, cand, ncand, hi, rho, drhodh)
+ call density_sums(r2, pmass, hi, rho, drhodh)
  rhostar = rho
  omega = 1._dp + hi/(ndim*rho)*drhodh
 
@@ -183,28 +220,23 @@ contains
  pure real(dp) function residual(hh)
   real(dp), intent(in) :: hh
   real(dp) :: rr, dr
-  call density_sums(n, xyz, pmass, i, cand, ncand, hh, rr, dr)
+  call density_sums(r2, pmass, hh, rr, dr)
   residual = rr - pmass*(hfact/hh)**ndim
  end function residual
 
 end subroutine solve_h
 
-!> sum_b m W(r_ib, hh) and sum_b m dW(r_ib, hh)/dh over the candidates (self included).
-pure subroutine density_sums(n, xyz, pmass, i, cand, ncand, hh, rho, drhodh)
- integer,  intent(in)  :: n, i, cand(:), ncand
- real(dp), intent(in)  :: xyz(3,n), pmass, hh
+!> sum_b m W(r_b, hh) and sum_b m dW(r_b, hh)/dh from the squared distances r2.
+pure subroutine density_sums(r2, pmass, hh, rho, drhodh)
+ real(dp), intent(in)  :: r2(:), pmass, hh
  real(dp), intent(out) :: rho, drhodh
- real(dp) :: dx(3), q2, q, f, df, h1
- integer  :: kk, j
+ real(dp) :: q2, q, f, df, h1
+ integer  :: kk
  h1 = 1._dp/hh
  rho = 0._dp
  drhodh = 0._dp
- do kk = 1, ncand
-    j = cand(kk)
-    dx = 0._dp
-    dx(1:ndim) = xyz(1:ndim,i) - xyz(1:ndim,j)
-    call min_image(dx)
-    q2 = dot_product(dx, dx)*h1*h1
+ do kk = 1, size(r2)
+    q2 = r2(kk)*h1*h1
     if (q2 >= radkern2) cycle
     q = sqrt(q2)
     call get_kernel(q, f, df)
