@@ -3,4 +3,5 @@ py.install_sources(
   '__init__.py',
   'orbit.py',
   'shocktube.py',
+  'sinewave.py',
   subdir: 'grsph/setups')
