@@ -1,8 +1,11 @@
-"""Special-relativistic shock tube in 1D (Marti & Mueller 2003 problems, Sod, any left/right states).
+"""Special-relativistic shock tube (Marti & Mueller 2003 problems, Sod, any left/right states),
+in 1D or as a 2D/3D slab periodic across the tube.
 
-Particles of equal mass on a line: nx spacings of the left state in [xleft, x0], the right
-state's spacing set by its density (rho* = rho at rest), so the mass per particle is the same
-everywhere. Beyond each end, fixed particles of the same state (PHANTOM's boundary type 3) form
+Particles of equal mass: nx spacings of the left state in [xleft, x0], the right state's
+spacing set by its density (rho* = Gamma rho), so the mass per particle is the same everywhere.
+In a slab both states sit on cubic lattices of nearly isotropic spacing; the width across the
+tube is nyz right-state spacings, rounded to a whole number of left-state spacings (the right
+lattice is stretched across by at most half a spacing and its x spacing set to keep the mass). Beyond each end, fixed particles of the same state (PHANTOM's boundary type 3) form
 walls as deep as the kernel's reach. Presets (REFERENCES.md Sec. 2.1):
 - ``mm1``: rho, P = (10, 40/3) | (1, 1e-6), gamma 5/3 (mildly relativistic; LP19's first tube)
 - ``mm2``: (1, 1000) | (1, 0.01), gamma 5/3 (blast wave, Lorentz factor 3.59 in the shell)
@@ -52,6 +55,16 @@ SCHEMA: Schema = {
         "xright": Key(0.5, "right end of the tube", ""),
         "x0": Key(0.0, "initial discontinuity", ""),
         "nx": Key(400, "particles of the left state between xleft and x0", "", lo=4, hi=10_000_000),
+        "ndim": Key(
+            1, "dimensions: 1, or 2/3 for a slab periodic across the tube", "", choices=(1, 2, 3)
+        ),
+        "nyz": Key(
+            6,
+            "slab width across the tube, in particle spacings of the right state (ndim > 1)",
+            "",
+            lo=1,
+            hi=10000,
+        ),
     },
     "run": {
         "kernel": Key(
@@ -88,6 +101,19 @@ def _lattice(a: float, b: float, dx: float, nwall: int, right: bool) -> np.ndarr
     return a + (k + 0.5) * dx
 
 
+def _slab(x: np.ndarray, dy: float, width: float, ndim: int) -> np.ndarray:
+    """Positions (n, 3): the x values repeated on a lattice of spacing dy across a slab of that width."""
+    if ndim == 1:
+        return np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    ny = round(width / dy)
+    ys = (np.arange(ny) + 0.5) * dy
+    cross = np.array(np.meshgrid(ys, ys if ndim == 3 else [0.0], indexing="ij")).reshape(2, -1).T
+    out = np.zeros((len(x) * len(cross), 3))
+    out[:, 0] = np.repeat(x, len(cross))
+    out[:, 1:] = np.tile(cross, (len(x), 1))
+    return out
+
+
 def _lorentz(v: float) -> float:
     return 1.0 / np.sqrt(1.0 - v * v)
 
@@ -101,22 +127,28 @@ def make(values: Values) -> Scene:
             f"&shocktube: need xleft < x0 < xright, got {st['xleft']}, {st['x0']}, {st['xright']}"
         )
     kernel, ien = run["kernel"], run["ien_type"]
+    ndim = st["ndim"]
     hfact = HFACT[kernel]
     dxl = (st["x0"] - st["xleft"]) / st["nx"]
-    mass = left.rho * _lorentz(left.v) * dxl  # rho* dx, equal for every particle
-    dxr = mass / (right.rho * _lorentz(right.v))
+    dens_l, dens_r = left.rho * _lorentz(left.v), right.rho * _lorentz(right.v)  # rho* at t = 0
+    if ndim == 1:
+        width, dyl, dyr = 1.0, 1.0, 1.0
+    else:
+        dxr_iso = dxl * (dens_l / dens_r) ** (1.0 / ndim)
+        nyl = max(1, round(st["nyz"] * dxr_iso / dxl))
+        width = nyl * dxl
+        dyl, dyr = dxl, width / st["nyz"]
+    mass = dens_l * dxl * dyl ** (ndim - 1)  # rho* dV, equal for every particle
+    dxr = mass / (dens_r * dyr ** (ndim - 1))
     nwall = int(np.ceil(RADKERN[kernel] * hfact)) + 2
-    x = np.concatenate(
-        [
-            _lattice(st["xleft"], st["x0"], dxl, nwall, right=False),
-            _lattice(st["x0"], st["xright"], dxr, nwall, right=True),
-        ]
-    )
+    xl = _lattice(st["xleft"], st["x0"], dxl, nwall, right=False)
+    xr = _lattice(st["x0"], st["xright"], dxr, nwall, right=True)
+    x = np.concatenate([_slab(xl, dyl, width, ndim), _slab(xr, dyr, width, ndim)])
     p = Particles.zeros(len(x), mass=mass)
     p.add_fluid()
-    p.xyz[:, 0] = x
-    is_left = x < st["x0"]
-    p.itype[(x < st["xleft"]) | (x > st["xright"])] = ITYPE_BOUNDARY
+    p.xyz[:] = x
+    is_left = x[:, 0] < st["x0"]
+    p.itype[(x[:, 0] < st["xleft"]) | (x[:, 0] > st["xright"])] = ITYPE_BOUNDARY
     p.massoftype[ITYPE_BOUNDARY - 1] = mass
     f = p.fluid
     f["dens"][:] = np.where(is_left, left.rho, right.rho)
@@ -124,16 +156,18 @@ def make(values: Values) -> Scene:
     f["u"][:] = f["pr"] / ((gamma - 1) * f["dens"])
     f["w"][:] = 1 + gamma / (gamma - 1) * f["pr"] / f["dens"]
     p.vxyz[:, 0] = np.where(is_left, left.v, right.v)
-    p.h[:] = hfact * np.where(is_left, dxl, dxr)
+    p.h[:] = hfact * np.where(
+        is_left, (dxl * dyl ** (ndim - 1)) ** (1 / ndim), (dxr * dyr ** (ndim - 1)) ** (1 / ndim)
+    )
     core.set_metric("minkowski")
     core.set_eos(2, gamma)
     core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], ien, f["rhostar"], p.pxyz, f["en"])
     tmax = run["tmax"] or PRESETS.get(st["preset"], {"tmax": 0.4})["tmax"]
     header = {
-        "ndim": 1,
-        "periodic": np.zeros(3, dtype=np.int32),
+        "ndim": ndim,
+        "periodic": np.array([0, int(ndim > 1), int(ndim > 2)], dtype=np.int32),
         "xmin": np.array([st["xleft"], 0.0, 0.0]),
-        "xmax": np.array([st["xright"], 1.0, 1.0]),
+        "xmax": np.array([st["xright"], width, width]),
         "ien_type": ien,
         "gamma": gamma,
         "ieos": 2,

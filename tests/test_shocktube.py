@@ -82,3 +82,34 @@ def test_newtonian_limit_is_classical_sod(tmp_path):
     vol = d.mass[m] / f["rhostar"][m]
     l1 = np.sum(np.abs(f["dens"][m] - newton["rho"]) * vol) / np.sum(vol)
     assert l1 < 0.0097  # measured 0.0081 (the jumps smeared over ~3 h)
+
+
+def _profiles(tmp_path, *settings):
+    files = setup("shocktube", ["ndumps=1", *settings], tmp_path)
+    run(files.infile, progress=False)
+    d = read_dump(tmp_path / "shocktube_00001.h5")
+    x = d.xyz[:, 0]
+    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
+    f = d.particles.fluid
+    return (
+        d,
+        x[m],
+        {"rho": f["dens"][m], "v": d.vxyz[m, 0], "p": f["pr"][m]},
+        d.mass[m] / f["rhostar"][m],
+    )
+
+
+def test_3d_slab_agrees_with_1d(tmp_path):
+    """MM1 as a 3D slab periodic in y and z (5700 particles, nx = 25): its profiles differ from the 1D run's by
+    less than the 1D run's own L1 error (measured ratios 0.71, 0.55, 0.91 for rho, v, P): at this coarse
+    resolution the two discretisations agree better with each other than with the exact solution."""
+    d1, x1, one, vol1 = _profiles(tmp_path / "1d", "preset=mm1", "nx=25")
+    d3, x3, three, vol3 = _profiles(tmp_path / "3d", "preset=mm1", "nx=25", "ndim=3")
+    order = np.argsort(x1)
+    exact1 = shocktube.exact_solution(d1.header, x1, d1.time)
+    for key in ("rho", "v", "p"):
+        err_1d = np.sum(np.abs(one[key] - exact1[key]) * vol1) / np.sum(vol1)
+        diff = np.sum(
+            np.abs(three[key] - np.interp(x3, x1[order], one[key][order])) * vol3
+        ) / np.sum(vol3)
+        assert diff < err_1d, (key, diff, err_1d)
