@@ -104,7 +104,7 @@ def test_3d_slab_agrees_with_1d(tmp_path):
     less than the 1D run's own L1 error (measured ratios 0.71, 0.55, 0.91 for rho, v, P): at this coarse
     resolution the two discretisations agree better with each other than with the exact solution."""
     d1, x1, one, vol1 = _profiles(tmp_path / "1d", "preset=mm1", "nx=25")
-    d3, x3, three, vol3 = _profiles(tmp_path / "3d", "preset=mm1", "nx=25", "ndim=3")
+    _d3, x3, three, vol3 = _profiles(tmp_path / "3d", "preset=mm1", "nx=25", "ndim=3")
     order = np.argsort(x1)
     exact1 = shocktube.exact_solution(d1.header, x1, d1.time)
     for key in ("rho", "v", "p"):
