@@ -16,7 +16,7 @@ module linklist
  use boundary,    only: periodic, boxsize
  implicit none
  private
- integer, parameter, public :: nleafmax = 16
+ integer, parameter, public :: nleafmax = 8
  integer, public, protected :: nnodes = 0, nleaves = 0, npart_tree = 0
  integer,  allocatable, public, protected :: iorder(:)     !< particles in tree (spatial) order
  integer,  allocatable, public, protected :: leaf_node(:)  !< node index of each leaf

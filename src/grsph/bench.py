@@ -114,6 +114,30 @@ def shocktube_row(preset: str, nx: int) -> tuple[dict[str, float], float, int]:
     )
 
 
+def slab_speed(nx: int, threads: int) -> tuple[int, float, float]:
+    """(particles, particle-updates/s, L1(rho)) of the 3D MM1 slab (quintic) run to t = 0.4."""
+    import tempfile
+
+    from grsph import read_dump
+    from grsph.run import run
+    from grsph.scene import setup
+    from grsph.setups import shocktube
+
+    core.set_num_threads(threads)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = setup("shocktube", ["preset=mm1", f"nx={nx}", "ndim=3", "ndumps=1"], tmp)
+        result = run(files.infile, progress=False)
+        d = read_dump(Path(tmp) / "shocktube_00001.h5")
+    core.set_num_threads(os.cpu_count() or 1)
+    x = d.xyz[:, 0]
+    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
+    f = d.particles.fluid
+    vol = d.mass[m] / f["rhostar"][m]
+    ex = shocktube.exact_solution(d.header, x[m], d.time)
+    l1 = float(np.sum(np.abs(f["dens"][m] - ex["rho"]) * vol) / np.sum(vol))
+    return d.particles.n, result.nsteps / result.walltime, l1
+
+
 def density_cost(n: int, kind: str) -> float:
     """Microseconds per particle of one density call (tree, neighbours, h iteration from h = 1.3 h_exact)."""
     rng = np.random.default_rng(2)
