@@ -208,3 +208,15 @@ def newtonian_solution(header: dict, x: np.ndarray, t: float) -> dict[str, np.nd
     left = State(header["rho_left"], header["v_left"], header["p_left"])
     right = State(header["rho_right"], header["v_right"], header["p_right"])
     return solve_newtonian(left, right, header["gamma"]).sample(x, t, header["x0"])
+
+
+def l1_errors(dump, window: float = 0.4) -> dict[str, float]:
+    """L1 errors of rho, v_x and P against the exact solution over -window < x - x0 < window (fluid
+    particles only), each particle weighted by its volume m/rho*."""
+    x = dump.xyz[:, 0]
+    m = (np.abs(x - dump.header["x0"]) < window) & (dump.itype != ITYPE_BOUNDARY)
+    f = dump.particles.fluid
+    vol = dump.mass[m] / f["rhostar"][m]
+    exact = exact_solution(dump.header, x[m], dump.time)
+    got = {"rho": f["dens"][m], "v": dump.vxyz[m, 0], "p": f["pr"][m]}
+    return {k: float(np.sum(np.abs(got[k] - exact[k]) * vol) / np.sum(vol)) for k in got}

@@ -20,14 +20,7 @@ from grsph.scene import setup
 def _l1(tmp_path, *settings) -> dict[str, float]:
     files = setup("shocktube", ["ndumps=1", *settings], tmp_path)
     run(files.infile, progress=False)
-    d = read_dump(files.dumpfile.with_name("shocktube_00001.h5"))
-    x = d.xyz[:, 0]
-    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
-    f = d.particles.fluid
-    vol = d.mass[m] / f["rhostar"][m]
-    exact = shocktube.exact_solution(d.header, x[m], d.time)
-    got = {"rho": f["dens"][m], "v": d.vxyz[m, 0], "p": f["pr"][m]}
-    return {k: float(np.sum(np.abs(got[k] - exact[k]) * vol) / np.sum(vol)) for k in got}
+    return shocktube.l1_errors(read_dump(files.dumpfile.with_name("shocktube_00001.h5")))
 
 
 MM1_BOUNDS = {

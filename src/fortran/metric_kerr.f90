@@ -41,16 +41,8 @@ pure subroutine get_metric_kerr(mass, spin, x, gcov, gcon, sqrtg, ierr)
  gcov = 0._dp
  gcon = 0._dp
  sqrtg = 1._dp
- a = spin*mass
- r = get_kerr_r(a, x)
- delta = r*r - 2._dp*mass*r + a*a
- if (delta <= 0._dp .or. r <= 0._dp) then
-    ierr = ierr_metric_singular
-    return
- endif
- ierr = ierr_ok
- s = r*r + a*a
- rho2 = r*r + (a*x(3)/r)**2
+ call bl_scalars(mass, spin, x, a, r, delta, s, rho2, ierr)
+ if (ierr /= ierr_ok) return
  q = [r*x(1)/sqrt(s), r*x(2)/sqrt(s), sqrt(s)*x(3)/r]
  m = [x(2), -x(1), 0._dp]
 
@@ -97,16 +89,8 @@ pure subroutine get_metric_derivs_kerr(mass, spin, x, dgcov, ierr)
  real(dp) :: lr_tt, lr_tm, lr_qq, lr_mm, lz
  integer  :: i, j, k
  dgcov = 0._dp
- a = spin*mass
- r = get_kerr_r(a, x)
- delta = r*r - 2._dp*mass*r + a*a
- if (delta <= 0._dp .or. r <= 0._dp) then
-    ierr = ierr_metric_singular
-    return
- endif
- ierr = ierr_ok
- s = r*r + a*a
- rho2 = r*r + (a*x(3)/r)**2
+ call bl_scalars(mass, spin, x, a, r, delta, s, rho2, ierr)
+ if (ierr /= ierr_ok) return
  call get_kerr_drdx(a, x, r, drdx)
  drho2dr = 2._dp*r - 2._dp*(a*x(3))**2/r**3
  drho2dz = 2._dp*a*a*x(3)/(r*r)
@@ -163,6 +147,24 @@ pure subroutine get_metric_derivs_kerr(mass, spin, x, dgcov, ierr)
     enddo
  enddo
 end subroutine get_metric_derivs_kerr
+
+!> a = spin M, r, Delta, s = r^2 + a^2 and rho^2 at x; ierr_metric_singular where Delta <= 0.
+pure subroutine bl_scalars(mass, spin, x, a, r, delta, s, rho2, ierr)
+ real(dp), intent(in)  :: mass, spin, x(3)
+ real(dp), intent(out) :: a, r, delta, s, rho2
+ integer,  intent(out) :: ierr
+ a = spin*mass
+ r = get_kerr_r(a, x)
+ delta = r*r - 2._dp*mass*r + a*a
+ s = r*r + a*a
+ rho2 = 0._dp
+ if (delta <= 0._dp .or. r <= 0._dp) then
+    ierr = ierr_metric_singular
+    return
+ endif
+ ierr = ierr_ok
+ rho2 = r*r + (a*x(3)/r)**2
+end subroutine bl_scalars
 
 !> Boyer-Lindquist radius r(x).
 pure real(dp) function radius_kerr(mass, spin, x) result(r)

@@ -101,17 +101,7 @@ def shocktube_row(preset: str, nx: int) -> tuple[dict[str, float], float, int]:
         result = run(files.infile, progress=False)
         wall = time.perf_counter() - t0
         d = read_dump(Path(tmp) / "shocktube_00001.h5")
-    x = d.xyz[:, 0]
-    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
-    f = d.particles.fluid
-    vol = d.mass[m] / f["rhostar"][m]
-    ex = shocktube.exact_solution(d.header, x[m], d.time)
-    got = {"rho": f["dens"][m], "v": d.vxyz[m, 0], "p": f["pr"][m]}
-    return (
-        {k: float(np.sum(np.abs(got[k] - ex[k]) * vol) / np.sum(vol)) for k in got},
-        wall,
-        result.nsteps,
-    )
+    return shocktube.l1_errors(d), wall, result.nsteps
 
 
 def slab_speed(nx: int, threads: int) -> tuple[int, float, float]:
@@ -129,13 +119,7 @@ def slab_speed(nx: int, threads: int) -> tuple[int, float, float]:
         result = run(files.infile, progress=False)
         d = read_dump(Path(tmp) / "shocktube_00001.h5")
     core.set_num_threads(os.cpu_count() or 1)
-    x = d.xyz[:, 0]
-    m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
-    f = d.particles.fluid
-    vol = d.mass[m] / f["rhostar"][m]
-    ex = shocktube.exact_solution(d.header, x[m], d.time)
-    l1 = float(np.sum(np.abs(f["dens"][m] - ex["rho"]) * vol) / np.sum(vol))
-    return d.particles.n, result.nsteps / result.walltime, l1
+    return d.particles.n, result.nsteps / result.walltime, shocktube.l1_errors(d)["rho"]
 
 
 def density_cost(n: int, kind: str) -> float:
