@@ -9,6 +9,7 @@
    particle-updates per second at several resolutions.
 4. Density (tree build + neighbour search + h iteration) per particle, 1e4 to 1e6 particles,
    uniform and clustered, to show the cost stays flat.
+5. The 3D MM1 slab: particle-updates per second on 1 and 2 threads, and its L1 error.
 """
 
 from __future__ import annotations
@@ -213,7 +214,21 @@ def main(out: Path) -> None:
         lines.append(
             f"| {n} | {density_cost(n, 'uniform'):.2f} | {density_cost(n, 'clustered'):.2f} |"
         )
-    lines.append("")
+    lines += [
+        "",
+        "## 5. 3D MM1 slab (quintic kernel, periodic in y and z, t = 0.4)",
+        "",
+        "| nx | particles | threads | particle-updates/s | L1(rho) |",
+        "|---|---|---|---|---|",
+    ]
+    for nx, threads in ((50, 1), (50, 2), (100, 2)):
+        npart, rate, l1 = slab_speed(nx, threads)
+        lines.append(f"| {nx} | {npart} | {threads} | {rate:.3e} | {l1:.3e} |")
+    lines += [
+        "",
+        "Target of issue 3: >= 1e5 particle-steps/s for the ~9e4-particle slab on 2 threads, not reached yet.",
+        "",
+    ]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(lines))
     print("\n".join(lines))
