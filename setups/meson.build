@@ -4,4 +4,5 @@ py.install_sources(
   'orbit.py',
   'shocktube.py',
   'sinewave.py',
+  'blastwave.py',
   subdir: 'grsph/setups')

@@ -1,0 +1,87 @@
+"""Spherical relativistic blast wave in a periodic 3D box (LP19's `srblast`, REFERENCES.md Sec. 1.8).
+
+A cubic lattice of npartx^3 equal-mass particles fills [-0.5, 0.5)^3, rho = 1 everywhere at
+rest, P = pin inside r < rblast and pout outside (0 by default), gamma 5/3. There is no exact
+solution; the tests check that the run stays physical (no NaN, P >= 0, no cons2prim failure),
+that it keeps its spherical symmetry, and record the largest Lorentz factor.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from grsph.setups import Scene
+
+from grsph import core
+from grsph.params import Key, Schema, Values
+from grsph.particles import Particles
+
+SUMMARY = "3D spherical relativistic blast wave (P = 100 inside r = 0.125) in a periodic box"
+
+SCHEMA: Schema = {
+    "blast": {
+        "pin": Key(100.0, "pressure inside the blast radius", "", lo=0.0, lo_open=True),
+        "pout": Key(0.0, "pressure outside (0: cold)", "", lo=0.0),
+        "rho0": Key(1.0, "rest-mass density", "", lo=0.0, lo_open=True),
+        "rblast": Key(0.125, "blast radius", "", lo=0.0, hi=0.5, lo_open=True),
+        "gamma": Key(5.0 / 3.0, "adiabatic index", "", lo=1.0, hi=3.0, lo_open=True),
+        "npartx": Key(40, "particles per side of the box", "", lo=4, hi=1000),
+    },
+    "run": {
+        "kernel": Key("quintic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
+        "alphau": Key(
+            1.0, "artificial conductivity (1, as PHANTOM's srblast)", "", lo=0.0, hi=10.0
+        ),
+        "tmax": Key(0.2, "end time", "", lo=0.0, lo_open=True),
+        "ndumps": Key(10, "number of dumps", "", lo=1, hi=100000),
+    },
+}
+
+GROUP_DOCS = {"blast": "the blast", "run": "solver choices and output"}
+HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
+
+
+def make(values: Values) -> Scene:
+    """Particles of the blast wave, the header entries and the .in settings."""
+    b, run = values["blast"], values["run"]
+    nx = b["npartx"]
+    g = (np.arange(nx) + 0.5) / nx - 0.5
+    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T
+    n = len(x)
+    p = Particles.zeros(n, mass=b["rho0"] / n)
+    p.add_fluid()
+    p.xyz[:] = x
+    f = p.fluid
+    inside = np.linalg.norm(x, axis=1) < b["rblast"]
+    f["dens"][:] = b["rho0"]
+    f["pr"][:] = np.where(inside, b["pin"], b["pout"])
+    f["u"][:] = f["pr"] / ((b["gamma"] - 1) * f["dens"])
+    f["w"][:] = 1 + b["gamma"] / (b["gamma"] - 1) * f["pr"] / f["dens"]
+    hfact = HFACT[run["kernel"]]
+    p.h[:] = hfact / nx
+    core.set_metric("minkowski")
+    core.set_eos(2, b["gamma"])
+    core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
+    header = {
+        "ndim": 3,
+        "periodic": np.ones(3, dtype=np.int32),
+        "xmin": np.full(3, -0.5),
+        "xmax": np.full(3, 0.5),
+        "ien_type": "entropy",
+        "gamma": b["gamma"],
+        "ieos": 2,
+        "hfact": hfact,
+        "mbh_msun": 1.0,
+    }
+    run_values = {
+        "run": {"tmax": run["tmax"], "dtmax": run["tmax"] / run["ndumps"]},
+        "metric": {"metric": "minkowski", "mass1": 1.0, "spin": 0.0},
+        "eos": {"ieos": 2, "gamma": b["gamma"]},
+        "hydro": {
+            "kernel": run["kernel"],
+            "hfact": hfact,
+            "ien_type": "entropy",
+            "alphau": run["alphau"],
+        },
+        "accretion": {"accradius1": 0.0},
+    }
+    return Scene(p, header, run_values)

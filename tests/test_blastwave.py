@@ -1,0 +1,46 @@
+"""The 3D relativistic blast wave (P = 100 in r < 0.125, P = 0 outside): a hard case that must stay physical."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from grsph import read_dump
+from grsph.evfile import read_ev
+from grsph.run import run
+from grsph.scene import setup
+
+NPX = 16
+
+
+def test_blast_wave_stays_physical_and_symmetric(tmp_path):
+    """16^3 particles to t = 0.1: no NaN, P >= 0, the cubic symmetry of the lattice kept to round-off (measured
+    9e-15; bound 1e-10 allows growth), the shell at the same radius along the axes and the diagonals to within one
+    particle spacing (measured 0.017 against 0.0625), and the Lorentz factor recorded in the .ev file."""
+    files = setup("blastwave", [f"npartx={NPX}", "ndumps=1", "tmax=0.1"], tmp_path)
+    run(files.infile, progress=False)
+    d = read_dump(tmp_path / "blastwave_00001.h5")
+    f = d.particles.fluid
+    for name in ("dens", "pr", "u", "en"):
+        assert np.all(np.isfinite(f[name])), name
+    assert np.all(np.isfinite(d.xyz)) and np.all(np.isfinite(d.pxyz))
+    assert f["pr"].min() >= 0
+    rho = f["dens"]
+    i, j, k = np.unravel_index(np.arange(NPX**3), (NPX, NPX, NPX))
+    for partner in (
+        (NPX - 1 - i, j, k),
+        (j, i, k),
+        (k, j, i),
+        (NPX - 1 - i, NPX - 1 - j, NPX - 1 - k),
+    ):
+        mirror = np.ravel_multi_index(partner, (NPX, NPX, NPX))
+        assert np.abs(rho[mirror] / rho - 1).max() < 1e-10
+    r = np.linalg.norm(d.xyz, axis=1)
+    unit = d.xyz / r[:, None]
+    on_axis = np.abs(unit).max(axis=1) > 0.95
+    on_diagonal = np.abs(np.abs(unit) - 1 / np.sqrt(3)).max(axis=1) < 0.08
+    shell = [r[m][np.argmax(rho[m])] for m in (on_axis, on_diagonal)]
+    assert abs(shell[0] - shell[1]) < 1.0 / NPX
+    ev = read_ev(tmp_path / "blastwave.ev")
+    assert (
+        ev["lorentzmax"][0] == 1.0 and 1.2 < ev["lorentzmax"][-1] < 10
+    )  # measured 1.40 at this resolution
