@@ -10,6 +10,7 @@
 4. Density (tree build + neighbour search + h iteration) per particle, 1e4 to 1e6 particles,
    uniform and clustered, to show the cost stays flat.
 5. The 3D MM1 slab: particle-updates per second on 1 and 2 threads, and its L1 error.
+6. Memory per particle of an SPH run.
 """
 
 from __future__ import annotations
@@ -123,6 +124,28 @@ def slab_speed(nx: int, threads: int) -> tuple[int, float, float]:
     return d.particles.n, result.nsteps / result.walltime, shocktube.l1_errors(d)["rho"]
 
 
+def memory_per_particle(npartx: int = 40) -> float:
+    """Peak resident memory per particle [bytes] of an SPH run (3D blast wave, npartx^3 particles, 3 steps),
+    measured in a fresh process: everything allocated after the imports, divided by the particle count."""
+    import subprocess
+    import sys
+
+    code = f"""
+import tempfile
+import grsph.core, grsph.run, grsph.scene, numpy
+def kib(key):
+    return int(next(l for l in open("/proc/self/status") if l.startswith(key)).split()[1])
+open("/proc/self/clear_refs", "w").write("5")   # reset the peak (VmHWM) to the current size
+base = kib("VmRSS")
+tmp = tempfile.mkdtemp()
+files = grsph.scene.setup("blastwave", ["npartx={npartx}", "ndumps=1", "tmax=0.002"], tmp)
+grsph.run.run(files.infile, progress=False)
+print((kib("VmHWM") - base) * 1024 / {npartx}**3)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(out.stdout.split()[-1])
+
+
 def density_cost(n: int, kind: str) -> float:
     """Microseconds per particle of one density call (tree, neighbours, h iteration from h = 1.3 h_exact)."""
     rng = np.random.default_rng(2)
@@ -227,6 +250,11 @@ def main(out: Path) -> None:
     lines += [
         "",
         "Target of issue 3: >= 1e5 particle-steps/s for the ~9e4-particle slab on 2 threads, not reached yet.",
+        "",
+        "## 6. Memory",
+        "",
+        f"Peak resident memory per particle of an SPH run (3D blast wave, 40^3 particles, a few steps, "
+        f"everything allocated after the imports, the dumps' copies included): {memory_per_particle():.0f} bytes.",
         "",
     ]
     out.parent.mkdir(parents=True, exist_ok=True)
