@@ -142,7 +142,7 @@ pure subroutine force_on(i, n, xyz, vxyz, h, pmass, rhostar, omega, dens, pr, w,
  real(dp), intent(out)   :: fi(3), deni
  real(dp), intent(inout) :: dtmin
  real(dp) :: dx(3), rhat(3), r2, r, hi1, hj1, qi, qj, f, df, fa, fb, vstara, vstarb, gsa, gsb, vab
- real(dp) :: vsiga, vsigb, vsigmax, dmom, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de
+ real(dp) :: vsiga, vsigb, vsigmax, dmom, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, fnorm
  integer  :: kk, j
 
  fi = 0._dp
@@ -210,8 +210,9 @@ pure subroutine force_on(i, n, xyz, vxyz, h, pmass, rhostar, omega, dens, pr, w,
  else
     deni = de + lcond
  endif
- dtmin = min(dtmin, c_cour*h(i)/vsigmax)
- if (any(fi /= 0._dp)) dtmin = min(dtmin, c_force*sqrt(h(i)/norm2(fi)))
+ if (vsigmax > 0._dp) dtmin = min(dtmin, c_cour*h(i)/vsigmax)   ! cold gas at rest: no signal
+ fnorm = norm2(fi)
+ if (fnorm > 1.e-300_dp*h(i)) dtmin = min(dtmin, c_force*sqrt(h(i)/fnorm))   ! h/|f| stays finite
 end subroutine force_on
 
 end module force
