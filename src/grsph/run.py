@@ -106,6 +106,11 @@ class HydroStepper:
                 f"&hydro ien_type = '{hyd['ien_type']}': the dump's energy variable is "
                 f"'{hdr.get('ien_type')}'; it cannot change during a run"
             )
+        if values["metric"]["metric"] != "minkowski":
+            raise params.ParamError(
+                f"&metric metric = '{values['metric']['metric']}': SPH runs only in minkowski "
+                "so far (the metric source term of the hydro is not implemented yet)"
+            )
         self.p, self.ien = p, hyd["ien_type"]
         self.pmass = float(p.massoftype[0])
         core.set_eos(eos["ieos"], eos["gamma"])
