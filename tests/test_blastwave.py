@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from grsph import read_dump
 from grsph.evfile import read_ev
-from grsph.run import run
-from grsph.scene import setup
+from grsph.scene import setup_and_run
 
 NPX = 16
 
@@ -16,9 +14,7 @@ def test_blast_wave_stays_physical_and_symmetric(tmp_path):
     """16^3 particles to t = 0.1: no NaN, P >= 0, the cubic symmetry of the lattice kept to round-off (measured
     9e-15; bound 1e-10 allows growth), the shell at the same radius along the axes and the diagonals to within one
     particle spacing (measured 0.017 against 0.0625), and the Lorentz factor recorded in the .ev file."""
-    files = setup("blastwave", [f"npartx={NPX}", "ndumps=1", "tmax=0.1"], tmp_path)
-    run(files.infile, progress=False)
-    d = read_dump(tmp_path / "blastwave_00001.h5")
+    d, _ = setup_and_run("blastwave", [f"npartx={NPX}", "ndumps=1", "tmax=0.1"], tmp_path)
     f = d.particles.fluid
     for name in ("dens", "pr", "u", "en"):
         assert np.all(np.isfinite(f[name])), name

@@ -12,15 +12,11 @@ import numpy as np
 import pytest
 from grsph.setups import shocktube
 
-from grsph import read_dump
-from grsph.run import run
-from grsph.scene import setup
+from grsph.scene import setup_and_run
 
 
 def _l1(tmp_path, *settings) -> dict[str, float]:
-    files = setup("shocktube", ["ndumps=1", *settings], tmp_path)
-    run(files.infile, progress=False)
-    return shocktube.l1_errors(read_dump(files.dumpfile.with_name("shocktube_00001.h5")))
+    return shocktube.l1_errors(setup_and_run("shocktube", ["ndumps=1", *settings], tmp_path)[0])
 
 
 MM1_BOUNDS = {
@@ -62,9 +58,7 @@ def test_mm2_converges(tmp_path):
 
 def test_newtonian_limit_is_classical_sod(tmp_path):
     """With c_s ~ 1e-2 the SR code reproduces the classical Sod solution (gamma = 1.4), nx = 200."""
-    files = setup("shocktube", ["preset=sod_nr", "nx=200", "ndumps=1"], tmp_path)
-    run(files.infile, progress=False)
-    d = read_dump(files.dumpfile.with_name("shocktube_00001.h5"))
+    d, _ = setup_and_run("shocktube", ["preset=sod_nr", "nx=200", "ndumps=1"], tmp_path)
     x = d.xyz[:, 0]
     m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
     newton = shocktube.newtonian_solution(d.header, x[m], d.time)
@@ -78,9 +72,7 @@ def test_newtonian_limit_is_classical_sod(tmp_path):
 
 
 def _profiles(tmp_path, *settings):
-    files = setup("shocktube", ["ndumps=1", *settings], tmp_path)
-    run(files.infile, progress=False)
-    d = read_dump(tmp_path / "shocktube_00001.h5")
+    d, _ = setup_and_run("shocktube", ["ndumps=1", *settings], tmp_path)
     x = d.xyz[:, 0]
     m = (x > -0.4) & (x < 0.4) & (d.itype == 1)
     f = d.particles.fluid

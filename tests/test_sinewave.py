@@ -9,14 +9,12 @@ from helpers import observed_order
 
 from grsph import read_dump
 from grsph.evfile import energy_and_lorentz, read_ev
-from grsph.run import run
-from grsph.scene import setup
+from grsph.scene import setup_and_run
 
 
 def _wave(tmp_path, *settings):
-    files = setup("sinewave", ["ndumps=1", *settings], tmp_path)
-    run(files.infile, progress=False)
-    return read_dump(tmp_path / "sinewave_00001.h5"), read_ev(tmp_path / "sinewave.ev")
+    d, _ = setup_and_run("sinewave", ["ndumps=1", *settings], tmp_path)
+    return d, read_ev(tmp_path / "sinewave.ev")
 
 
 @pytest.mark.parametrize("ien", ["entropy", "energy"])

@@ -12,7 +12,7 @@ module density
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
  use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
- use boundary,    only: min_image
+ use boundary,    only: separation
  use linklist,    only: build_tree, get_candidates, nleaves, leaf_node, node_istart, node_iend, iorder
  implicit none
  private
@@ -126,9 +126,7 @@ pure subroutine local_distances(n, xyz, i, cand, ncand, rcand, r2loc, nloc)
  nloc = 0
  do kk = 1, ncand
     j = cand(kk)
-    dx = 0._dp
-    dx(1:ndim) = xyz(1:ndim,i) - xyz(1:ndim,j)
-    call min_image(dx)
+    call separation(xyz(:,i), xyz(:,j), ndim, dx)
     r2 = dot_product(dx, dx)
     if (r2 < rc2) then
        nloc = nloc + 1

@@ -26,7 +26,7 @@ module force
  use grsph_kinds, only: dp, i1
  use errors,      only: ierr_ok, ierr_bad_param, first_error
  use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
- use boundary,    only: min_image
+ use boundary,    only: separation
  use eos,         only: gamma
  use metric,      only: get_metric, has_gravity
  use metric_tools, only: unpack_metric
@@ -154,9 +154,7 @@ pure subroutine force_on(i, n, xyz, vxyz, h, pmass, rhostar, omega, dens, pr, w,
  do kk = 1, size(cand)
     j = cand(kk)
     if (j == i) cycle
-    dx = 0._dp
-    dx(1:ndim) = xyz(1:ndim,i) - xyz(1:ndim,j)
-    call min_image(dx)
+    call separation(xyz(:,i), xyz(:,j), ndim, dx)
     r2 = dot_product(dx, dx)
     hj1 = 1._dp/h(j)
     qi = r2*hi1*hi1

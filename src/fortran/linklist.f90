@@ -175,7 +175,7 @@ end subroutine get_candidates
 !! < radkern max(h_i, h_j) (symmetric), minimum image in periodic directions. Uses the tree
 !! built by build_tree; a diagnostic and the reference for the brute-force tests.
 subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
- use boundary, only: min_image
+ use boundary, only: separation
  integer,  intent(in)  :: n
  real(dp), intent(in)  :: xyz(3,n), h(n)
  logical,  intent(in)  :: symmetric
@@ -200,9 +200,7 @@ subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
        do kk = 1, ncand
           j = cand(kk)
           if (j == i) cycle
-          dx = 0._dp
-          dx(1:ndim) = xyz(1:ndim,i) - xyz(1:ndim,j)
-          call min_image(dx)
+          call separation(xyz(:,i), xyz(:,j), ndim, dx)
           r2 = dot_product(dx, dx)
           hij = h(i)
           if (symmetric) hij = max(hij, h(j))

@@ -92,34 +92,26 @@ def shocktube_row(preset: str, nx: int) -> tuple[dict[str, float], float, int]:
     """(L1 errors, wall seconds, particle-updates) of a 1D shock tube run to t = 0.4."""
     import tempfile
 
-    from grsph import read_dump
-    from grsph.run import run
-    from grsph.scene import setup
+    from grsph.scene import setup_and_run
     from grsph.setups import shocktube
 
     with tempfile.TemporaryDirectory() as tmp:
-        files = setup("shocktube", [f"preset={preset}", f"nx={nx}", "ndumps=1"], tmp)
-        t0 = time.perf_counter()
-        result = run(files.infile, progress=False)
-        wall = time.perf_counter() - t0
-        d = read_dump(Path(tmp) / "shocktube_00001.h5")
-    return shocktube.l1_errors(d), wall, result.nsteps
+        d, result = setup_and_run("shocktube", [f"preset={preset}", f"nx={nx}", "ndumps=1"], tmp)
+    return shocktube.l1_errors(d), result.walltime, result.nsteps
 
 
 def slab_speed(nx: int, threads: int) -> tuple[int, float, float]:
     """(particles, particle-updates/s, L1(rho)) of the 3D MM1 slab (quintic) run to t = 0.4."""
     import tempfile
 
-    from grsph import read_dump
-    from grsph.run import run
-    from grsph.scene import setup
+    from grsph.scene import setup_and_run
     from grsph.setups import shocktube
 
     core.set_num_threads(threads)
     with tempfile.TemporaryDirectory() as tmp:
-        files = setup("shocktube", ["preset=mm1", f"nx={nx}", "ndim=3", "ndumps=1"], tmp)
-        result = run(files.infile, progress=False)
-        d = read_dump(Path(tmp) / "shocktube_00001.h5")
+        d, result = setup_and_run(
+            "shocktube", ["preset=mm1", f"nx={nx}", "ndim=3", "ndumps=1"], tmp
+        )
     core.set_num_threads(os.cpu_count() or 1)
     return d.particles.n, result.nsteps / result.walltime, shocktube.l1_errors(d)["rho"]
 

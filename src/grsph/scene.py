@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from grsph import params, setups
-from grsph.dump import Dump, dump_name, units_cgs, write_dump
+from grsph.dump import Dump, dump_name, latest_dump, read_dump, units_cgs, write_dump
 
 
 @dataclass
@@ -78,3 +78,13 @@ def setup(
         f"{prefix}.in: run-time parameters; run with 'grsph-run {infile.name}'",
     )
     return SetupFiles(setupfile, infile, dumpfile)
+
+
+def setup_and_run(name: str, settings: list[str] | None = None, directory: str | Path = "."):
+    """Set up scene ``name`` in ``directory``, run it to tmax and return (last dump, RunResult):
+    the one-liner behind resolution studies in scripts, tests and benchmarks."""
+    from grsph.run import run
+
+    files = setup(name, settings, directory)
+    result = run(files.infile, progress=False)
+    return read_dump(latest_dump(Path(directory) / name)), result
