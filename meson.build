@@ -1,7 +1,7 @@
 project('grsph', ['c', 'fortran'],
   version: '0.1.0',
   meson_version: '>= 1.1',
-  default_options: ['buildtype=release', 'b_ndebug=if-release', 'warning_level=1'])
+  default_options: ['buildtype=release', 'b_ndebug=if-release', 'warning_level=1', 'b_lto=true'])
 
 py = import('python').find_installation(pure: false)
 py_dep = py.dependency()
@@ -9,7 +9,9 @@ fc = meson.get_compiler('fortran')
 cc = meson.get_compiler('c')
 
 # --- compiler flags -------------------------------------------------------------------------
-fflags = ['-ffree-line-length-none', '-Wno-unused-dummy-argument', '-Wno-conversion']
+# -fno-semantic-interposition with LTO lets calls across modules (kernel, min_image) inline
+# inside the extension; without them every pair of every neighbour loop paid a PLT call
+fflags = ['-fno-semantic-interposition', '-ffree-line-length-none', '-Wno-unused-dummy-argument', '-Wno-conversion']
 if get_option('checks')
   fflags += ['-O0', '-g', '-fcheck=all', '-finit-real=snan', '-fbacktrace', '-Wno-maybe-uninitialized']
 endif

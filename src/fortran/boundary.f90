@@ -10,7 +10,7 @@ module boundary
  private
  logical,  public, protected :: periodic(3) = .false.
  real(dp), public, protected :: xmin(3) = 0._dp, xmax(3) = 1._dp, boxsize(3) = 1._dp
- public :: set_boundaries, min_image, wrap_position, separation
+ public :: set_boundaries, min_image, wrap_position
 
 contains
 
@@ -36,20 +36,10 @@ pure subroutine min_image(dx)
  real(dp), intent(inout) :: dx(3)
  integer :: d
  do d = 1, 3
-    if (periodic(d)) dx(d) = dx(d) - boxsize(d)*anint(dx(d)/boxsize(d))
+    ! floor, not anint: it compiles inline, anint calls libm's round
+    if (periodic(d)) dx(d) = dx(d) - boxsize(d)*floor(dx(d)/boxsize(d) + 0.5_dp)
  enddo
 end subroutine min_image
-
-!> Separation dx = x_a - x_b of two points in the first nd dimensions (zero beyond), minimum
-!! image in the periodic directions: the one pair distance of every neighbour loop.
-pure subroutine separation(xa, xb, nd, dx)
- real(dp), intent(in)  :: xa(3), xb(3)
- integer,  intent(in)  :: nd
- real(dp), intent(out) :: dx(3)
- dx = 0._dp
- dx(1:nd) = xa(1:nd) - xb(1:nd)
- call min_image(dx)
-end subroutine separation
 
 !> Wrap a position into the box in the periodic directions.
 pure subroutine wrap_position(x)

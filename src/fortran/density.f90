@@ -12,8 +12,8 @@ module density
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
  use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
- use boundary,    only: separation
- use linklist,    only: build_tree, get_candidates, nleaves, leaf_node, node_istart, node_iend, iorder
+ use boundary,    only: min_image
+ use linklist,    only: build_tree, leaf_candidates, nleaves, leaf_node, node_istart, node_iend, iorder
  implicit none
  private
  real(dp), public, protected :: hfact = 1.2_dp    !< h = hfact (m/rho*)^(1/d)
@@ -45,11 +45,11 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  real(dp), intent(inout) :: h(n)
  real(dp), intent(out)   :: rhostar(n), omega(n)
  integer,  intent(out)   :: ierr, ibad
- integer, allocatable :: cand(:), ierrs(:)
- real(dp), allocatable :: r2loc(:)
+ integer, allocatable  :: cand(:), ierrs(:)
+ real(dp), allocatable :: r2loc(:), xcand(:,:)
  integer  :: ileaf, ncand, k, i, ntry, nloc
  real(dp) :: rsearch, rcand
- logical  :: fits
+ logical  :: fits, exact
 
  ibad = 0
  call build_tree(n, xyz, h, ierr)
@@ -61,15 +61,16 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
     omega = 1._dp
  end where
  !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, nleaves, leaf_node, node_istart, &
- !$omp node_iend, iorder, radkern) private(cand, r2loc, ileaf, ncand, k, i, rsearch, rcand, fits, ntry, nloc)
- allocate(cand(2048), r2loc(2048))
+ !$omp node_iend, iorder, radkern) &
+ !$omp private(cand, xcand, r2loc, ileaf, ncand, k, i, rsearch, rcand, fits, exact, ntry, nloc)
+ allocate(cand(2048), xcand(3,2048), r2loc(2048))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, nleaves
     rsearch = 0._dp
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        rsearch = max(rsearch, hmargin*radkern*h(iorder(k)))
     enddo
-    call fetch_candidates(ileaf, rsearch, cand, ncand)
+    call leaf_candidates(ileaf, rsearch, .false., n, xyz, cand, xcand, ncand, exact)
     if (size(r2loc) < size(cand)) then
        deallocate(r2loc)
        allocate(r2loc(size(cand)))
@@ -79,13 +80,13 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
        rcand = min(rsearch, hmargin*radkern*h(i))
        do ntry = 1, 30
           ! the distances that can matter, once: the h iteration then touches no other memory
-          call local_distances(n, xyz, i, cand, ncand, rcand, r2loc, nloc)
+          call local_distances(xyz(:,i), xcand, ncand, exact, rcand, r2loc, nloc)
           call solve_h(r2loc(1:nloc), pmass, rcand, h(i), rhostar(i), omega(i), fits, ierrs(i))
           if (fits .or. ierrs(i) /= ierr_ok) exit
           rcand = 1.5_dp*rcand                ! h outgrew the list: widen it and redo
           if (rcand > rsearch) then
              rsearch = rcand
-             call fetch_candidates(ileaf, rsearch, cand, ncand)
+             call leaf_candidates(ileaf, rsearch, .false., n, xyz, cand, xcand, ncand, exact)
              if (size(r2loc) < size(cand)) then
                 deallocate(r2loc)
                 allocate(r2loc(size(cand)))
@@ -95,39 +96,29 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
     enddo
  enddo
  !$omp end do
- deallocate(cand, r2loc)
+ deallocate(cand, xcand, r2loc)
  !$omp end parallel
  call first_error(ierrs, ierr, ibad)
 end subroutine get_density
 
-!> Candidates within rsearch of leaf ileaf, growing the buffer as needed.
-subroutine fetch_candidates(ileaf, rsearch, cand, ncand)
- integer,  intent(in)                 :: ileaf
- real(dp), intent(in)                 :: rsearch
- integer,  allocatable, intent(inout) :: cand(:)
- integer,  intent(out)                :: ncand
- call get_candidates(ileaf, rsearch, .false., cand, ncand)
- if (ncand > size(cand)) then
-    deallocate(cand)
-    allocate(cand(2*ncand))
-    call get_candidates(ileaf, rsearch, .false., cand, ncand)
- endif
-end subroutine fetch_candidates
-
-!> Squared distances (minimum image) from particle i to the candidates closer than rcand.
-pure subroutine local_distances(n, xyz, i, cand, ncand, rcand, r2loc, nloc)
- integer,  intent(in)  :: n, i, cand(:), ncand
- real(dp), intent(in)  :: xyz(3,n), rcand
+!> Squared distances from position xi to the candidates (leaf_candidates' images) closer
+!! than rcand.
+pure subroutine local_distances(xi, xcand, ncand, exact, rcand, r2loc, nloc)
+ real(dp), intent(in)  :: xi(3), xcand(:,:), rcand
+ integer,  intent(in)  :: ncand
+ logical,  intent(in)  :: exact
  real(dp), intent(out) :: r2loc(:)
  integer,  intent(out) :: nloc
- real(dp) :: dx(3), r2, rc2
- integer  :: kk, j
+ real(dp) :: x0(3), dx(3), r2, rc2
+ integer  :: kk
  rc2 = rcand*rcand
+ x0 = 0._dp
+ x0(1:ndim) = xi(1:ndim)
  nloc = 0
  do kk = 1, ncand
-    j = cand(kk)
-    call separation(xyz(:,i), xyz(:,j), ndim, dx)
-    r2 = dot_product(dx, dx)
+    dx = x0 - xcand(:,kk)
+    if (.not. exact) call min_image(dx)
+    r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
     if (r2 < rc2) then
        nloc = nloc + 1
        r2loc(nloc) = r2

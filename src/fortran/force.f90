@@ -26,19 +26,33 @@ module force
  use grsph_kinds, only: dp, i1
  use errors,      only: ierr_ok, ierr_bad_param, first_error
  use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
- use boundary,    only: separation
+ use boundary,    only: min_image
  use eos,         only: gamma
  use metric,      only: get_metric, has_gravity
  use metric_tools, only: unpack_metric
  use cons2prim,   only: ien_entropy
  use timestep,    only: c_force
- use linklist,    only: update_hmax, get_candidates, nleaves, leaf_node, node_istart, node_iend, iorder, leaf_hmax
+ use linklist,    only: update_hmax, leaf_candidates, nleaves, leaf_node, node_istart, node_iend, iorder, leaf_hmax
  implicit none
  private
  real(dp), public, protected :: alpha_av = 1._dp   !< viscosity parameter (PHANTOM's alpha)
  real(dp), public, protected :: alphau = 0.1_dp    !< conductivity parameter
  real(dp), public, protected :: beta_av = 1._dp    !< factor on v_ab in the signal speed
  real(dp), public, protected :: c_cour = 0.3_dp    !< Courant factor
+ ! What the pair sums need of each particle, packed in one column per particle so that a
+ ! neighbour costs two cache lines, not one per array.
+ integer, parameter :: jvn = 1        !< 1:3, normal-frame velocity V^i = (v^i + beta^i)/alpha
+ integer, parameter :: jv = 4         !< 4:6, coordinate velocity v^i
+ integer, parameter :: jcs = 7        !< sound speed
+ integer, parameter :: jptil = 8      !< sqrt(-g) P/(Omega rho*^2)
+ integer, parameter :: jwor = 9       !< w/(Omega rho*)
+ integer, parameter :: jorho = 10     !< 1/(Omega rho*)
+ integer, parameter :: jwrho = 11     !< w rho
+ integer, parameter :: jetil = 12     !< e~ = alpha u/Gamma
+ integer, parameter :: jpr = 13       !< P
+ integer, parameter :: jgrad = 14     !< C_d/h^(d+1): F_ab = jgrad f'(q)
+ integer, parameter :: jh1 = 15       !< 1/h
+ integer, parameter :: nj = 15
  public :: set_force_params, get_force
 
 contains
@@ -69,51 +83,61 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
  integer(i1), intent(in)  :: ifixed(n)
  real(dp),    intent(out) :: fxyz(3,n), den(n), dtcourant
  integer,     intent(out) :: ierr, ibad
- real(dp), allocatable :: vnorm(:,:), cs(:), etil(:), ptil(:), u0(:), sqrtg(:)
- integer, allocatable  :: cand(:), ierrs(:)
- real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), alpha, betaup(3), gammaup(3,3), lorentz, dtmin
- integer  :: i, ileaf, ncand, k
- logical  :: curved
+ real(dp), allocatable :: pj(:,:), entfac(:), xcand(:,:), rad2cand(:), dxnb(:,:)
+ integer,  allocatable :: cand(:), jnb(:), ierrs(:)
+ real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), alpha, betaup(3), gammaup(3,3), lorentz, dtmin, sqrtg
+ integer  :: i, ileaf, ncand, k, nnb
+ logical  :: curved, exact
 
  ierr = ierr_ok
  ibad = 0
  fxyz = 0._dp
  den = 0._dp
  curved = has_gravity()
- allocate(vnorm(3,n), cs(n), etil(n), ptil(n), u0(n), sqrtg(n), ierrs(n))
+ allocate(pj(nj,n), entfac(n), ierrs(n))
  ierrs = ierr_ok
  ! per-particle quantities, once
- !$omp parallel do default(none) shared(n, xyz, vxyz, h, rhostar, omega, dens, pr, w, u, vnorm, cs, etil, ptil, u0, &
- !$omp sqrtg, gamma, ierrs) private(i, gcov, gcon, alpha, betaup, gammaup, lorentz)
+ !$omp parallel do default(none) shared(n, xyz, vxyz, h, rhostar, omega, dens, pr, w, u, pj, entfac, gamma, ierrs, &
+ !$omp ndim, cnormk) private(i, gcov, gcon, alpha, betaup, gammaup, lorentz, sqrtg)
  do i = 1, n
+    pj(:,i) = 0._dp
+    entfac(i) = 0._dp
     if (h(i) <= 0._dp) cycle
-    call get_metric(xyz(:,i), gcov, gcon, sqrtg(i), ierrs(i))
+    call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
     call unpack_metric(gcon, alpha, betaup, gammaup)
-    vnorm(:,i) = (vxyz(:,i) + betaup)/alpha
-    lorentz = 1._dp/sqrt(1._dp - dot_product(vnorm(:,i), matmul(gcov(1:3,1:3), vnorm(:,i))))
-    u0(i) = lorentz/alpha
-    cs(i) = sqrt(gamma*pr(i)/(dens(i)*w(i)))
-    etil(i) = alpha*u(i)/lorentz
-    ptil(i) = sqrtg(i)*pr(i)/(omega(i)*rhostar(i)**2)
+    pj(jvn:jvn+2,i) = (vxyz(:,i) + betaup)/alpha
+    pj(jv:jv+2,i) = vxyz(:,i)
+    lorentz = 1._dp/sqrt(1._dp - dot_product(pj(jvn:jvn+2,i), matmul(gcov(1:3,1:3), pj(jvn:jvn+2,i))))
+    pj(jcs,i) = sqrt(gamma*pr(i)/(dens(i)*w(i)))
+    pj(jptil,i) = sqrtg*pr(i)/(omega(i)*rhostar(i)**2)
+    pj(jwor,i) = w(i)/(omega(i)*rhostar(i))
+    pj(jorho,i) = 1._dp/(omega(i)*rhostar(i))
+    pj(jwrho,i) = w(i)*dens(i)
+    pj(jetil,i) = alpha*u(i)/lorentz
+    pj(jpr,i) = pr(i)
+    pj(jgrad,i) = cnormk/h(i)**(ndim + 1)
+    pj(jh1,i) = 1._dp/h(i)
+    ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha
+    entfac(i) = (gamma - 1._dp)*dens(i)**(1._dp - gamma)*lorentz/alpha
  enddo
  !$omp end parallel do
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
  call update_hmax(n, h)
  dtmin = huge(1._dp)
- !$omp parallel default(none) shared(n, xyz, vxyz, h, pmass, rhostar, omega, dens, pr, w, ifixed, ien_type, fxyz, &
- !$omp den, vnorm, cs, etil, ptil, u0, nleaves, leaf_node, node_istart, node_iend, iorder, radkern, curved) &
- !$omp private(cand, ileaf, ncand, k, i) reduction(min:dtmin)
- allocate(cand(4096))
+ !$omp parallel default(none) shared(n, xyz, h, pmass, rhostar, omega, ifixed, ien_type, fxyz, den, pj, entfac, &
+ !$omp nleaves, leaf_node, node_istart, node_iend, iorder, radkern, radkern2, curved) &
+ !$omp private(cand, xcand, rad2cand, jnb, dxnb, ileaf, ncand, nnb, k, i, exact) reduction(min:dtmin)
+ allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, nleaves
-    call get_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., cand, ncand)
-    if (ncand > size(cand)) then
-       deallocate(cand)
-       allocate(cand(2*ncand))
-       call get_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., cand, ncand)
+    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., n, xyz, cand, xcand, ncand, exact)
+    if (size(rad2cand) < size(cand)) then
+       deallocate(rad2cand, jnb, dxnb)
+       allocate(rad2cand(size(cand)), jnb(size(cand)), dxnb(3,size(cand)))
     endif
+    rad2cand(1:ncand) = radkern2*h(cand(1:ncand))**2
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        i = iorder(k)
        if (ifixed(i) /= 0) then
@@ -121,96 +145,124 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
           den(i) = 0._dp
           cycle
        endif
-       call force_on(i, n, xyz, vxyz, h, pmass, rhostar, omega, dens, pr, w, vnorm, cs, etil, ptil, u0, &
-                     cand(1:ncand), ien_type, curved, fxyz(:,i), den(i), dtmin)
+       call pair_neighbours(xyz(:,i), h(i), cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
+       call force_on(i, n, pmass, h(i), entfac(i), pj, jnb(1:nnb), dxnb(:,1:nnb), &
+                     ien_type, curved, fxyz(:,i), den(i), dtmin)
     enddo
  enddo
  !$omp end do
- deallocate(cand)
+ deallocate(cand, xcand, rad2cand, jnb, dxnb)
  !$omp end parallel
  where (h <= 0._dp) den = 0._dp
  dtcourant = dtmin
 end subroutine get_force
 
-!> The pair sums for particle i over its candidate neighbours (module header equations).
-pure subroutine force_on(i, n, xyz, vxyz, h, pmass, rhostar, omega, dens, pr, w, vnorm, cs, etil, ptil, u0, &
-                         cand, ien_type, curved, fi, deni, dtmin)
- integer,  intent(in)    :: i, n, cand(:), ien_type
- real(dp), intent(in)    :: xyz(3,n), vxyz(3,n), h(n), pmass, rhostar(n), omega(n), dens(n), pr(n), w(n)
- real(dp), intent(in)    :: vnorm(3,n), cs(n), etil(n), ptil(n), u0(n)
+!> The candidates j /= i inside either kernel, |x_ij|^2 < max(radkern^2 h_i^2, rad2cand_j), with
+!! their separations dx = x_i - x_j (a cheap loop over all candidates, so that the pair sums see
+!! only real neighbours). Coincident particles, i itself among them, are left out: the pair
+!! force of two particles at one place is zero.
+pure subroutine pair_neighbours(xi, hi, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
+ integer,  intent(in)  :: cand(:), ncand
+ real(dp), intent(in)  :: xi(3), hi, xcand(:,:), rad2cand(:)
+ logical,  intent(in)  :: exact
+ integer,  intent(out) :: jnb(:), nnb
+ real(dp), intent(out) :: dxnb(:,:)
+ real(dp) :: x0(3), dx(3), r2, rad2i
+ integer  :: kk
+ x0 = 0._dp
+ x0(1:ndim) = xi(1:ndim)
+ rad2i = radkern2*hi*hi
+ nnb = 0
+ do kk = 1, ncand
+    dx = x0 - xcand(:,kk)
+    if (.not. exact) call min_image(dx)
+    r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
+    if (r2 < max(rad2i, rad2cand(kk)) .and. r2 > 0._dp) then
+       nnb = nnb + 1
+       jnb(nnb) = cand(kk)
+       dxnb(:,nnb) = dx
+    endif
+ enddo
+end subroutine pair_neighbours
+
+!> The pair sums for particle i over its neighbours jnb at separations dxnb (module header
+!! equations), and its Courant and force steps folded into dtmin.
+pure subroutine force_on(i, n, pmass, hi, entfaci, pj, jnb, dxnb, ien_type, curved, fi, deni, dtmin)
+ integer,  intent(in)    :: i, n, jnb(:), ien_type
+ real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dxnb(:,:)
  logical,  intent(in)    :: curved
  real(dp), intent(out)   :: fi(3), deni
  real(dp), intent(inout) :: dtmin
- real(dp) :: dx(3), rhat(3), r2, r, hi1, hj1, qi, qj, f, df, fa, fb, vstara, vstarb, gsa, gsb, vab
- real(dp) :: vsiga, vsigb, vsigmax, dmom, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, fnorm
+ real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, gsa, gsb, vab
+ real(dp) :: vsiga, vsigb, vsigmax, dmom, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, fnorm, csi
+ real(dp) :: avfaca
  integer  :: kk, j
 
  fi = 0._dp
  lvisc = 0._dp
  lcond = 0._dp
  de = 0._dp
- vsigmax = cs(i)
- hi1 = 1._dp/h(i)
- do kk = 1, size(cand)
-    j = cand(kk)
-    if (j == i) cycle
-    call separation(xyz(:,i), xyz(:,j), ndim, dx)
-    r2 = dot_product(dx, dx)
-    hj1 = 1._dp/h(j)
-    qi = r2*hi1*hi1
-    qj = r2*hj1*hj1
-    if (qi >= radkern2 .and. qj >= radkern2) cycle
-    r = sqrt(r2)
-    rhat = dx/r
+ csi = pj(jcs,i)
+ vni = pj(jvn:jvn+2,i)
+ vi = pj(jv:jv+2,i)
+ vsigmax = csi
+ hi1 = pj(jh1,i)
+ avfaca = -0.5_dp*alpha_av*pj(jwor,i)     ! q_a/(Omega_a rho*_a^2) = avfaca vsig_a dmom
+ do kk = 1, size(jnb)
+    j = jnb(kk)
+    r = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)
+    rhat = dxnb(:,kk)/r
+    qi = r*hi1
+    qj = r*pj(jh1,j)
     fa = 0._dp
     fb = 0._dp
-    if (qi < radkern2) then
-       call get_kernel(sqrt(qi), f, df)
-       fa = cnormk*df*hi1**(ndim + 1)
+    if (qi < radkern) then
+       call get_kernel(qi, f, df)
+       fa = pj(jgrad,i)*df
     endif
-    if (qj < radkern2) then
-       call get_kernel(sqrt(qj), f, df)
-       fb = cnormk*df*hj1**(ndim + 1)
+    if (qj < radkern) then
+       call get_kernel(qj, f, df)
+       fb = pj(jgrad,j)*df
     endif
     ! relativistic relative speed of the projected normal-frame velocities, and signal speeds
-    vstara = dot_product(vnorm(:,i), rhat)
-    vstarb = dot_product(vnorm(:,j), rhat)
+    vstara = dot_product(vni, rhat)
+    vstarb = dot_product(pj(jvn:jvn+2,j), rhat)
     vab = abs(vstara - vstarb)/(1._dp - vstara*vstarb)
-    vsiga = (beta_av*vab + cs(i))/(1._dp + beta_av*vab*cs(i))
-    vsigb = (beta_av*vab + cs(j))/(1._dp + beta_av*vab*cs(j))
+    vsiga = (beta_av*vab + csi)/(1._dp + beta_av*vab*csi)
     vsigmax = max(vsigmax, vsiga)
-    dvr = dot_product(vxyz(:,i) - vxyz(:,j), rhat)
-    qa = 0._dp
-    qb = 0._dp
+    dvr = dot_product(vi - pj(jv:jv+2,j), rhat)
+    aterm = pj(jptil,i)
+    bterm = pj(jptil,j)
     if (dvr < 0._dp) then
+       vsigb = (beta_av*vab + pj(jcs,j))/(1._dp + beta_av*vab*pj(jcs,j))
        gsa = 1._dp/sqrt(1._dp - vstara*vstara)
        gsb = 1._dp/sqrt(1._dp - vstarb*vstarb)
        dmom = gsa*vstara - gsb*vstarb
-       qa = -0.5_dp*rhostar(i)*alpha_av*vsiga*w(i)*dmom
-       qb = -0.5_dp*rhostar(j)*alpha_av*vsigb*w(j)*dmom
-       lvisc = lvisc + pmass*qa/rhostar(i)**2*dvr*fa/omega(i)
+       qa = avfaca*vsiga*dmom
+       qb = -0.5_dp*alpha_av*pj(jwor,j)*vsigb*dmom
+       lvisc = lvisc + pmass*qa*dvr*fa
+       aterm = aterm + qa
+       bterm = bterm + qb
     endif
-    aterm = ptil(i) + qa/(omega(i)*rhostar(i)**2)
-    bterm = ptil(j) + qb/(omega(j)*rhostar(j)**2)
     fi = fi - pmass*(aterm*fa + bterm*fb)*rhat
     if (ien_type /= ien_entropy) then
-       de = de - pmass*(aterm*dot_product(vxyz(:,j), rhat)*fa + bterm*dot_product(vxyz(:,i), rhat)*fb)
+       de = de - pmass*(aterm*dot_product(pj(jv:jv+2,j), rhat)*fa + bterm*dot_product(vi, rhat)*fb)
     endif
     if (curved) then
        vsigu = vab
     else
-       vsigu = min(1._dp, sqrt(2._dp*abs(pr(i) - pr(j))/(w(i)*dens(i) + w(j)*dens(j))))
+       vsigu = min(1._dp, sqrt(2._dp*abs(pj(jpr,i) - pj(jpr,j))/(pj(jwrho,i) + pj(jwrho,j))))
     endif
-    lcond = lcond + alphau*vsigu*(etil(i) - etil(j))*0.5_dp*pmass*(fa/(omega(i)*rhostar(i)) + fb/(omega(j)*rhostar(j)))
+    lcond = lcond + alphau*vsigu*(pj(jetil,i) - pj(jetil,j))*0.5_dp*pmass*(fa*pj(jorho,i) + fb*pj(jorho,j))
  enddo
  if (ien_type == ien_entropy) then
-    deni = (gamma - 1._dp)*dens(i)**(1._dp - gamma)*u0(i)*(lvisc + lcond)
+    deni = entfaci*(lvisc + lcond)
  else
     deni = de + lcond
  endif
- if (vsigmax > 0._dp) dtmin = min(dtmin, c_cour*h(i)/vsigmax)   ! cold gas at rest: no signal
+ if (vsigmax > 0._dp) dtmin = min(dtmin, c_cour*hi/vsigmax)   ! cold gas at rest: no signal
  fnorm = norm2(fi)
- if (fnorm > 1.e-300_dp*h(i)) dtmin = min(dtmin, c_force*sqrt(h(i)/fnorm))   ! h/|f| stays finite
+ if (fnorm > 1.e-300_dp*hi) dtmin = min(dtmin, c_force*sqrt(hi/fnorm))   ! h/|f| stays finite
 end subroutine force_on
 
 end module force

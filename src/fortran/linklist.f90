@@ -5,7 +5,7 @@
 !! until a node holds at most nleafmax particles, so depth and leaf occupancy do not depend on
 !! how clustered the particles are (a fixed grid would). Nodes carry their tight bounding box
 !! and the largest smoothing length inside. Neighbour loops work leaf by leaf, as PHANTOM's
-!! do: get_candidates returns every particle that can lie within the search radius of any
+!! do: leaf_candidates returns every particle that can lie within the search radius of any
 !! particle of the leaf (radius_fac * radkern * max h of the leaf, or of the other node too for
 !! symmetric searches); each particle of the leaf then tests the candidates exactly. The
 !! candidate list is shared by the leaf's particles, so no per-particle lists are stored.
@@ -16,14 +16,14 @@ module linklist
  use boundary,    only: periodic, boxsize
  implicit none
  private
- integer, parameter, public :: nleafmax = 8
+ integer, parameter, public :: nleafmax = 32
  integer, public, protected :: nnodes = 0, nleaves = 0, npart_tree = 0
  integer,  allocatable, public, protected :: iorder(:)     !< particles in tree (spatial) order
  integer,  allocatable, public, protected :: leaf_node(:)  !< node index of each leaf
  integer,  allocatable, public, protected :: node_istart(:), node_iend(:)  !< range in iorder
  integer,  allocatable :: node_left(:), node_right(:)
  real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:)
- public :: build_tree, update_hmax, get_candidates, count_neighbours, leaf_hmax
+ public :: build_tree, update_hmax, leaf_candidates, count_neighbours, leaf_hmax
 
 contains
 
@@ -129,36 +129,82 @@ end function leaf_hmax
 
 !> Candidate neighbours of the particles of leaf number ileaf: every particle within rsearch
 !! of the leaf's box, or (symmetric) within max(rsearch, radkern*hmax(node)) for the nodes
-!! holding it. ncand > size(cand) on return means the buffer was too small (nothing else is
-!! valid; call again with ncand entries).
-subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand)
+!! holding it; the buffers grow as needed. xcand holds each candidate's position at its
+!! periodic image nearest the leaf's centre (dimensions beyond ndim zeroed), so the pair loops
+!! need no minimum image: dx = x_i - xcand. That is the minimum image of every pair that can
+!! matter when the search reach plus the leaf's half-width is at most half the box in each
+!! periodic direction (exact = .true.); otherwise the loop takes min_image pair by pair.
+subroutine leaf_candidates(ileaf, rsearch, symmetric, n, xyz, cand, xcand, ncand, exact)
+ integer,  intent(in)                 :: ileaf, n
+ real(dp), intent(in)                 :: rsearch, xyz(3,n)
+ logical,  intent(in)                 :: symmetric
+ integer,  allocatable, intent(inout) :: cand(:)
+ real(dp), allocatable, intent(inout) :: xcand(:,:)
+ integer,  intent(out)                :: ncand
+ logical,  intent(out)                :: exact
+ real(dp) :: centre(3), rreach
+ integer  :: kk, d, leaf
+
+ call get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
+ if (ncand > size(cand)) then
+    deallocate(cand)
+    allocate(cand(2*ncand))
+    call get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
+ endif
+ if (size(xcand, 2) < size(cand)) then
+    deallocate(xcand)
+    allocate(xcand(3, size(cand)))
+ endif
+ leaf = leaf_node(ileaf)
+ centre = 0.5_dp*(node_lo(:,leaf) + node_hi(:,leaf))
+ exact = .true.
+ do d = 1, 3
+    if (d > ndim) then
+       xcand(d,1:ncand) = 0._dp
+    elseif (periodic(d)) then
+       do kk = 1, ncand
+          xcand(d,kk) = xyz(d,cand(kk)) - boxsize(d)*floor((xyz(d,cand(kk)) - centre(d))/boxsize(d) + 0.5_dp)
+       enddo
+       if (rreach + 0.5_dp*(node_hi(d,leaf) - node_lo(d,leaf)) > 0.5_dp*boxsize(d)) exact = .false.
+    else
+       xcand(d,1:ncand) = xyz(d,cand(1:ncand))
+    endif
+ enddo
+end subroutine leaf_candidates
+
+!> The tree walk of leaf_candidates. ncand > size(cand) on return means the buffer was too
+!! small (nothing else is valid; call again with ncand entries). rreach is the largest search
+!! radius of the nodes accepted.
+pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
  integer,  intent(in)  :: ileaf
  real(dp), intent(in)  :: rsearch
  logical,  intent(in)  :: symmetric
  integer,  intent(out) :: cand(:), ncand
+ real(dp), intent(out) :: rreach
  integer  :: stack(64), nstack, node, leaf, k
- real(dp) :: rleaf, r, gap2, dc, g
+ real(dp) :: r, gap2, dc, g
  integer  :: d
 
  leaf = leaf_node(ileaf)
- rleaf = rsearch
  ncand = 0
+ rreach = rsearch
  nstack = 1
  stack(1) = 1
  do while (nstack > 0)
     node = stack(nstack)
     nstack = nstack - 1
-    r = rleaf
+    r = rsearch
     if (symmetric) r = max(r, radkern*node_hmax(node))
     gap2 = 0._dp
     do d = 1, ndim
        dc = 0.5_dp*(node_lo(d,node) + node_hi(d,node) - node_lo(d,leaf) - node_hi(d,leaf))
-       if (periodic(d)) dc = dc - boxsize(d)*anint(dc/boxsize(d))
+       if (periodic(d)) dc = dc - boxsize(d)*floor(dc/boxsize(d) + 0.5_dp)
        g = abs(dc) - 0.5_dp*(node_hi(d,node) - node_lo(d,node) + node_hi(d,leaf) - node_lo(d,leaf))
        if (g > 0._dp) gap2 = gap2 + g*g
     enddo
     if (gap2 >= r*r) cycle
     if (node_left(node) == 0) then
+       rreach = max(rreach, r)
        do k = node_istart(node), node_iend(node)
           ncand = ncand + 1
           if (ncand <= size(cand)) cand(ncand) = iorder(k)
@@ -175,32 +221,32 @@ end subroutine get_candidates
 !! < radkern max(h_i, h_j) (symmetric), minimum image in periodic directions. Uses the tree
 !! built by build_tree; a diagnostic and the reference for the brute-force tests.
 subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
- use boundary, only: separation
+ use boundary, only: min_image
  integer,  intent(in)  :: n
  real(dp), intent(in)  :: xyz(3,n), h(n)
  logical,  intent(in)  :: symmetric
  integer,  intent(out) :: nneigh(n)
- integer, allocatable :: cand(:)
+ integer, allocatable  :: cand(:)
+ real(dp), allocatable :: xcand(:,:)
  integer  :: ileaf, ncand, k, kk, i, j
- real(dp) :: dx(3), r2, hij
+ real(dp) :: xi(3), dx(3), r2, hij
+ logical  :: exact
  nneigh = 0
  !$omp parallel default(none) shared(n, xyz, h, symmetric, nneigh, nleaves, leaf_node, node_istart, node_iend, &
- !$omp iorder, radkern, ndim) private(cand, ileaf, ncand, k, kk, i, j, dx, r2, hij)
- allocate(cand(1024))
+ !$omp iorder, radkern, ndim) private(cand, xcand, ileaf, ncand, k, kk, i, j, xi, dx, r2, hij, exact)
+ allocate(cand(1024), xcand(3,1024))
  !$omp do schedule(dynamic, 4)
  do ileaf = 1, nleaves
-    call get_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, cand, ncand)
-    if (ncand > size(cand)) then
-       deallocate(cand)
-       allocate(cand(2*ncand))
-       call get_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, cand, ncand)
-    endif
+    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, n, xyz, cand, xcand, ncand, exact)
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        i = iorder(k)
+       xi = 0._dp
+       xi(1:ndim) = xyz(1:ndim,i)
        do kk = 1, ncand
           j = cand(kk)
           if (j == i) cycle
-          call separation(xyz(:,i), xyz(:,j), ndim, dx)
+          dx = xi - xcand(:,kk)
+          if (.not. exact) call min_image(dx)
           r2 = dot_product(dx, dx)
           hij = h(i)
           if (symmetric) hij = max(hij, h(j))
@@ -209,7 +255,7 @@ subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
     enddo
  enddo
  !$omp end do
- deallocate(cand)
+ deallocate(cand, xcand)
  !$omp end parallel
 end subroutine count_neighbours
 

@@ -6,9 +6,12 @@
 !!   rho*^{n+1}, h, Omega at x^{n+1}                                          (density)
 !!   p* = p^{n+1/2} + dt/2 f^n, en* likewise -> primitives -> f^{n+1}, den^{n+1}   (predictor, force)
 !!   p^{n+1} = p^{n+1/2} + dt/2 f^{n+1}, en^{n+1} likewise                    (corrector)
-!! The force is evaluated again from the corrected state while the prediction misses it by
-!! more than tolv (relative, in p). Fixed particles (ifixed /= 0: walls of a shock tube) are
-!! neither kicked nor drifted. So far only Minkowski: the metric source term and its
+!! The force is evaluated again from the corrected state while max_a |p_a - p*_a|^2 > tolv <p^2>
+!! (PHANTOM's test, max |dv|^2/v_rms < tolv, with the rms momentum in place of its unit velocity
+!! scale, so that it means the same in any units). The miss itself, dt/2 (f^{n+1} - f^n), is
+!! the change of the force over the step, not an error: what is left in p^{n+1} is the
+!! velocity dependence of the viscosity times the miss, about C_cour/2 |p - p*|.
+!! Fixed particles (ifixed /= 0: walls of a shock tube) are neither kicked nor drifted. So far only Minkowski: the metric source term and its
 !! sub-steps come with the curved-spacetime hydro.
 module step_sph
  use grsph_kinds, only: dp, i1
@@ -72,7 +75,7 @@ subroutine step_hydro(n, dt, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, 
  integer,     intent(out)   :: ierr, ibad
  real(dp), allocatable :: phalf(:,:), enhalf(:), ppred(:,:), enpred(:)
  integer, allocatable  :: ierrs(:)
- real(dp) :: errmax, pscale
+ real(dp) :: errmax, p2sum
  integer  :: i, its
  logical, allocatable :: moving(:)
 
@@ -123,16 +126,15 @@ subroutine step_hydro(n, dt, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, 
                    dtcourant, ierr, ibad)
     if (ierr /= ierr_ok) return
     errmax = 0._dp
-    pscale = tiny(1._dp)
+    p2sum = 0._dp
     do i = 1, n
        if (.not. moving(i)) cycle
        pxyz(:,i) = phalf(:,i) + 0.5_dp*dt*fxyz(:,i)
        en(i) = enhalf(i) + 0.5_dp*dt*den(i)
-       errmax = max(errmax, maxval(abs(pxyz(:,i) - ppred(:,i))))
-       ! scale: the momentum itself, or the kick of a step where the gas is (nearly) at rest
-       pscale = max(pscale, maxval(abs(pxyz(:,i))), dt*maxval(abs(fxyz(:,i))))
+       errmax = max(errmax, sum((pxyz(:,i) - ppred(:,i))**2))
+       p2sum = p2sum + sum(pxyz(:,i)**2)
     enddo
-    if (errmax <= tolv*pscale) exit
+    if (errmax <= tolv*p2sum/max(count(moving), 1)) exit
     ppred = pxyz
     enpred = en
  enddo
