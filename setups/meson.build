@@ -5,4 +5,5 @@ py.install_sources(
   'shocktube.py',
   'sinewave.py',
   'blastwave.py',
+  'bondi.py',
   subdir: 'grsph/setups')

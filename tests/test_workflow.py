@@ -162,16 +162,3 @@ def test_plot_writes_png(in_tmp):
     assert cli.run_main(["orbit.in", "--quiet"]) == 0
     assert cli.plot_main(["orbit_00020.h5", "-o", "o.png"]) == 0
     assert (in_tmp / "o.png").stat().st_size > 10000
-
-
-def test_sph_in_curved_metric_is_refused_clearly(in_tmp, capsys):
-    """An SPH run asked for a curved metric stops before starting, naming the key (not implemented yet)."""
-    assert cli.setup_main(["shocktube", "--set", "nx=20"]) == 0
-    text = (in_tmp / "shocktube.in").read_text()
-    text = text.replace("metric = 'minkowski'", "metric = 'schwarzschild'")
-    text = text.replace(
-        "accradius1 = 0.0", "accradius1 = 2.1"
-    )  # else the horizon check speaks first
-    (in_tmp / "shocktube.in").write_text(text)
-    assert cli.run_main(["shocktube.in", "--quiet"]) == 1
-    assert "&metric metric = 'schwarzschild': SPH runs only in minkowski" in capsys.readouterr().err

@@ -203,8 +203,10 @@ subroutine api_cons2prim(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, 
  real(dp), intent(in)    :: xyz(3,n), rhostar(n), pxyz(3,n), en(n)
  real(dp), intent(inout) :: w(n), vxyz(3,n), dens(n), u(n), pr(n)
  integer,  intent(out)   :: ierr, ibad
- integer :: ierrs(n)
- call cons2prim_fluid(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+ integer  :: ierrs(n)
+ real(dp) :: hall(n)
+ hall = 1._dp
+ call cons2prim_fluid(n, xyz, hall, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
  call first_error(ierrs, ierr, ibad)
 end subroutine api_cons2prim
 
@@ -277,7 +279,7 @@ end subroutine api_derivs_hydro
 
 !> Evolve an SPH fluid from clock(1) to tout in place (clock(2): Courant step in and out).
 subroutine api_evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, &
-                            w, ifixed, fxyz, den, nsteps, nupdates, ierr, ibad)
+                            w, ifixed, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
  use evolve, only: evolve_hydro
  !f2py threadsafe
  integer,     intent(in)    :: n, ien_type
@@ -286,10 +288,10 @@ subroutine api_evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, r
  real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), en(n), h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n)
  real(dp),    intent(inout) :: pr(n), w(n), fxyz(3,n), den(n)
  integer(i1), intent(in)    :: ifixed(n)
- integer(i8), intent(out)   :: nsteps, nupdates
+ integer(i8), intent(out)   :: nsteps, nupdates, nsubsteps
  integer,     intent(out)   :: ierr, ibad
  call evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
-                   ifixed, fxyz, den, nsteps, nupdates, ierr, ibad)
+                   ifixed, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
 end subroutine api_evolve_hydro
 
 end module api

@@ -279,18 +279,20 @@ subroutine prim2cons_fluid(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, i
  !$omp end parallel do
 end subroutine prim2cons_fluid
 
-!> Array driver: primitive variables of n fluid particles; w holds the guesses on entry.
-subroutine cons2prim_fluid(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+!> Array driver: primitive variables of the live fluid particles (h > 0); w holds the guesses
+!! on entry. Dead (accreted) particles are skipped, so their frozen state stays as it was.
+subroutine cons2prim_fluid(n, xyz, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
  integer,  intent(in)    :: n, ien_type
- real(dp), intent(in)    :: xyz(3,n), rhostar(n), pxyz(3,n), en(n)
- real(dp), intent(inout) :: w(n)
- real(dp), intent(out)   :: vxyz(3,n), dens(n), u(n), pr(n)
+ real(dp), intent(in)    :: xyz(3,n), h(n), rhostar(n), pxyz(3,n), en(n)
+ real(dp), intent(inout) :: w(n), vxyz(3,n), dens(n), u(n), pr(n)
  integer,  intent(out)   :: ierrs(n)
  real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), sqrtg
  integer  :: i
- !$omp parallel do default(none) shared(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs) &
+ !$omp parallel do default(none) shared(n, xyz, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs) &
  !$omp private(i, gcov, gcon, sqrtg)
  do i = 1, n
+    ierrs(i) = ierr_ok
+    if (h(i) <= 0._dp) cycle
     call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
     if (ierrs(i) == ierr_ok) call conservative_to_primitive(gcon, sqrtg, rhostar(i), pxyz(:,i), en(i), ien_type, &
                                                             w(i), vxyz(:,i), dens(i), u(i), pr(i), ierrs(i))

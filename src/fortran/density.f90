@@ -38,12 +38,12 @@ subroutine set_density_params(hfact_in, tolh_in, ierr)
 end subroutine set_density_params
 
 !> rho*, Omega and h of every live particle (h > 0) of mass pmass; h holds the guesses on
-!! entry. Builds the neighbour tree. ierr names the first failing particle in ibad.
+!! entry. Dead particles (h <= 0, accreted) keep their values. Builds the neighbour tree. ierr names the first failing particle in ibad.
 subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  integer,  intent(in)    :: n
  real(dp), intent(in)    :: xyz(3,n), pmass
  real(dp), intent(inout) :: h(n)
- real(dp), intent(out)   :: rhostar(n), omega(n)
+ real(dp), intent(inout) :: rhostar(n), omega(n)
  integer,  intent(out)   :: ierr, ibad
  integer, allocatable  :: cand(:), ierrs(:)
  real(dp), allocatable :: r2loc(:), xcand(:,:)
@@ -56,10 +56,6 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  if (ierr /= ierr_ok) return
  allocate(ierrs(n))
  ierrs = ierr_ok
- where (h <= 0._dp)
-    rhostar = 0._dp
-    omega = 1._dp
- end where
  !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, nleaves, leaf_node, node_istart, &
  !$omp node_iend, iorder, radkern) &
  !$omp private(cand, xcand, r2loc, ileaf, ncand, k, i, rsearch, rcand, fits, exact, ntry, nloc)

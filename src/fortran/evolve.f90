@@ -108,20 +108,23 @@ end subroutine evolve_one
 
 !> Advance an SPH fluid from clock(1) = t to tout with global steps; clock(2) holds the
 !! Courant step of the last force evaluation (in: for the first step, out: for the next call).
-!! nsteps counts the steps taken, nupdates the particle-updates.
+!! nsteps counts the steps taken, nupdates the particle-updates, nsubsteps the metric sub-steps
+!! (step_sph). Particles inside accradius1 are accreted (step_sph).
 subroutine evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
-                        ifixed, fxyz, den, nsteps, nupdates, ierr, ibad)
+                        ifixed, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
  integer,     intent(in)    :: n, ien_type
  real(dp),    intent(inout) :: clock(2)
  real(dp),    intent(in)    :: tout, pmass
  real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), en(n), h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n)
  real(dp),    intent(inout) :: pr(n), w(n), fxyz(3,n), den(n)
  integer(i1), intent(in)    :: ifixed(n)
- integer(i8), intent(out)   :: nsteps, nupdates
+ integer(i8), intent(out)   :: nsteps, nupdates, nsubsteps
  integer,     intent(out)   :: ierr, ibad
  real(dp) :: t, dt, dtnext
+ integer  :: nsub
  nsteps = 0
  nupdates = 0
+ nsubsteps = 0
  ierr = ierr_ok
  ibad = 0
  t = clock(1)
@@ -133,8 +136,9 @@ subroutine evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhost
  do while (t < tout)
     dt = dtnext
     if (tout - t <= dt*(1._dp + 1.e-6_dp)) dt = tout - t
-    call step_hydro(n, dt, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, ifixed, &
-                    fxyz, den, dtnext, ierr, ibad)
+    call step_hydro(n, dt, pmass, ien_type, accradius1, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
+                    ifixed, fxyz, den, dtnext, nsub, ierr, ibad)
+    nsubsteps = nsubsteps + nsub
     if (ierr /= ierr_ok) exit
     if (dt >= tout - t) then
        t = tout

@@ -14,27 +14,40 @@
 !! The metric, its derivatives, U^0 and v at the particle are carried between steps in a
 !! `geo_state` (one per particle, held by the caller), so each step evaluates the metric
 !! derivatives once and the metric once per x-iteration plus once at x^{n+1}.
+!!
+!! The same step moves an SPH particle under the metric force alone (the sub-steps of the
+!! hydro step, step_sph.f90): then v(x, p) is the fluid's, from cons2prim at fixed rho* and
+!! entropy or energy (neither changes under the metric force of a stationary metric), and the
+!! force carries the enthalpy and pressure, f_i = (1/2)[w U^0 v^mu v^nu + P g^{mu nu}/(rho U^0)] d_i g_mu nu.
 module step_leapfrog
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_implicit_noconv, ierr_nonfinite
  use metric,      only: get_metric, get_metric_derivs, has_gravity
- use cons2prim,   only: velocity_from_momentum
+ use cons2prim,   only: velocity_from_momentum, conservative_to_primitive
  use extern_gr,   only: get_grforce
  implicit none
  private
 
- !> State of one test particle: position, momentum, and what is cached at that position.
+ !> State of one particle: position, momentum, and what is cached at that position. For a
+ !! fluid particle (fluid = .true.) also its fixed rho* and energy variable en (of kind ien)
+ !! and the primitives recovered with them; dust has w = 1 and P = 0.
  type, public :: geo_state
-    real(dp) :: x(3), p(3), v(3), u0, lorentz
+    real(dp) :: x(3), p(3), v(3), u0, lorentz, sqrtg
     real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), dgcov(0:3,0:3,3)
+    logical  :: fluid = .false.
+    integer  :: ien = 0
+    real(dp) :: rhostar = 0._dp, en = 0._dp, w = 1._dp, dens = 1._dp, u = 0._dp, pr = 0._dp
  end type geo_state
 
  real(dp), public, protected :: ptol = 1.e-13_dp  !< relative tolerance of the implicit p iteration
  real(dp), public, protected :: xtol = 1.e-13_dp  !< relative tolerance of the implicit x iteration
  integer,  public, protected :: itsmax = 50       !< iteration cap for both implicit steps
  integer,  public, protected :: iorder = 2        !< 2: leapfrog, 4: Yoshida triple jump
+ !> floor of both tolerances for a fluid: cons2prim recovers w to tol_c2p = 1e-12, so v(p),
+ !! and with it the fixed point, is not defined more finely than that
+ real(dp), parameter :: tol_fluid = 1.e-10_dp
 
- public :: set_leapfrog_params, init_geo_state, step_geodesic
+ public :: set_leapfrog_params, init_geo_state, init_fluid_state, step_geodesic, metric_force, leapfrog_substep
 
 contains
 
@@ -60,15 +73,60 @@ pure subroutine init_geo_state(x, p, s, ierr)
  real(dp), intent(in)         :: x(3), p(3)
  type(geo_state), intent(out) :: s
  integer, intent(out)         :: ierr
- real(dp) :: sqrtg
+ call set_position(x, p, s, ierr)
+end subroutine init_geo_state
+
+!> Fill a geo_state for an SPH particle with conserved rho*, p_i and en (of kind ien_type);
+!! w is the enthalpy guess for cons2prim.
+pure subroutine init_fluid_state(x, p, rhostar, en, ien_type, w, s, ierr)
+ real(dp), intent(in)         :: x(3), p(3), rhostar, en, w
+ integer,  intent(in)         :: ien_type
+ type(geo_state), intent(out) :: s
+ integer, intent(out)         :: ierr
+ s%fluid = .true.
+ s%ien = ien_type
+ s%rhostar = rhostar
+ s%en = en
+ s%w = w
+ call set_position(x, p, s, ierr)
+end subroutine init_fluid_state
+
+!> Metric, derivatives and velocity of s at x, p.
+pure subroutine set_position(x, p, s, ierr)
+ real(dp), intent(in)           :: x(3), p(3)
+ type(geo_state), intent(inout) :: s
+ integer, intent(out)           :: ierr
  s%x = x
  s%p = p
- call get_metric(x, s%gcov, s%gcon, sqrtg, ierr)
+ call get_metric(x, s%gcov, s%gcon, s%sqrtg, ierr)
  if (ierr /= ierr_ok) return
  call get_metric_derivs(x, s%dgcov, ierr)
  if (ierr /= ierr_ok) return
- call velocity_from_momentum(s%gcon, 1._dp, p, s%v, s%lorentz, s%u0)
-end subroutine init_geo_state
+ call state_velocity(s, p, s%v, s%lorentz, s%u0, ierr)
+end subroutine set_position
+
+!> v, Gamma and U^0 at momentum p with the metric held in s; for a fluid, cons2prim first
+!! (which updates s%w, s%dens, s%u, s%pr).
+pure subroutine state_velocity(s, p, v, lorentz, u0, ierr)
+ type(geo_state), intent(inout) :: s
+ real(dp), intent(in)           :: p(3)
+ real(dp), intent(out)          :: v(3), lorentz, u0
+ integer, intent(out)           :: ierr
+ ierr = ierr_ok
+ if (s%fluid) then
+    call conservative_to_primitive(s%gcon, s%sqrtg, s%rhostar, p, s%en, s%ien, s%w, v, s%dens, s%u, s%pr, ierr)
+    if (ierr /= ierr_ok) return
+ endif
+ call velocity_from_momentum(s%gcon, s%w, p, v, lorentz, u0)
+end subroutine state_velocity
+
+!> The metric force on s at velocity v, U^0 (extern_gr), with the state's w and P/rho.
+pure function metric_force(s, v, u0) result(fgr)
+ type(geo_state), intent(in) :: s
+ real(dp), intent(in)        :: v(3), u0
+ real(dp) :: fgr(3)
+ call get_grforce(s%gcon, s%dgcov, v, u0, s%w, s%pr/s%dens, fgr)
+end function metric_force
 
 !> Advance one test particle by dt with the scheme of order iorder.
 pure subroutine step_geodesic(dt, s, ierr)
@@ -90,21 +148,29 @@ pure subroutine leapfrog_substep(dt, s, ierr)
  real(dp), intent(in)           :: dt
  type(geo_state), intent(inout) :: s
  integer, intent(out)           :: ierr
- real(dp) :: fgr(3), phalf(3), pnew(3), vhalf0(3), vhalf(3), xnew(3), xprev(3), lorentz, u0, sqrtg
+ real(dp) :: fgr(3), phalf(3), pnew(3), vhalf0(3), vhalf(3), xnew(3), xprev(3), lorentz, u0, tolp, tolx
  logical  :: gravity
  integer  :: its
 
+ ierr = ierr_ok
  gravity = has_gravity()
+ tolp = ptol
+ tolx = xtol
+ if (s%fluid) then
+    tolp = max(ptol, tol_fluid)
+    tolx = max(xtol, tol_fluid)
+ endif
  ! 1. implicit half kick at fixed x^n
  phalf = s%p
  vhalf0 = s%v
  u0 = s%u0
  if (gravity) then
     do its = 1, itsmax
-       call get_grforce(s%gcon, s%dgcov, vhalf0, u0, 1._dp, 0._dp, fgr)
+       fgr = metric_force(s, vhalf0, u0)
        pnew = s%p + 0.5_dp*dt*fgr
-       call velocity_from_momentum(s%gcon, 1._dp, pnew, vhalf0, lorentz, u0)
-       if (maxval(abs(pnew - phalf)) <= ptol*maxval(abs(pnew))) exit
+       call state_velocity(s, pnew, vhalf0, lorentz, u0, ierr)
+       if (ierr /= ierr_ok) return
+       if (maxval(abs(pnew - phalf)) <= tolp*maxval(abs(pnew))) exit
        phalf = pnew
     enddo
     if (its > itsmax) then
@@ -118,11 +184,12 @@ pure subroutine leapfrog_substep(dt, s, ierr)
  xprev = s%x + dt*vhalf0
  vhalf = vhalf0
  do its = 1, itsmax
-    call get_metric(xprev, s%gcov, s%gcon, sqrtg, ierr)
+    call get_metric(xprev, s%gcov, s%gcon, s%sqrtg, ierr)
     if (ierr /= ierr_ok) return
-    call velocity_from_momentum(s%gcon, 1._dp, phalf, vhalf, lorentz, u0)
+    call state_velocity(s, phalf, vhalf, lorentz, u0, ierr)
+    if (ierr /= ierr_ok) return
     xnew = s%x + 0.5_dp*dt*(vhalf0 + vhalf)
-    if (maxval(abs(xnew - xprev)) <= xtol*maxval(abs(xnew))) exit
+    if (maxval(abs(xnew - xprev)) <= tolx*maxval(abs(xnew))) exit
     xprev = xnew
  enddo
  if (its > itsmax) then
@@ -132,18 +199,19 @@ pure subroutine leapfrog_substep(dt, s, ierr)
 
  ! 3. explicit half kick at x^{n+1} with v(x^{n+1}, p^{n+1/2})
  s%x = xnew
- call get_metric(xnew, s%gcov, s%gcon, sqrtg, ierr)
+ call get_metric(xnew, s%gcov, s%gcon, s%sqrtg, ierr)
  if (ierr /= ierr_ok) return
- call velocity_from_momentum(s%gcon, 1._dp, phalf, vhalf, lorentz, u0)
+ call state_velocity(s, phalf, vhalf, lorentz, u0, ierr)
+ if (ierr /= ierr_ok) return
  if (gravity) then
     call get_metric_derivs(xnew, s%dgcov, ierr)
     if (ierr /= ierr_ok) return
-    call get_grforce(s%gcon, s%dgcov, vhalf, u0, 1._dp, 0._dp, fgr)
-    s%p = phalf + 0.5_dp*dt*fgr
+    s%p = phalf + 0.5_dp*dt*metric_force(s, vhalf, u0)
  else
     s%p = phalf
  endif
- call velocity_from_momentum(s%gcon, 1._dp, s%p, s%v, s%lorentz, s%u0)
+ call state_velocity(s, s%p, s%v, s%lorentz, s%u0, ierr)
+ if (ierr /= ierr_ok) return
  if (.not. (all(abs(s%x) <= huge(1._dp)) .and. all(abs(s%p) <= huge(1._dp)))) ierr = ierr_nonfinite
 end subroutine leapfrog_substep
 

@@ -15,7 +15,7 @@ module timestep
  real(dp), public, protected :: c_force = 0.25_dp  !< metric-force timestep factor (PHANTOM's C_force)
  real(dp), public, protected :: dtfixed = 0._dp    !< fixed timestep (code units); 0 = use C_force
  real(dp), parameter :: dt_snap = 1.e-6_dp         !< relative slack for landing on an output time
- public :: set_timestep_params, get_dt_geodesic
+ public :: set_timestep_params, get_dt_geodesic, dt_metric_substep
 
 contains
 
@@ -44,5 +44,14 @@ pure real(dp) function get_dt_geodesic(r, t, tout) result(dt)
  endif
  if (tout - t <= dt*(1._dp + dt_snap)) dt = tout - t
 end function get_dt_geodesic
+
+!> Metric-force sub-step of an SPH particle at metric radius r, smoothing length h, under a
+!! metric force of magnitude fmag = |f_i| (REFERENCES.md Sec. 1.7, PHANTOM's dt_ext):
+!! C_force min(sqrt(h/|f|), 2 pi r^(3/2)/(100 sqrt M)).
+pure real(dp) function dt_metric_substep(r, h, fmag) result(dt)
+ real(dp), intent(in) :: r, h, fmag
+ dt = dt_grforce(c_force, mass1, r)
+ if (fmag > 1.e-300_dp*h) dt = min(dt, c_force*sqrt(h/fmag))
+end function dt_metric_substep
 
 end module timestep

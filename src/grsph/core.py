@@ -345,16 +345,17 @@ def derivs_hydro(p, pmass: float, ien_type: str) -> float:
 
 def evolve_hydro(
     p, t: float, tout: float, dtnext: float, pmass: float, ien_type: str
-) -> tuple[float, int, int]:
-    """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates)."""
+) -> tuple[float, int, int, int]:
+    """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates,
+    metric sub-steps)."""
     clock = np.array([t, dtnext])
     args = _fluid_args(p, ien_type)
     with fortran_call():
-        nsteps, nupdates, ierr, ibad = api.api_evolve_hydro(clock, tout, pmass, *args)
+        nsteps, nupdates, nsub, ierr, ibad = api.api_evolve_hydro(clock, tout, pmass, *args)
     check(
         ierr,
         ibad,
         f"evolve from t={t} to {tout} (stopped at t={clock[0]})",
         _fluid_describer(p, ien_type),
     )
-    return float(clock[1]), int(nsteps), int(nupdates)
+    return float(clock[1]), int(nsteps), int(nupdates), int(nsub)

@@ -19,4 +19,5 @@ py.install_sources(
   'analytic/schwarzschild.py',
   'analytic/coordinates.py',
   'analytic/riemann.py',
+  'analytic/bondi.py',
   subdir: 'grsph/analytic')

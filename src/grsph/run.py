@@ -106,11 +106,6 @@ class HydroStepper:
                 f"&hydro ien_type = '{hyd['ien_type']}': the dump's energy variable is "
                 f"'{hdr.get('ien_type')}'; it cannot change during a run"
             )
-        if values["metric"]["metric"] != "minkowski":
-            raise params.ParamError(
-                f"&metric metric = '{values['metric']['metric']}': SPH runs only in minkowski "
-                "so far (the metric source term of the hydro is not implemented yet)"
-            )
         self.p, self.ien = p, hyd["ien_type"]
         self.pmass = float(p.massoftype[0])
         core.set_eos(eos["ieos"], eos["gamma"])
@@ -125,15 +120,17 @@ class HydroStepper:
             acc["C_cour"],
             acc["tolv"],
         )
+        self.nsubsteps = 0
         self.dtnext = float(hdr.get("dtnext", 0.0))
         if not self.dtnext > 0:  # a fresh initial dump: forces of the starting state
             self.dtnext = core.derivs_hydro(p, self.pmass, self.ien)
 
     def advance(self, t: float, tout: float) -> int:
-        """Evolve to tout; returns particle-updates."""
-        self.dtnext, _, nupdates = core.evolve_hydro(
+        """Evolve to tout; returns particle-updates (metric sub-steps are counted in nsubsteps)."""
+        self.dtnext, _, nupdates, nsub = core.evolve_hydro(
             self.p, t, tout, self.dtnext, self.pmass, self.ien
         )
+        self.nsubsteps += nsub
         return nupdates
 
     def header(self) -> dict:

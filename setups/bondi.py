@@ -1,0 +1,156 @@
+"""Spherical accretion onto a Schwarzschild hole (LP19's `grbondi`, REFERENCES.md Sec. 4).
+
+``solution = geodesic``: a shell of gas between rin and rout on the pressureless, marginally
+bound inflow (u^r = -sqrt(2M/r), rho = rho0 r^(-3/2)/sqrt(2M)), with the tiny adiabatic internal
+energy u = en0 rho^(gamma - 1) of PHANTOM's set-up, so that every particle follows its radial
+geodesic and the density stays on the steady profile. The particles start on a cubic lattice
+in the shell, stretched radially so that their number density follows rho* = rho u^t.
+Either Cartesian form of the a = 0 metric: ``schwarzschild`` (Boyer-Lindquist; accretion at
+2.1M, outside the coordinate singularity) or ``kerrschild`` (regular at the horizon: the gas
+crosses r = 2M and is accreted at r = M).
+The exact solution is grsph.analytic.bondi.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from grsph.setups import Scene
+
+from grsph import core
+from grsph.analytic import bondi
+from grsph.params import Key, ParamError, Schema, Values
+from grsph.particles import Particles
+
+SUMMARY = "spherical accretion onto a Schwarzschild hole: a geodesic (pressureless) shell"
+
+SCHEMA: Schema = {
+    "bondi": {
+        "solution": Key("geodesic", "flow: geodesic (pressureless shell)", choices=("geodesic",)),
+        "metric": Key(
+            "schwarzschild",
+            "coordinates of the a = 0 hole: schwarzschild (Boyer-Lindquist) or kerrschild",
+            choices=bondi.COORDINATES,
+        ),
+        "rin": Key(7.0, "inner radius of the shell", "M", lo=2.2),
+        "rout": Key(8.0, "outer radius of the shell", "M", lo=2.3),
+        "npart": Key(10000, "number of particles (about)", "", lo=100, hi=100_000_000),
+        "rho0": Key(
+            1.0, "density normalisation: rho = rho0 r^(-3/2)/sqrt(2M)", "", lo=0.0, lo_open=True
+        ),
+        "en0": Key(
+            1e-9, "internal energy normalisation: u = en0 rho^(gamma-1)", "", lo=0.0, lo_open=True
+        ),
+        "gamma": Key(5.0 / 3.0, "adiabatic index", "", lo=1.0, hi=3.0, lo_open=True),
+        "accradius": Key(
+            0.0, "accretion radius (0: 2.1M in schwarzschild, M in kerrschild)", "M", lo=0.0
+        ),
+    },
+    "run": {
+        "kernel": Key(
+            "quintic",
+            "SPH kernel (LP19 used the quintic)",
+            choices=("cubic", "quintic", "wendlandc4"),
+        ),
+        "tmax": Key(0.0, "end time (0: 10 free-fall times at rout, LP19's)", "M", lo=0.0),
+        "ndumps": Key(20, "number of dumps", "", lo=1, hi=100000),
+    },
+}
+
+GROUP_DOCS = {"bondi": "the flow and its hole (M = 1)", "run": "solver choices and output"}
+HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
+ACCRADIUS = {"schwarzschild": 2.1, "kerrschild": 1.0}
+
+
+def freefall_time(r: float, m: float = 1.0) -> float:
+    """t_ff = sqrt(3 pi/(32 M/r^3)), PHANTOM's grbondi unit of time."""
+    return float(np.sqrt(3 * np.pi / (32 * m / r**3)))
+
+
+def shell_radii(
+    r_uniform: np.ndarray, rin: float, rout: float, coords: str
+) -> tuple[np.ndarray, float]:
+    """Stretch map of radii uniform in volume on [rin, rout] to radii whose number density follows
+    rho*(r) of the geodesic flow, and the shell's rest mass 4 pi int rho* r^2 dr."""
+    grid = np.linspace(rin, rout, 4001)
+    dm = 4 * np.pi * grid**2 * bondi.geodesic(grid, coords=coords).rhostar
+    mass = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
+    frac = (r_uniform**3 - rin**3) / (rout**3 - rin**3)
+    return np.interp(frac * mass[-1], mass, grid), float(mass[-1])
+
+
+def make(values: Values) -> Scene:
+    """Particles of the shell, the header entries and the .in settings."""
+    b, run = values["bondi"], values["run"]
+    coords, rin, rout = b["metric"], b["rin"], b["rout"]
+    if not rout > rin:
+        raise ParamError(f"&bondi rout = {rout}: must exceed rin = {rin}")
+    # a cubic lattice with about npart points in the shell
+    dx = (4 * np.pi / 3 * (rout**3 - rin**3) / b["npart"]) ** (1 / 3)
+    g = np.arange(-rout, rout + dx, dx) + 0.5 * dx
+    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T
+    r0 = np.linalg.norm(x, axis=1)
+    x, r0 = x[(r0 > rin) & (r0 < rout)], r0[(r0 > rin) & (r0 < rout)]
+    r, mass = shell_radii(r0, rin, rout, coords)
+    x *= (r / r0)[:, None]
+    n = len(x)
+    flow = bondi.geodesic(r, coords=coords, rho0=b["rho0"], en0=b["en0"], gamma=b["gamma"])
+    mass *= b["rho0"]
+    p = Particles.zeros(n, mass=mass / n)
+    p.add_fluid()
+    p.xyz[:] = x
+    p.vxyz[:] = (flow.drdt / r)[:, None] * x
+    f = p.fluid
+    f["dens"][:] = flow.rho
+    f["u"][:] = flow.u
+    f["pr"][:] = (b["gamma"] - 1) * flow.rho * flow.u
+    f["w"][:] = 1 + b["gamma"] * flow.u
+    hfact = HFACT[run["kernel"]]
+    p.h[:] = hfact * (mass / n / flow.rhostar) ** (1 / 3)
+    core.set_metric(coords)
+    core.set_eos(2, b["gamma"])
+    core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
+    accradius = b["accradius"] or ACCRADIUS[coords]
+    tmax = run["tmax"] or 10 * freefall_time(rout)
+    header = {
+        "ndim": 3,
+        "periodic": np.zeros(3, dtype=np.int32),
+        "xmin": np.full(3, -rout),
+        "xmax": np.full(3, rout),
+        "ien_type": "entropy",
+        "gamma": b["gamma"],
+        "ieos": 2,
+        "hfact": hfact,
+        "mbh_msun": 1.0,
+        "bondi_solution": b["solution"],
+        "bondi_rho0": b["rho0"],
+        "bondi_en0": b["en0"],
+        "bondi_rin": rin,
+        "bondi_rout": rout,
+    }
+    run_values = {
+        "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
+        "metric": {"metric": coords, "mass1": 1.0, "spin": 0.0},
+        "eos": {"ieos": 2, "gamma": b["gamma"]},
+        # no dissipation: the flow has no shocks, and the viscosity (no switch yet) would act on
+        # its steady convergence and brake the gas (e off by 10-20 % by r = 2.2M at 3000 particles)
+        "hydro": {
+            "kernel": run["kernel"],
+            "hfact": hfact,
+            "ien_type": "entropy",
+            "alpha": 0.0,
+            "alphau": 0.0,
+        },
+        "accretion": {"accradius1": accradius},
+    }
+    return Scene(p, header, run_values)
+
+
+def exact_solution(header: dict, r: np.ndarray, t: float) -> bondi.Flow:
+    """The steady flow of the scene at radii r (the shell itself occupies a moving range of r)."""
+    return bondi.geodesic(
+        r,
+        coords=header["metric"],
+        rho0=header["bondi_rho0"],
+        en0=header["bondi_en0"],
+        gamma=header["gamma"],
+    )

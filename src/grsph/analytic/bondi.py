@@ -1,0 +1,139 @@
+"""Exact spherical accretion onto a Schwarzschild hole (mass ``m``), REFERENCES.md Sec. 4.
+
+Two steady radial flows, both in the Schwarzschild radius r (the same in Boyer-Lindquist and in
+Kerr-Schild coordinates for a = 0):
+
+- ``geodesic``: pressureless marginally bound inflow (E = 1), u^r = -sqrt(2M/r), rho proportional
+  to r^(-3/2) (mass flux 4 pi r^2 rho u^r constant);
+- ``michel``: the sonic-point (Michel 1972) flow of a polytrope P = K rho^gamma with K = 1, in the
+  form of Hawley, Smarr & Wilson (1984): T = P/rho, n = 1/(gamma - 1), rho = T^n, u = n T,
+  mass flux C1 = |u^r| T^n r^2 and Bernoulli constant C2 = (1 + (1 + n) T)^2 (1 - 2M/r + u_r^2),
+  both fixed at the sonic point r_c.
+
+The coordinate-dependent parts are u^t and dr/dt: in Boyer-Lindquist coordinates
+u^t = sqrt(1 - 2M/r + (u^r)^2)/(1 - 2M/r); in Kerr-Schild coordinates t_KS = t_BL + 2M ln|r/2M - 1|,
+so u^t_KS = u^t_BL + 2M u^r/(r - 2M), which stays finite through the horizon. rho* = sqrt(-g) rho u^t
+with sqrt(-g) = 1 in both Cartesian forms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+COORDINATES = ("schwarzschild", "kerrschild")
+
+
+@dataclass
+class Flow:
+    """Primitive state of a radial flow at radii r: rest-mass density, specific internal energy,
+    radial 4-velocity u^r (< 0 for inflow), u^t, coordinate speed dr/dt and rho* = rho u^t."""
+
+    rho: np.ndarray
+    u: np.ndarray
+    ur: np.ndarray
+    ut: np.ndarray
+    drdt: np.ndarray
+    rhostar: np.ndarray
+
+
+def time_component(r: np.ndarray, ur: np.ndarray, m: float, coords: str) -> np.ndarray:
+    """u^t of a radial flow with 4-velocity u^r at r, in ``schwarzschild`` (BL) or ``kerrschild``."""
+    if coords not in COORDINATES:
+        raise ValueError(f"coordinates {coords!r}: expected one of {COORDINATES}")
+    f = 1 - 2 * m / r
+    ut_bl = np.sqrt(f + ur**2) / f
+    if coords == "schwarzschild":
+        return ut_bl
+    # ut_bl diverges at r = 2M, the sum does not: combine before dividing by f
+    return (np.sqrt(f + ur**2) + 2 * m / r * ur) / f
+
+
+def _flow(r, rho, u, ur, m, coords) -> Flow:
+    ut = time_component(r, ur, m, coords)
+    return Flow(rho, u, ur, ut, ur / ut, rho * ut)
+
+
+def geodesic(
+    r: np.ndarray,
+    m: float = 1.0,
+    coords: str = "schwarzschild",
+    rho0: float = 1.0,
+    en0: float = 0.0,
+    gamma: float = 5.0 / 3.0,
+) -> Flow:
+    """Marginally bound geodesic inflow: u^r = -sqrt(2M/r), rho = rho0 r^(-3/2)/sqrt(2M), and the
+    adiabatic u = en0 rho^(gamma - 1) that PHANTOM's set-up gives it (effectively cold)."""
+    r = np.asarray(r, dtype=float)
+    rho = rho0 * r**-1.5 / np.sqrt(2 * m)
+    return _flow(r, rho, en0 * rho ** (gamma - 1), -np.sqrt(2 * m / r), m, coords)
+
+
+@dataclass
+class MichelConstants:
+    """The sonic point and the two constants of the flow (K = 1)."""
+
+    rc: float
+    gamma: float
+    m: float
+    tc: float
+    uc: float
+    c1: float
+    c2: float
+
+    @property
+    def mdot(self) -> float:
+        """Rest-mass accretion rate 4 pi r^2 rho |u^r| = 4 pi C1."""
+        return 4 * np.pi * self.c1
+
+
+def michel_constants(rc: float = 8.0, gamma: float = 5.0 / 3.0, m: float = 1.0) -> MichelConstants:
+    """u_c^2 = M/(2 r_c), V_c^2 = u_c^2/(1 - 3 u_c^2), T_c = n V_c^2/((1 + n)(1 - n V_c^2))."""
+    if not rc > 6 * m:
+        raise ValueError(f"sonic radius rc = {rc}: must exceed 6M for a transonic accretion flow")
+    n = 1 / (gamma - 1)
+    uc2 = m / (2 * rc)
+    vc2 = uc2 / (1 - 3 * uc2)
+    tc = n * vc2 / ((1 + n) * (1 - n * vc2))
+    uc = np.sqrt(uc2)
+    c1 = uc * tc**n * rc**2
+    c2 = (1 + (1 + n) * tc) ** 2 * (1 - 2 * m / rc + uc2)
+    return MichelConstants(rc, gamma, m, tc, uc, c1, c2)
+
+
+def michel_temperature(r: float, k: MichelConstants) -> float:
+    """T at r on the accretion branch: the smaller root of F(T) = 0 (supersonic) inside r_c, the
+    larger (subsonic) outside; F(T) = (1 + (1+n) T)^2 (1 - 2M/r + C1^2/(r^4 T^(2n))) - C2 is convex
+    with one minimum, so each root is bracketed between the minimum and a far end."""
+    n = 1 / (k.gamma - 1)
+    if r == k.rc:
+        return k.tc
+
+    def f(t: float) -> float:
+        return (1 + (1 + n) * t) ** 2 * (1 - 2 * k.m / r + k.c1**2 / (r**4 * t ** (2 * n))) - k.c2
+
+    lo, hi = 1e-12, 1e3
+    tmin = minimize_scalar(
+        lambda lt: f(np.exp(lt)),
+        bounds=(np.log(lo), np.log(hi)),
+        method="bounded",
+        options={"xatol": 1e-12},
+    ).x
+    tmin = float(np.exp(tmin))
+    if f(tmin) > 0:  # numerically at the double root (r ~ r_c)
+        return tmin
+    if r < k.rc:
+        return brentq(f, lo, tmin, xtol=1e-15, rtol=1e-14)
+    return brentq(f, tmin, hi, xtol=1e-15, rtol=1e-14)
+
+
+def michel(r: np.ndarray, k: MichelConstants, coords: str = "schwarzschild") -> Flow:
+    """The sonic-point accretion flow at radii r."""
+    r = np.atleast_1d(np.asarray(r, dtype=float))
+    n = 1 / (k.gamma - 1)
+    t = np.array([michel_temperature(float(ri), k) for ri in r])
+    rho = t**n
+    ur = -k.c1 / (r**2 * t**n)
+    return _flow(r, rho, n * t, ur, k.m, coords)

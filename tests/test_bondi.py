@@ -1,0 +1,99 @@
+"""Tier 3: SPH gas on the Schwarzschild metric (metric source term, sub-steps, accretion) against the
+exact geodesic (pressureless, E = 1) Bondi inflow of grsph.analytic.bondi."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grsph.analytic import bondi
+from grsph.evfile import read_ev
+from grsph.scene import setup_and_run
+
+# a thick shell (4M-12M) so that particles more than 3h from both surfaces exist at these resolutions
+SHELL = ["rin=4", "rout=12"]
+
+
+def _run(tmp_path, *settings: str):
+    return setup_and_run("bondi", [*SHELL, *settings], tmp_path)
+
+
+def _profile_errors(d) -> tuple[float, float, float]:
+    """(max |v_r/v_r,exact - 1| over live particles, mean |rho/rho_exact - 1| of the particles more than
+    3h inside both surfaces of the shell, mean h)."""
+    p = d.particles
+    live = p.alive
+    x = p.xyz[live]
+    r = np.linalg.norm(x, axis=1)
+    vr = np.einsum("ni,ni->n", p.vxyz[live], x) / r
+    exact = bondi.geodesic(r, coords=d.header["metric"])
+    h = p.h[live]
+    inner = (r > r.min() + 3 * h) & (r < r.max() - 3 * h)
+    assert inner.sum() > 500
+    rho_err = np.abs(p.fluid["dens"][live][inner] / exact.rho[inner] - 1).mean()
+    return float(np.abs(vr / exact.drdt - 1).max()), float(rho_err), float(h.mean())
+
+
+def test_michel_solution_matches_reference_table():
+    """The sonic-point solver reproduces REFERENCES.md Sec. 4.3 (r_c = 8M, gamma 5/3) to its 7 printed digits."""
+    k = bondi.michel_constants(8.0, 5.0 / 3.0)
+    assert k.tc == pytest.approx(5.2173913e-2, rel=1e-7)
+    assert k.c1 == pytest.approx(1.9067778e-1, rel=1e-7)
+    assert k.c2 == pytest.approx(1.038279773, rel=1e-9)
+    assert k.mdot == pytest.approx(2.39613, rel=1e-5)
+    table = {  # r: (T, rho, -u^r, -dr/dt, rho*)
+        3.0: (1.154055e-1, 3.920484e-2, 5.404032e-1, 2.277868e-1, 9.300988e-2),
+        6.0: (6.538617e-2, 1.671972e-2, 3.167880e-1, 2.411425e-1, 2.196463e-2),
+        10.0: (4.401061e-2, 9.232856e-3, 2.065209e-1, 1.799825e-1, 1.059424e-2),
+        50.0: (1.566100e-2, 1.959878e-3, 3.891625e-2, 3.809994e-2, 2.001870e-3),
+    }
+    f = bondi.michel(np.array(list(table)), k)
+    got = np.column_stack([f.u / 1.5, f.rho, -f.ur, -f.drdt, f.rhostar])
+    np.testing.assert_allclose(got, np.array(list(table.values())), rtol=2e-6)
+
+
+def test_kerr_schild_time_component_is_regular_at_the_horizon():
+    """u^t of the geodesic inflow in Kerr-Schild coordinates is (1 - s^3)/(1 - s^2), s = sqrt(2M/r): finite at r = 2M."""
+    r = np.array([2.0 + 1e-9, 3.0, 10.0])
+    s = np.sqrt(2 / r)
+    ut = bondi.geodesic(r, coords="kerrschild").ut
+    np.testing.assert_allclose(ut, (1 + s + s * s) / (1 + s), rtol=1e-7)
+
+
+def test_geodesic_shell_follows_the_exact_inflow(tmp_path):
+    """Boyer-Lindquist, to t = 5 (inner surface 4M -> 2.6M): every particle's dr/dt within 2e-5 of the geodesic
+    (metric sub-step error; measured 4e-6), and the SPH density inside the shell within 3 % (5000 particles,
+    measured 2.4 %) and 2.2 % (15000, measured 1.8 %) of the exact profile, falling with resolution."""
+    errs = []
+    for npart in (5000, 15000):
+        d, _ = _run(tmp_path / str(npart), f"npart={npart}", "tmax=5", "ndumps=1")
+        errs.append(_profile_errors(d))
+    (v1, rho1, h1), (v2, rho2, h2) = errs
+    assert max(v1, v2) < 2e-5
+    assert rho1 < 0.03 and rho2 < 0.022
+    assert rho2 < rho1 and h2 < h1
+
+
+@pytest.mark.parametrize("metric", ["schwarzschild", "kerrschild"])
+def test_energy_with_accreted_gas_is_conserved(tmp_path, metric):
+    """Accretion removes gas but its energy stays in the total (frozen at accretion): sum m e constant to 2e-5
+    to t = 10 while 3 % (BL) or 28 % (KS) of the gas is accreted (measured 4e-6 and 2e-6); mass is accounted."""
+    _run(tmp_path, "npart=3000", "tmax=10", "ndumps=5", f"metric={metric}")
+    ev = read_ev(tmp_path / "bondi.ev")
+    assert ev["macc"][-1] > 0.02 * ev["mass"][0]
+    assert ev["mass"][-1] + ev["macc"][-1] == pytest.approx(ev["mass"][0], rel=1e-12)
+    assert np.abs(ev["etot"] / ev["etot"][0] - 1).max() < 2e-5
+
+
+def test_gas_crosses_the_kerr_schild_horizon(tmp_path):
+    """In Kerr-Schild coordinates the gas falls through r = 2M on the exact inflow (dr/dt within 2e-5 inside the
+    horizon too) with no cons2prim failure, until accreted at r = M."""
+    d, _ = _run(tmp_path, "npart=3000", "metric=kerrschild", "tmax=4", "ndumps=1")
+    p = d.particles
+    r = np.linalg.norm(p.xyz[p.alive], axis=1)
+    inside = r < 2.0
+    assert inside.sum() > 10 and r.min() > 1.0
+    vr = np.einsum("ni,ni->n", p.vxyz[p.alive], p.xyz[p.alive]) / r
+    exact = bondi.geodesic(r, coords="kerrschild").drdt
+    assert np.abs(vr / exact - 1).max() < 2e-5
+    assert np.all(np.isfinite(p.fluid["u"])) and np.all(p.fluid["pr"] >= 0)
