@@ -48,6 +48,21 @@ def test_mm2_blast_wave(tmp_path):
     assert errs["rho"] < 0.173 and errs["v"] < 0.0144 and errs["p"] < 7.3
 
 
+def test_mm2_energy_form_fails_loudly(tmp_path):
+    """A known limit, stated rather than hidden: in the energy form the first half kick of MM2 gives the cold gas
+    next to the 1e5 pressure jump a momentum whose kinetic energy its energy variable has not received (the
+    work term vanishes at v = 0), so e < sqrt(1 + p^2) there; the run stops with the particle and that state."""
+    from grsph.core import GrsphError
+
+    with pytest.raises(GrsphError) as err:
+        _l1(tmp_path, "preset=mm2", "nx=100", "ien_type=energy")
+    msg = str(err.value)
+    assert "stopped at t=0.0" in msg and "at particle" in msg
+    pmom = float(msg.split("pxyz=[")[1].split()[0])
+    energy = float(msg.split("energy=")[1].rstrip(")"))
+    assert energy < np.sqrt(1 + pmom**2)
+
+
 @pytest.mark.slow
 def test_mm2_converges(tmp_path):
     """MM2 at nx = 400 and 800 (about a minute): errors fall at first order once the shell is resolved."""

@@ -69,7 +69,9 @@ subroutine derivs_hydro(n, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vx
 end subroutine derivs_hydro
 
 !> Advance every live particle by dt (module header). On entry fxyz, den are the forces of the
-!! current state; on exit those of the new one, and dtcourant the next Courant step. nsub is
+!! current state; on exit those of the new one, and dtcourant the next Courant step (on a
+!! cons2prim failure, ierr and ibad name the particle, whose p and en hold the state that failed,
+!! the others the state at the start of the step). nsub is
 !! the number of metric sub-steps taken (0 in Minkowski); particles inside accradius after the
 !! drift are accreted (h < 0), with x, p, en and the primitives frozen at that moment.
 subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
@@ -110,7 +112,10 @@ subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhost
  endif
  where (.not. moving) ierrs = ierr_ok
  call first_error(ierrs, ierr, ibad)
- if (ierr /= ierr_ok) return
+ if (ierr /= ierr_ok) then
+    call show_failure(phalf(:,ibad), enhalf(ibad))
+    return
+ endif
  if (.not. has_gravity()) then
     !$omp parallel do default(none) shared(n, dt, moving, xyz, vxyz) private(i)
     do i = 1, n
@@ -141,7 +146,10 @@ subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhost
  do its = 1, itsmax_corr
     call cons2prim_fluid(n, xyz, h, rhostar, ppred, enpred, ien_type, w, vxyz, dens, u, pr, ierrs)
     call first_error(ierrs, ierr, ibad)
-    if (ierr /= ierr_ok) return
+    if (ierr /= ierr_ok) then
+       call show_failure(ppred(:,ibad), enpred(ibad))
+       return
+    endif
     call get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifixed, ien_type, fxyz, den, &
                    dtcourant, ierr, ibad)
     if (ierr /= ierr_ok) return
@@ -166,6 +174,14 @@ subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhost
  call first_error(ierrs, ierr, ibad)
 
 contains
+
+ !> The run stops at a cons2prim failure: leave the conserved state that failed in the arrays
+ !! of particle ibad, so that the error message shows it (the dumps on disk are untouched).
+ subroutine show_failure(pfail, enfail)
+  real(dp), intent(in) :: pfail(3), enfail
+  pxyz(:,ibad) = pfail
+  en(ibad) = enfail
+ end subroutine show_failure
 
  !> Remove particle k: h < 0, and its state (x^{n+1}, p and en after the metric drift, the
  !! primitives of that state) frozen, so that what it carried in stays in the totals.

@@ -129,7 +129,7 @@ RUN_SCHEMA: Schema = {
         ),
         "tolv": Key(
             1e-2,
-            "tolerance of the predictor-corrector of the SPH step",
+            "predictor-corrector of the SPH step: force again while max|p - p_pred|^2 > tolv <p^2> (PHANTOM's)",
             "",
             lo=0.0,
             hi=1.0,
