@@ -1,9 +1,12 @@
-"""Spherical relativistic blast wave in a periodic 3D box (LP19's `srblast`, REFERENCES.md Sec. 1.8).
+"""Spherical relativistic blast wave in a 3D box (LP19's `srblast`, REFERENCES.md Sec. 1.8).
 
-A cubic lattice of npartx^3 equal-mass particles fills [-0.5, 0.5)^3, rho = 1 everywhere at
-rest, P = pin inside r < rblast and pout outside (0 by default), gamma 5/3. There is no exact
+A cubic lattice of npartx^3 equal-mass particles fills a box of side `boxsize` (1) centred on
+`centre`, rho = 1 everywhere at rest, P = pin inside r < rblast and pout outside (0 by
+default), gamma 5/3. In Minkowski (the default) the box is periodic, as in LP19; with a hole
+(`metric`, `spin`) the box has free surfaces and falls while the blast expands (a hard case:
+there is no equilibrium, only the requirement that the run stays physical). There is no exact
 solution; the tests check that the run stays physical (no NaN, P >= 0, no cons2prim failure),
-that it keeps its spherical symmetry, and record the largest Lorentz factor.
+that it keeps its spherical symmetry in flat spacetime, and record the largest Lorentz factor.
 """
 
 from __future__ import annotations
@@ -11,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 from grsph.setups import Scene
 
-from grsph import core
-from grsph.params import Key, Schema, Values
+from grsph import core, metrics
+from grsph.params import Key, ParamError, Schema, Values
 from grsph.particles import Particles
 
 SUMMARY = "3D spherical relativistic blast wave (P = 100 inside r = 0.125) in a periodic box"
@@ -25,6 +28,12 @@ SCHEMA: Schema = {
         "rblast": Key(0.125, "blast radius", "", lo=0.0, hi=0.5, lo_open=True),
         "gamma": Key(5.0 / 3.0, "adiabatic index", "", lo=1.0, hi=3.0, lo_open=True),
         "npartx": Key(40, "particles per side of the box", "", lo=4, hi=1000),
+        "boxsize": Key(1.0, "side of the box", "", lo=0.0, lo_open=True),
+        "metric": Key("minkowski", "spacetime", choices=tuple(metrics.METRICS)),
+        "spin": Key(0.0, "dimensionless spin a/M (kerr, kerrschild)", "", lo=-1.0, hi=1.0),
+        "centre": Key(
+            [0.0, 0.0, 0.0], "centre of the blast and of the box (x, y, z)", "M", multi=True
+        ),
     },
     "run": {
         "kernel": Key("quintic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
@@ -43,13 +52,27 @@ HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
 def make(values: Values) -> Scene:
     """Particles of the blast wave, the header entries and the .in settings."""
     b, run = values["blast"], values["run"]
-    nx = b["npartx"]
-    g = (np.arange(nx) + 0.5) / nx - 0.5
+    nx, side, metric = b["npartx"], b["boxsize"], b["metric"]
+    centre = np.asarray(b["centre"], dtype=float)
+    if centre.shape != (3,):
+        raise ParamError(f"&blast centre = {b['centre']}: expected three values x, y, z")
+    if not metrics.is_spinning(metric) and b["spin"] != 0.0:
+        raise ParamError(f"&blast spin = {b['spin']}: the {metric} metric has no spin")
+    if not 2 * b["rblast"] < side:
+        raise ParamError(
+            f"&blast rblast = {b['rblast']}: the blast must fit in the box (boxsize = {side})"
+        )
+    racc = metrics.default_accradius(metric, b["spin"])
+    if metric != "minkowski" and np.linalg.norm(centre) - np.sqrt(3) / 2 * side <= racc:
+        raise ParamError(
+            f"&blast centre = {list(centre)}: the box must lie outside the accretion radius {racc:.3g}M"
+        )
+    g = ((np.arange(nx) + 0.5) / nx - 0.5) * side
     x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T
     n = len(x)
-    p = Particles.zeros(n, mass=b["rho0"] / n)
+    p = Particles.zeros(n, mass=b["rho0"] * side**3 / n)
     p.add_fluid()
-    p.xyz[:] = x
+    p.xyz[:] = x + centre
     f = p.fluid
     inside = np.linalg.norm(x, axis=1) < b["rblast"]
     f["dens"][:] = b["rho0"]
@@ -57,15 +80,15 @@ def make(values: Values) -> Scene:
     f["u"][:] = f["pr"] / ((b["gamma"] - 1) * f["dens"])
     f["w"][:] = 1 + b["gamma"] / (b["gamma"] - 1) * f["pr"] / f["dens"]
     hfact = HFACT[run["kernel"]]
-    p.h[:] = hfact / nx
-    core.set_metric("minkowski")
+    p.h[:] = hfact * side / nx
+    core.set_metric(metric, 1.0, b["spin"])
     core.set_eos(2, b["gamma"])
     core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
     header = {
         "ndim": 3,
-        "periodic": np.ones(3, dtype=np.int32),
-        "xmin": np.full(3, -0.5),
-        "xmax": np.full(3, 0.5),
+        "periodic": np.full(3, int(metric == "minkowski"), dtype=np.int32),
+        "xmin": centre - 0.5 * side,
+        "xmax": centre + 0.5 * side,
         "ien_type": "entropy",
         "gamma": b["gamma"],
         "ieos": 2,
@@ -74,7 +97,7 @@ def make(values: Values) -> Scene:
     }
     run_values = {
         "run": {"tmax": run["tmax"], "dtmax": run["tmax"] / run["ndumps"]},
-        "metric": {"metric": "minkowski", "mass1": 1.0, "spin": 0.0},
+        "metric": {"metric": metric, "mass1": 1.0, "spin": b["spin"]},
         "eos": {"ieos": 2, "gamma": b["gamma"]},
         "hydro": {
             "kernel": run["kernel"],
@@ -82,6 +105,6 @@ def make(values: Values) -> Scene:
             "ien_type": "entropy",
             "alphau": run["alphau"],
         },
-        "accretion": {"accradius1": 0.0},
+        "accretion": {"accradius1": racc},
     }
     return Scene(p, header, run_values)

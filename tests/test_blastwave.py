@@ -40,3 +40,32 @@ def test_blast_wave_stays_physical_and_symmetric(tmp_path):
     assert (
         ev["lorentzmax"][0] == 1.0 and 1.2 < ev["lorentzmax"][-1] < 10
     )  # measured 1.40 at this resolution
+
+
+def test_blast_near_a_spinning_hole_stays_physical(tmp_path):
+    """A hard case: the blast at 10M from an a = 0.9 hole (Kerr-Schild, 12^3 particles, box of side 1 with free
+    surfaces, to t = 10 while the box falls and the hot gas expands into vacuum at Lorentz factors ~36): no NaN, no
+    negative pressure, no cons2prim failure; L_z conserved to 1e-10 (pairwise forces in an axisymmetric metric,
+    measured 1e-12) and the worst drift of sum m e recorded (entropy form with shocks, not exact: measured 0.5 %)."""
+    d, _ = setup_and_run(
+        "blastwave",
+        [
+            "npartx=12",
+            "metric=kerrschild",
+            "spin=0.9",
+            "centre=10.0,0.0,0.0",
+            "tmax=10",
+            "ndumps=4",
+        ],
+        tmp_path,
+    )
+    p = d.particles
+    for name in ("dens", "pr", "u", "en"):
+        assert np.all(np.isfinite(p.fluid[name])), name
+    assert np.all(np.isfinite(p.xyz)) and p.fluid["pr"][p.alive].min() >= 0
+    ev = read_ev(tmp_path / "blastwave.ev")
+    assert np.abs(ev["angmomz"] - ev["angmomz"][0]).max() < 1e-10 * np.abs(ev["etot"][0])
+    drift = np.abs(ev["etot"] / ev["etot"][0] - 1).max()
+    print(f"worst |d(sum m e)|/E = {drift:.2e}, max Lorentz factor {ev['lorentzmax'].max():.1f}")
+    assert drift < 0.02
+    assert ev["lorentzmax"].max() > 5

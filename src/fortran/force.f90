@@ -234,15 +234,20 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, jnb, dxnb, ien_type, curv
     aterm = pj(jptil,i)
     bterm = pj(jptil,j)
     if (dvr < 0._dp) then
-       vsigb = (beta_av*vab + pj(jcs,j))/(1._dp + beta_av*vab*pj(jcs,j))
        gsa = 1._dp/sqrt(1._dp - vstara*vstara)
        gsb = 1._dp/sqrt(1._dp - vstarb*vstarb)
        dmom = gsa*vstara - gsb*vstarb
-       qa = avfaca*vsiga*dmom
-       qb = -0.5_dp*alpha_av*pj(jwor,j)*vsigb*dmom
-       lvisc = lvisc + pmass*qa*dvr*fa
-       aterm = aterm + qa
-       bterm = bterm + qb
+       ! approaching in the normal frame too: with a varying shift the two frames can disagree,
+       ! and viscosity there would cool (lvisc < 0: a negative entropy in cold gas). The test is
+       ! the same seen from b, so the pair force stays antisymmetric; in Minkowski it is dvr < 0.
+       if (dmom < 0._dp) then
+          vsigb = (beta_av*vab + pj(jcs,j))/(1._dp + beta_av*vab*pj(jcs,j))
+          qa = avfaca*vsiga*dmom
+          qb = -0.5_dp*alpha_av*pj(jwor,j)*vsigb*dmom
+          lvisc = lvisc + pmass*qa*dvr*fa
+          aterm = aterm + qa
+          bterm = bterm + qb
+       endif
     endif
     fi = fi - pmass*(aterm*fa + bterm*fb)*rhat
     if (ien_type /= ien_entropy) then
