@@ -1,5 +1,11 @@
 """Spherical accretion onto a Schwarzschild hole (LP19's `grbondi`, REFERENCES.md Sec. 4).
 
+``solution = michel``: the steady sonic-point flow of a polytrope (K = 1, sonic radius rc, 8M by
+default), LP19's injection test: the region from the accretion radius out to rinject (18.1M)
+starts on the exact solution, in shells of particles on geodesic spheres, and new shells are
+injected at rinject on the exact solution forever (grsph.inject; the nboundary outermost shells
+are held on it as a boundary).
+
 ``solution = geodesic``: a shell of gas between rin and rout on the pressureless, marginally
 bound inflow (u^r = -sqrt(2M/r), rho = rho0 r^(-3/2)/sqrt(2M)), with the tiny adiabatic internal
 energy u = en0 rho^(gamma - 1) of PHANTOM's set-up, so that every particle follows its radial
@@ -18,22 +24,41 @@ from grsph.setups import Scene
 
 from grsph import core
 from grsph.analytic import bondi
+from grsph.inject import MichelInflow
 from grsph.params import Key, ParamError, Schema, Values
 from grsph.particles import Particles
 
-SUMMARY = "spherical accretion onto a Schwarzschild hole: a geodesic (pressureless) shell"
+SUMMARY = (
+    "spherical accretion onto a Schwarzschild hole: geodesic shell, or Michel flow with injection"
+)
 
 SCHEMA: Schema = {
     "bondi": {
-        "solution": Key("geodesic", "flow: geodesic (pressureless shell)", choices=("geodesic",)),
+        "solution": Key(
+            "geodesic",
+            "flow: geodesic (pressureless shell) or michel (sonic-point flow, injected)",
+            choices=("geodesic", "michel"),
+        ),
         "metric": Key(
             "schwarzschild",
             "coordinates of the a = 0 hole: schwarzschild (Boyer-Lindquist) or kerrschild",
             choices=bondi.COORDINATES,
         ),
-        "rin": Key(7.0, "inner radius of the shell", "M", lo=2.2),
-        "rout": Key(8.0, "outer radius of the shell", "M", lo=2.3),
-        "npart": Key(10000, "number of particles (about)", "", lo=100, hi=100_000_000),
+        "rin": Key(7.0, "inner radius of the shell (geodesic)", "M", lo=2.2),
+        "rout": Key(8.0, "outer radius of the shell (geodesic)", "M", lo=2.3),
+        "npart": Key(10000, "number of particles, about (geodesic)", "", lo=100, hi=100_000_000),
+        "rc": Key(8.0, "sonic radius (michel)", "M", lo=6.0, lo_open=True),
+        "rinject": Key(18.1, "injection radius (michel)", "M", lo=3.0),
+        "nfreq": Key(
+            7, "shells are geodesic spheres of 10 nfreq^2 + 2 particles (michel)", "", lo=1, hi=1000
+        ),
+        "nboundary": Key(
+            3,
+            "boundary shells held on the exact solution outside rinject (michel)",
+            "",
+            lo=1,
+            hi=10,
+        ),
         "rho0": Key(
             1.0, "density normalisation: rho = rho0 r^(-3/2)/sqrt(2M)", "", lo=0.0, lo_open=True
         ),
@@ -79,9 +104,63 @@ def shell_radii(
 
 
 def make(values: Values) -> Scene:
-    """Particles of the shell, the header entries and the .in settings."""
+    """Particles, the header entries and the .in settings of the chosen flow."""
     b, run = values["bondi"], values["run"]
-    coords, rin, rout = b["metric"], b["rin"], b["rout"]
+    coords = b["metric"]
+    accradius = b["accradius"] or ACCRADIUS[coords]
+    hfact = HFACT[run["kernel"]]
+    core.set_metric(coords)
+    core.set_eos(2, b["gamma"])
+    if b["solution"] == "michel":
+        p, header, hydro = _michel(b, coords, accradius, hfact)
+        tmax = run["tmax"] or 360.0  # LP19's
+    else:
+        p, header, hydro = _geodesic_shell(b, coords, hfact)
+        tmax = run["tmax"] or 10 * freefall_time(b["rout"])
+    header.update(
+        {
+            "ndim": 3,
+            "periodic": np.zeros(3, dtype=np.int32),
+            "ien_type": "entropy",
+            "gamma": b["gamma"],
+            "ieos": 2,
+            "hfact": hfact,
+            "mbh_msun": 1.0,
+            "bondi_solution": b["solution"],
+        }
+    )
+    run_values = {
+        "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
+        "metric": {"metric": coords, "mass1": 1.0, "spin": 0.0},
+        "eos": {"ieos": 2, "gamma": b["gamma"]},
+        "hydro": {"kernel": run["kernel"], "hfact": hfact, "ien_type": "entropy", **hydro},
+        "accretion": {"accradius1": accradius},
+    }
+    return Scene(p, header, run_values)
+
+
+def _michel(b: Values, coords: str, accradius: float, hfact: float) -> tuple[Particles, dict, dict]:
+    """The Michel flow from the accretion radius out to rinject, and its boundary shells."""
+    if not b["rinject"] > b["rc"]:
+        raise ParamError(
+            f"&bondi rinject = {b['rinject']}: inject outside the sonic radius rc = {b['rc']}"
+        )
+    inflow = MichelInflow(
+        rinj=b["rinject"], rc=b["rc"], gamma=b["gamma"], nfreq=b["nfreq"], nboundary=b["nboundary"],
+        coords=coords, rmin=accradius, hfact=hfact,
+    )  # fmt: skip
+    p = inflow.initial()
+    header = {
+        **inflow.header_entries(),
+        "xmin": np.full(3, -b["rinject"]),
+        "xmax": np.full(3, b["rinject"]),
+    }
+    return p, header, {}
+
+
+def _geodesic_shell(b: Values, coords: str, hfact: float) -> tuple[Particles, dict, dict]:
+    """The pressureless shell between rin and rout on the geodesic inflow."""
+    rin, rout = b["rin"], b["rout"]
     if not rout > rin:
         raise ParamError(f"&bondi rout = {rout}: must exceed rin = {rin}")
     # a cubic lattice with about npart points in the shell
@@ -104,49 +183,26 @@ def make(values: Values) -> Scene:
     f["u"][:] = flow.u
     f["pr"][:] = (b["gamma"] - 1) * flow.rho * flow.u
     f["w"][:] = 1 + b["gamma"] * flow.u
-    hfact = HFACT[run["kernel"]]
     p.h[:] = hfact * (mass / n / flow.rhostar) ** (1 / 3)
-    core.set_metric(coords)
-    core.set_eos(2, b["gamma"])
     core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
-    accradius = b["accradius"] or ACCRADIUS[coords]
-    tmax = run["tmax"] or 10 * freefall_time(rout)
     header = {
-        "ndim": 3,
-        "periodic": np.zeros(3, dtype=np.int32),
         "xmin": np.full(3, -rout),
         "xmax": np.full(3, rout),
-        "ien_type": "entropy",
-        "gamma": b["gamma"],
-        "ieos": 2,
-        "hfact": hfact,
-        "mbh_msun": 1.0,
-        "bondi_solution": b["solution"],
         "bondi_rho0": b["rho0"],
         "bondi_en0": b["en0"],
         "bondi_rin": rin,
         "bondi_rout": rout,
     }
-    run_values = {
-        "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
-        "metric": {"metric": coords, "mass1": 1.0, "spin": 0.0},
-        "eos": {"ieos": 2, "gamma": b["gamma"]},
-        # no dissipation: the flow has no shocks, and the viscosity (no switch yet) would act on
-        # its steady convergence and brake the gas (e off by 10-20 % by r = 2.2M at 3000 particles)
-        "hydro": {
-            "kernel": run["kernel"],
-            "hfact": hfact,
-            "ien_type": "entropy",
-            "alpha": 0.0,
-            "alphau": 0.0,
-        },
-        "accretion": {"accradius1": accradius},
-    }
-    return Scene(p, header, run_values)
+    # no dissipation: the flow has no shocks, and the viscosity (no switch yet) would act on
+    # its steady convergence and brake the gas (e off by 10-20 % by r = 2.2M at 3000 particles)
+    return p, header, {"alpha": 0.0, "alphau": 0.0}
 
 
 def exact_solution(header: dict, r: np.ndarray, t: float) -> bondi.Flow:
-    """The steady flow of the scene at radii r (the shell itself occupies a moving range of r)."""
+    """The steady flow of the scene at radii r (a geodesic shell occupies a moving range of r)."""
+    if header["bondi_solution"] == "michel":
+        k = bondi.michel_constants(header["bondi_rc"], header["gamma"])
+        return bondi.michel(r, k, header["metric"])
     return bondi.geodesic(
         r,
         coords=header["metric"],

@@ -97,3 +97,65 @@ def test_gas_crosses_the_kerr_schild_horizon(tmp_path):
     exact = bondi.geodesic(r, coords="kerrschild").drdt
     assert np.abs(vr / exact - 1).max() < 2e-5
     assert np.all(np.isfinite(p.fluid["u"])) and np.all(p.fluid["pr"] >= 0)
+
+
+def test_geodesic_sphere_points():
+    """The injection spheres: 10 n^2 + 2 distinct unit vectors, nearest-neighbour distances within 25 % of their mean."""
+    from scipy.spatial import cKDTree
+
+    from grsph.inject import geodesic_sphere
+
+    for nfreq in (1, 7, 14):
+        pts = geodesic_sphere(nfreq)
+        assert len(pts) == 10 * nfreq**2 + 2
+        np.testing.assert_allclose(np.linalg.norm(pts, axis=1), 1.0, rtol=1e-14)
+        d, _ = cKDTree(pts).query(pts, k=2)
+        assert d[:, 1].max() < 1.25 * d[:, 1].mean() and d[:, 1].min() > 0.75 * d[:, 1].mean()
+
+
+def test_michel_inflow_mass_and_injection():
+    """The pre-filled Michel flow holds the exact rest mass between the accretion and injection radii (to one
+    shell's mass), and a step across an injection time turns one boundary shell into gas and adds a new one
+    outside, the boundary shells back on the exact solution."""
+    from grsph import core
+    from grsph.inject import MichelInflow
+    from grsph.particles import ITYPE_BOUNDARY, ITYPE_GAS
+
+    core.set_metric("schwarzschild")
+    core.set_eos(2, 5.0 / 3.0)
+    inflow = MichelInflow(nfreq=7, rmin=2.1)
+    p = inflow.initial()
+    nshell = len(inflow.directions)
+    gas = p.itype == ITYPE_GAS
+    r = np.linspace(2.1, inflow.rinj, 20001)
+    exact_mass = np.trapezoid(4 * np.pi * r**2 * inflow.flow(r).rhostar, r)
+    assert abs(gas.sum() * inflow.mass - exact_mass) < nshell * inflow.mass
+    assert (p.itype == ITYPE_BOUNDARY).sum() == inflow.nboundary * nshell
+    t = 1.01 * inflow.dt_inj
+    added = inflow.update(p, 0.0, t)
+    assert added == nshell and (p.itype == ITYPE_GAS).sum() == gas.sum() + nshell
+    bnd = p.itype == ITYPE_BOUNDARY
+    rb = np.linalg.norm(p.xyz[bnd], axis=1)
+    assert bnd.sum() == inflow.nboundary * nshell and rb.min() > inflow.rinj
+    vr = np.einsum("ni,ni->n", p.vxyz[bnd], p.xyz[bnd]) / rb
+    np.testing.assert_allclose(vr, inflow.flow(rb).drdt, rtol=1e-12)
+    k = inflow.shell_index(rb, t)
+    np.testing.assert_allclose(rb, inflow.shell_radius(k, t), rtol=1e-12)
+
+
+def test_michel_run_with_injection_restarts_bitwise(tmp_path):
+    """A Michel run with injection (nfreq = 5, to t = 40, across the injection time 36M) restarted from its middle dump
+    ends bit for bit where the uninterrupted run does: the inflow's state is all in the dump."""
+    from grsph.dump import read_dump
+    from grsph.run import run
+
+    d, _ = setup_and_run("bondi", ["solution=michel", "nfreq=5", "tmax=40", "ndumps=2"], tmp_path)
+    assert (
+        d.particles.n > read_dump(tmp_path / "bondi_00000.h5").particles.n
+    )  # shells were injected
+    run(tmp_path / "bondi.in", restart_from=tmp_path / "bondi_00001.h5", progress=False)
+    again = read_dump(tmp_path / "bondi_00002.h5").particles
+    for name in ("xyz", "pxyz", "h", "itype"):
+        np.testing.assert_array_equal(
+            getattr(again, name), getattr(d.particles, name), err_msg=name
+        )

@@ -12,6 +12,7 @@ py.install_sources(
   'plot.py',
   'bench.py',
   'cli.py',
+  'inject.py',
   subdir: 'grsph')
 py.install_sources(
   'analytic/__init__.py',

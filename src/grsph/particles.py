@@ -61,6 +61,20 @@ class Particles:
         self.fluid = {}
         self.__post_init__()
 
+    def append(self, other: Particles) -> None:
+        """Add the particles of ``other`` (same kind, same masses per type) at the end, in place."""
+        if other.is_fluid != self.is_fluid:
+            raise ValueError("cannot append test particles to a fluid or the reverse")
+        used = other.npartoftype > 0
+        if not np.array_equal(other.massoftype[used], self.massoftype[used]):
+            raise ValueError("appended particles must have the masses per type of the others")
+        for name in (*VECTORS, "h", "itype"):
+            setattr(self, name, np.concatenate([getattr(self, name), getattr(other, name)]))
+        if self.fluid is not None:
+            for name in FLUID:
+                self.fluid[name] = np.concatenate([self.fluid[name], other.fluid[name]])
+        self.__post_init__()
+
     @property
     def is_fluid(self) -> bool:
         """True for SPH particles, False for test particles."""

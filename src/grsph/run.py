@@ -25,6 +25,7 @@ from tqdm import tqdm
 from grsph import core, params
 from grsph.dump import Dump, dump_name, read_dump, split_dump_name, write_dump
 from grsph.evfile import EvFile, diagnostics
+from grsph.inject import MichelInflow
 from grsph.metrics import BOYER_LINDQUIST, horizon_radius, is_spinning
 
 
@@ -121,12 +122,25 @@ class HydroStepper:
             acc["tolv"],
         )
         self.nsubsteps = 0
+        self.inflow = MichelInflow.from_header(hdr) if hdr.get("inject") == "michel" else None
         self.dtnext = float(hdr.get("dtnext", 0.0))
         if not self.dtnext > 0:  # a fresh initial dump: forces of the starting state
             self.dtnext = core.derivs_hydro(p, self.pmass, self.ien)
 
     def advance(self, t: float, tout: float) -> int:
-        """Evolve to tout; returns particle-updates (metric sub-steps are counted in nsubsteps)."""
+        """Evolve to tout; returns particle-updates (metric sub-steps are counted in nsubsteps).
+        With an inflow boundary, one step at a time, the inflow updated after each."""
+        if self.inflow is None:
+            return self._evolve(t, tout)
+        nupdates = 0
+        while t < tout:
+            tstep = tout if tout - t <= self.dtnext * (1 + 1e-6) else t + self.dtnext
+            nupdates += self._evolve(t, tstep)
+            self.inflow.update(self.p, t, tstep)
+            t = tstep
+        return nupdates
+
+    def _evolve(self, t: float, tout: float) -> int:
         self.dtnext, _, nupdates, nsub = core.evolve_hydro(
             self.p, t, tout, self.dtnext, self.pmass, self.ien
         )
