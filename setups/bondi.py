@@ -27,6 +27,7 @@ from grsph.analytic import bondi
 from grsph.inject import MichelInflow
 from grsph.params import Key, ParamError, Schema, Values
 from grsph.particles import Particles
+from grsph.spheres import shell_mass, stretched_shell
 
 SUMMARY = (
     "spherical accretion onto a Schwarzschild hole: geodesic shell, or Michel flow with injection"
@@ -91,18 +92,6 @@ def freefall_time(r: float, m: float = 1.0) -> float:
     return float(np.sqrt(3 * np.pi / (32 * m / r**3)))
 
 
-def shell_radii(
-    r_uniform: np.ndarray, rin: float, rout: float, coords: str
-) -> tuple[np.ndarray, float]:
-    """Stretch map of radii uniform in volume on [rin, rout] to radii whose number density follows
-    rho*(r) of the geodesic flow, and the shell's rest mass 4 pi int rho* r^2 dr."""
-    grid = np.linspace(rin, rout, 4001)
-    dm = 4 * np.pi * grid**2 * bondi.geodesic(grid, coords=coords).rhostar
-    mass = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
-    frac = (r_uniform**3 - rin**3) / (rout**3 - rin**3)
-    return np.interp(frac * mass[-1], mass, grid), float(mass[-1])
-
-
 def make(values: Values) -> Scene:
     """Particles, the header entries and the .in settings of the chosen flow."""
     b, run = values["bondi"], values["run"]
@@ -155,7 +144,10 @@ def _michel(b: Values, coords: str, accradius: float, hfact: float) -> tuple[Par
         "xmin": np.full(3, -b["rinject"]),
         "xmax": np.full(3, b["rinject"]),
     }
-    return p, header, {}
+    # no dissipation: the flow is smooth and transonic, without shocks; the viscosity (no switch
+    # yet) brakes its steady convergence: at nfreq = 10, t = 30, L1(rho) over 3-15M was 11 % with
+    # alpha = 1, alphau = 0.1 and 6 % without, and the accretion rate 22 % low against 1 %
+    return p, header, {"alpha": 0.0, "alphau": 0.0}
 
 
 def _geodesic_shell(b: Values, coords: str, hfact: float) -> tuple[Particles, dict, dict]:
@@ -163,15 +155,14 @@ def _geodesic_shell(b: Values, coords: str, hfact: float) -> tuple[Particles, di
     rin, rout = b["rin"], b["rout"]
     if not rout > rin:
         raise ParamError(f"&bondi rout = {rout}: must exceed rin = {rin}")
-    # a cubic lattice with about npart points in the shell
-    dx = (4 * np.pi / 3 * (rout**3 - rin**3) / b["npart"]) ** (1 / 3)
-    g = np.arange(-rout, rout + dx, dx) + 0.5 * dx
-    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T
-    r0 = np.linalg.norm(x, axis=1)
-    x, r0 = x[(r0 > rin) & (r0 < rout)], r0[(r0 > rin) & (r0 < rout)]
-    r, mass = shell_radii(r0, rin, rout, coords)
-    x *= (r / r0)[:, None]
+
+    def rhostar(r):
+        return bondi.geodesic(r, coords=coords).rhostar
+
+    x = stretched_shell(rin, rout, rhostar, b["npart"])
+    r = np.linalg.norm(x, axis=1)
     n = len(x)
+    mass = shell_mass(rin, rout, rhostar)
     flow = bondi.geodesic(r, coords=coords, rho0=b["rho0"], en0=b["en0"], gamma=b["gamma"])
     mass *= b["rho0"]
     p = Particles.zeros(n, mass=mass / n)

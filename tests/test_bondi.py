@@ -63,7 +63,7 @@ def test_kerr_schild_time_component_is_regular_at_the_horizon():
 def test_geodesic_shell_follows_the_exact_inflow(tmp_path):
     """Boyer-Lindquist, to t = 5 (inner surface 4M -> 2.6M): every particle's dr/dt within 2e-5 of the geodesic
     (metric sub-step error; measured 4e-6), and the SPH density inside the shell within 3 % (5000 particles,
-    measured 2.4 %) and 2.2 % (15000, measured 1.8 %) of the exact profile, falling with resolution."""
+    measured 2.5 %) and 2.2 % (15000, measured 1.9 %) of the exact profile, falling with resolution."""
     errs = []
     for npart in (5000, 15000):
         d, _ = _run(tmp_path / str(npart), f"npart={npart}", "tmax=5", "ndumps=1")
@@ -103,7 +103,7 @@ def test_geodesic_sphere_points():
     """The injection spheres: 10 n^2 + 2 distinct unit vectors, nearest-neighbour distances within 25 % of their mean."""
     from scipy.spatial import cKDTree
 
-    from grsph.inject import geodesic_sphere
+    from grsph.spheres import geodesic_sphere
 
     for nfreq in (1, 7, 14):
         pts = geodesic_sphere(nfreq)
@@ -159,3 +159,46 @@ def test_michel_run_with_injection_restarts_bitwise(tmp_path):
         np.testing.assert_array_equal(
             getattr(again, name), getattr(d.particles, name), err_msg=name
         )
+
+
+def _michel_errors(d) -> dict[str, float]:
+    """Mean relative errors of rho, v_r and u of the gas between 3M and 15M against the exact Michel flow."""
+    from grsph.setups import bondi as scene
+
+    p = d.particles
+    gas = p.alive & (p.itype == 1)
+    x = p.xyz[gas]
+    r = np.linalg.norm(x, axis=1)
+    vr = np.einsum("ni,ni->n", p.vxyz[gas], x) / r
+    m = (r > 3) & (r < 15)
+    exact = scene.exact_solution(d.header, r[m], d.time)
+    f = {k: v[gas][m] for k, v in p.fluid.items() if v.ndim == 1}
+    return {
+        "rho": float(np.mean(np.abs(f["dens"] / exact.rho - 1))),
+        "v": float(np.mean(np.abs(vr[m] / exact.drdt - 1))),
+        "u": float(np.mean(np.abs(f["u"] / exact.u - 1))),
+    }
+
+
+def test_michel_flow_with_injection_stays_on_the_exact_solution(tmp_path):
+    """Michel flow (r_c = 8M, gamma 5/3), Boyer-Lindquist, injected at 18.1M, to t = 20M: L1 relative errors of rho,
+    v_r and u over 3M-15M below the bounds at 3.6e3 and 9.8e3 particles (nfreq 7, 10; measured 6.6/7.8/4.3 % and
+    5.1/5.8/3.4 %, +20 %), falling with resolution, and the accretion rate over 10M-20M within 10 % of the exact
+    Mdot = 2.396 (measured -3 % and -7 %). The flow starts on the exact solution: this measures how well SPH keeps
+    it, not how it settles."""
+    bounds = {7: {"rho": 0.08, "v": 0.094, "u": 0.052}, 10: {"rho": 0.062, "v": 0.07, "u": 0.041}}
+    errs = {}
+    for nfreq, bound in bounds.items():
+        d, _ = setup_and_run(
+            "bondi",
+            ["solution=michel", f"nfreq={nfreq}", "tmax=20", "ndumps=2"],
+            tmp_path / str(nfreq),
+        )
+        errs[nfreq] = _michel_errors(d)
+        for key in bound:
+            assert errs[nfreq][key] < bound[key], (nfreq, key, errs[nfreq][key])
+        ev = read_ev(tmp_path / str(nfreq) / "bondi.ev")
+        mdot = (ev["macc"][2] - ev["macc"][1]) / (ev["time"][2] - ev["time"][1])
+        assert abs(mdot / bondi.michel_constants(8.0).mdot - 1) < 0.1
+    for key in ("rho", "v", "u"):
+        assert errs[10][key] < errs[7][key]

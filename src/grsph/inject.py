@@ -1,6 +1,7 @@
 """The inflow boundary of the steady Bondi (Michel) flow: LP19's injection (REFERENCES.md Sec. 1.8).
 
-Shells of particles on icosahedral geodesic spheres (10 nfreq^2 + 2 points, each shell turned by
+At t = 0 the region inside the injection radius holds the exact flow on a radially stretched
+lattice (``initial``). Shells of particles on icosahedral geodesic spheres (10 nfreq^2 + 2 points, each shell turned by
 its own random rotation) follow the exact flow. Shell k crosses the injection radius r_inj at
 time tau_k = k dt_inj; at time t it is at the radius R with s(R) = tau_k - t, where
 s(r) = int_{r_inj}^r dr'/|dr/dt| is the time the flow takes from r to r_inj. dt_inj makes the
@@ -24,30 +25,7 @@ from scipy.spatial.transform import Rotation
 from grsph import core
 from grsph.analytic import bondi
 from grsph.particles import ITYPE_BOUNDARY, ITYPE_GAS, Particles
-
-
-def geodesic_sphere(nfreq: int) -> np.ndarray:
-    """The 10 nfreq^2 + 2 unit vectors of an icosahedron whose faces are cut into nfreq^2 triangles."""
-    phi = (1 + np.sqrt(5)) / 2
-    verts = np.array(
-        [[-1, phi, 0], [1, phi, 0], [-1, -phi, 0], [1, -phi, 0], [0, -1, phi], [0, 1, phi],
-         [0, -1, -phi], [0, 1, -phi], [phi, 0, -1], [phi, 0, 1], [-phi, 0, -1], [-phi, 0, 1]],
-        dtype=float,
-    )  # fmt: skip
-    faces = [
-        (0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-        (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
-        (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1),
-    ]  # fmt: skip
-    ij = np.array([(i, j) for i in range(nfreq + 1) for j in range(nfreq + 1 - i)], dtype=float)
-    pts = []
-    for a, b, c in faces:
-        pa, pb, pc = verts[a], verts[b], verts[c]
-        pts.append(pa + np.outer(ij[:, 0], pb - pa) / nfreq + np.outer(ij[:, 1], pc - pa) / nfreq)
-    pts = np.concatenate(pts)
-    pts /= np.linalg.norm(pts, axis=1)[:, None]
-    _, first = np.unique(np.round(pts, 9), axis=0, return_index=True)  # points shared by faces once
-    return pts[np.sort(first)]
+from grsph.spheres import geodesic_sphere, shell_mass, stretched_shell
 
 
 @dataclass
@@ -109,8 +87,10 @@ class MichelInflow:
         }
 
     def flow(self, r: np.ndarray) -> bondi.Flow:
-        """The exact solution at radii r."""
-        return bondi.michel(r, self.constants, self.coords)
+        """The exact solution at radii r (solved once per distinct radius: a shell shares one)."""
+        ru, inv = np.unique(np.asarray(r, dtype=float), return_inverse=True)
+        f = bondi.michel(ru, self.constants, self.coords)
+        return bondi.Flow(*(getattr(f, name)[inv] for name in bondi.Flow.__dataclass_fields__))
 
     def shell_radius(self, k: np.ndarray, t: float) -> np.ndarray:
         """Radius of shell k at time t."""
@@ -128,6 +108,10 @@ class MichelInflow:
         """Particles of shells ks at time t, on the exact solution."""
         units = np.concatenate([self.shell_directions(k) for k in ks])
         r = np.concatenate([np.full(len(self.directions), self.shell_radius(k, t)) for k in ks])
+        return self._exact_particles(units, r, itype)
+
+    def _exact_particles(self, units: np.ndarray, r: np.ndarray, itype: int) -> Particles:
+        """Particles of type itype at radii r along units, on the exact solution, h from its rho*."""
         p = Particles.zeros(len(r), mass=self.mass)
         p.massoftype[ITYPE_BOUNDARY - 1] = self.mass
         p.itype[:] = itype
@@ -139,9 +123,19 @@ class MichelInflow:
         return p
 
     def initial(self) -> Particles:
-        """The flow at t = 0: gas from rmin out to r_inj, and the boundary shells outside it."""
-        kmin = int(np.ceil(np.interp(self.rmin, self._r, self._s) / self.dt_inj))
-        gas = self.shells(list(range(kmin, 1)), 0.0, ITYPE_GAS)
+        """The flow at t = 0: gas on a radially stretched lattice from rmin to half a spacing inside
+        r_inj (a lattice, not shells: shells of equal time spacing would be stretched radially
+        tenfold by r = 4M, beyond the kernel's reach), shell 0 at r_inj, and the boundary shells."""
+        rtop = self.rinj - 0.5 * self.spacing
+
+        def rhostar(r: np.ndarray) -> np.ndarray:
+            return self.flow(r).rhostar
+
+        npart = round(shell_mass(self.rmin, rtop, rhostar) / self.mass)
+        x = stretched_shell(self.rmin, rtop, rhostar, npart)
+        r = np.linalg.norm(x, axis=1)
+        gas = self._exact_particles(x / r[:, None], r, ITYPE_GAS)
+        gas.append(self.shells([0], 0.0, ITYPE_GAS))
         gas.append(self.shells(list(range(1, self.nboundary + 1)), 0.0, ITYPE_BOUNDARY))
         return gas
 

@@ -13,6 +13,7 @@ py.install_sources(
   'bench.py',
   'cli.py',
   'inject.py',
+  'spheres.py',
   subdir: 'grsph')
 py.install_sources(
   'analytic/__init__.py',
