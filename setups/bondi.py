@@ -26,7 +26,7 @@ from grsph import core
 from grsph.analytic import bondi
 from grsph.inject import MichelInflow
 from grsph.params import Key, ParamError, Schema, Values
-from grsph.particles import Particles
+from grsph.particles import ITYPE_GAS, Particles
 from grsph.spheres import shell_mass, stretched_shell
 
 SUMMARY = (
@@ -201,3 +201,20 @@ def exact_solution(header: dict, r: np.ndarray, t: float) -> bondi.Flow:
         en0=header["bondi_en0"],
         gamma=header["gamma"],
     )
+
+
+def l1_errors(d, rmin: float = 3.0, rmax: float = 15.0) -> dict[str, float]:
+    """Mean relative errors of rho, v_r and u of the live gas between rmin and rmax against the
+    scene's exact solution (each particle counts once: the L1 norm per particle)."""
+    p = d.particles
+    gas = p.alive & (p.itype == ITYPE_GAS)
+    x = p.xyz[gas]
+    r = np.linalg.norm(x, axis=1)
+    inside = (r > rmin) & (r < rmax)
+    vr = np.einsum("ni,ni->n", p.vxyz[gas], x)[inside] / r[inside]
+    exact = exact_solution(d.header, r[inside], d.time)
+    return {
+        "rho": float(np.mean(np.abs(p.fluid["dens"][gas][inside] / exact.rho - 1))),
+        "v": float(np.mean(np.abs(vr / exact.drdt - 1))),
+        "u": float(np.mean(np.abs(p.fluid["u"][gas][inside] / exact.u - 1))),
+    }

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from grsph.setups import bondi as scene
 
 from grsph.analytic import bondi
 from grsph.evfile import read_ev
@@ -161,25 +162,6 @@ def test_michel_run_with_injection_restarts_bitwise(tmp_path):
         )
 
 
-def _michel_errors(d) -> dict[str, float]:
-    """Mean relative errors of rho, v_r and u of the gas between 3M and 15M against the exact Michel flow."""
-    from grsph.setups import bondi as scene
-
-    p = d.particles
-    gas = p.alive & (p.itype == 1)
-    x = p.xyz[gas]
-    r = np.linalg.norm(x, axis=1)
-    vr = np.einsum("ni,ni->n", p.vxyz[gas], x) / r
-    m = (r > 3) & (r < 15)
-    exact = scene.exact_solution(d.header, r[m], d.time)
-    f = {k: v[gas][m] for k, v in p.fluid.items() if v.ndim == 1}
-    return {
-        "rho": float(np.mean(np.abs(f["dens"] / exact.rho - 1))),
-        "v": float(np.mean(np.abs(vr[m] / exact.drdt - 1))),
-        "u": float(np.mean(np.abs(f["u"] / exact.u - 1))),
-    }
-
-
 def test_michel_flow_with_injection_stays_on_the_exact_solution(tmp_path):
     """Michel flow (r_c = 8M, gamma 5/3), Boyer-Lindquist, injected at 18.1M, to t = 20M: L1 relative errors of rho,
     v_r and u over 3M-15M below the bounds at 3.6e3 and 9.8e3 particles (nfreq 7, 10; measured 6.6/7.8/4.3 % and
@@ -194,7 +176,7 @@ def test_michel_flow_with_injection_stays_on_the_exact_solution(tmp_path):
             ["solution=michel", f"nfreq={nfreq}", "tmax=20", "ndumps=2"],
             tmp_path / str(nfreq),
         )
-        errs[nfreq] = _michel_errors(d)
+        errs[nfreq] = scene.l1_errors(d)
         for key in bound:
             assert errs[nfreq][key] < bound[key], (nfreq, key, errs[nfreq][key])
         ev = read_ev(tmp_path / str(nfreq) / "bondi.ev")
@@ -202,3 +184,30 @@ def test_michel_flow_with_injection_stays_on_the_exact_solution(tmp_path):
         assert abs(mdot / bondi.michel_constants(8.0).mdot - 1) < 0.1
     for key in ("rho", "v", "u"):
         assert errs[10][key] < errs[7][key]
+
+
+def test_michel_flow_agrees_in_schwarzschild_and_kerr_schild(tmp_path):
+    """The same Michel flow (nfreq = 7, t = 20M) in Boyer-Lindquist and Kerr-Schild coordinates: each within its bounds
+    of the exact solution over 3M-15M, and the mean density in three radial bins over 5M-15M the same to 5 %
+    (measured 3 %). Inside 5M they part: there BL's rho* = rho u^t is steep (u^t diverges at the horizon) and u^t
+    is sensitive to v_r, so BL's density is 18-23 % high at 3M-5M against KS's 3-5 % at this resolution. In
+    Kerr-Schild the gas crosses r = 2M without a cons2prim failure and is accreted at r = M."""
+    runs = {}
+    for metric in ("schwarzschild", "kerrschild"):
+        settings = ["solution=michel", "nfreq=7", "tmax=20", "ndumps=1", f"metric={metric}"]
+        runs[metric], _ = setup_and_run("bondi", settings, tmp_path / metric)
+        errs = scene.l1_errors(runs[metric])
+        assert errs["rho"] < 0.08 and errs["v"] < 0.094 and errs["u"] < 0.052, (metric, errs)
+    edges = np.array([5.0, 7.0, 10.0, 15.0])
+    means = []
+    for d in runs.values():
+        p = d.particles
+        gas = p.alive & (p.itype == 1)
+        r = np.linalg.norm(p.xyz[gas], axis=1)
+        ibin = np.digitize(r, edges) - 1
+        rho = p.fluid["dens"][gas]
+        means.append(np.array([rho[ibin == b].mean() for b in range(len(edges) - 1)]))
+    np.testing.assert_allclose(means[1], means[0], rtol=0.05)
+    ks = runs["kerrschild"].particles
+    r = np.linalg.norm(ks.xyz[ks.alive], axis=1)
+    assert (r < 2.0).sum() > 10 and r.min() > 1.0

@@ -12,7 +12,9 @@
 5. 3D shock-tube slabs (MM1 at LP19's size, MM2): particle-updates per second on 1 and 2
    threads, and their L1 errors.
 6. OpenMP efficiency of the SPH step, 1e4 to 1e6 particles (3D blast wave), 1 and 2 threads.
-7. Memory per particle of an SPH run.
+7. The injected Michel (Bondi) flow: L1 errors against wall time at three resolutions, and the
+   cost of the metric sub-steps against the SPH density and force.
+8. Memory per particle of an SPH run.
 """
 
 from __future__ import annotations
@@ -145,6 +147,41 @@ def hydro_throughput(npartx: int, threads: int, nsteps: int = 3) -> tuple[int, f
     wall = time.perf_counter() - t0
     core.set_num_threads(os.cpu_count() or 1)
     return d.particles.n, updates / wall
+
+
+def bondi_row(
+    nfreq: int, metric: str = "schwarzschild"
+) -> tuple[int, float, float, dict[str, float], int, float]:
+    """The injected Michel flow to t = 20M: (particles, wall seconds, particle-updates/s, L1 errors over
+    3M-15M, metric sub-steps per SPH step, fraction of the step time outside density + force)."""
+    import tempfile
+
+    from grsph import params, run
+    from grsph.dump import read_dump
+    from grsph.scene import setup
+    from grsph.setups import bondi
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = setup(
+            "bondi",
+            ["solution=michel", f"nfreq={nfreq}", f"metric={metric}", "tmax=20", "ndumps=1"],
+            tmp,
+        )
+        values = params.read(files.infile, params.RUN_SCHEMA)
+        result = run.run(files.infile, progress=False)
+        d = read_dump(result.dumps[-1])
+    errs = bondi.l1_errors(d)
+    # one more step of the final state, to split its cost
+    run.configure_core(values)
+    stepper = run.HydroStepper(d, values)
+    t0 = time.perf_counter()
+    core.derivs_hydro(d.particles, stepper.pmass, stepper.ien)
+    t_derivs = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    stepper.advance(d.time, d.time + 0.999 * stepper.dtnext)
+    t_step = time.perf_counter() - t0
+    rate = result.nsteps / result.walltime
+    return d.particles.n, result.walltime, rate, errs, stepper.nsubsteps, 1 - t_derivs / t_step
 
 
 def memory_per_particle(npartx: int = 40) -> float:
@@ -304,7 +341,33 @@ def main(out: Path) -> None:
             lines.append(f"| {n} | {maxthreads} | {many:.3e} | {many / one:.2f} |")
     lines += [
         "",
-        "## 7. Memory",
+        "## 7. Bondi (Michel) accretion with injection (quintic kernel, r_c = 8M, injected at 18.1M, t = 20M)",
+        "",
+        "L1 relative errors (mean over particles) of rho, v_r and u between 3M and 15M against the exact "
+        "solution; the flow starts on it, so this is how well it is kept. `sub-steps` is the number of metric "
+        "sub-steps in one SPH step of the final state; `rest` the fraction of that step's time spent outside one "
+        "density and force evaluation (metric sub-steps, corrector, cons2prim, injection).",
+        "",
+        "| metric | nfreq | particles | wall [s] | particle-updates/s | L1(rho) | L1(v_r) | L1(u) | sub-steps | rest |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for metric, nfreq in (
+        ("schwarzschild", 7),
+        ("schwarzschild", 10),
+        ("schwarzschild", 14),
+        ("kerrschild", 10),
+    ):
+        n, wall, rate, errs, nsub, rest = bondi_row(nfreq, metric)
+        lines.append(
+            f"| {metric} | {nfreq} | {n} | {wall:.1f} | {rate:.3e} | {errs['rho']:.3e} | {errs['v']:.3e} | "
+            f"{errs['u']:.3e} | {nsub} | {rest:.2f} |"
+        )
+    lines += [
+        "",
+        "Target of issue 4: Bondi at 1e5 particles (quintic) >= 9e4 particle-steps/s on 2 threads (not yet run at "
+        "that size).",
+        "",
+        "## 8. Memory",
         "",
         f"Peak resident memory per particle of an SPH run (3D blast wave, 40^3 particles, a few steps, "
         f"everything allocated after the imports, the dumps' copies included): {memory_per_particle():.0f} bytes.",
