@@ -66,7 +66,7 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        rsearch = max(rsearch, hmargin*radkern*h(iorder(k)))
     enddo
-    call leaf_candidates(ileaf, rsearch, .false., n, xyz, cand, xcand, ncand, exact)
+    call leaf_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact)
     if (size(r2loc) < size(cand)) then
        deallocate(r2loc)
        allocate(r2loc(size(cand)))
@@ -82,7 +82,7 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
           rcand = 1.5_dp*rcand                ! h outgrew the list: widen it and redo
           if (rcand > rsearch) then
              rsearch = rcand
-             call leaf_candidates(ileaf, rsearch, .false., n, xyz, cand, xcand, ncand, exact)
+             call leaf_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact)
              if (size(r2loc) < size(cand)) then
                 deallocate(r2loc)
                 allocate(r2loc(size(cand)))

@@ -32,7 +32,8 @@ module force
  use metric_tools, only: unpack_metric
  use cons2prim,   only: ien_entropy
  use timestep,    only: c_force
- use linklist,    only: update_hmax, leaf_candidates, nleaves, leaf_node, node_istart, node_iend, iorder, leaf_hmax
+ use linklist,    only: update_hmax, leaf_candidates, nleaves, leaf_node, node_istart, node_iend, iorder, leaf_hmax, &
+                        npart_tree
  implicit none
  private
  real(dp), public, protected :: alpha_av = 1._dp   !< viscosity parameter (PHANTOM's alpha)
@@ -94,30 +95,30 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
  fxyz = 0._dp
  den = 0._dp
  curved = has_gravity()
- allocate(pj(nj,n), entfac(n), ierrs(n))
+ ! per-particle quantities, once, in tree order (column k is particle iorder(k))
+ allocate(pj(nj,max(npart_tree, 1)), entfac(n), ierrs(n))
  ierrs = ierr_ok
- ! per-particle quantities, once
- !$omp parallel do default(none) shared(n, xyz, vxyz, h, rhostar, omega, dens, pr, w, u, pj, entfac, gamma, ierrs, &
- !$omp ndim, cnormk) private(i, gcov, gcon, alpha, betaup, gammaup, lorentz, sqrtg)
- do i = 1, n
-    pj(:,i) = 0._dp
-    entfac(i) = 0._dp
-    if (h(i) <= 0._dp) cycle
+ entfac = 0._dp
+ !$omp parallel do default(none) shared(npart_tree, iorder, xyz, vxyz, h, rhostar, omega, dens, pr, w, u, pj, entfac, &
+ !$omp gamma, ierrs, ndim, cnormk) private(k, i, gcov, gcon, alpha, betaup, gammaup, lorentz, sqrtg)
+ do k = 1, npart_tree
+    i = iorder(k)
+    pj(:,k) = 0._dp
     call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
     call unpack_metric(gcon, alpha, betaup, gammaup)
-    pj(jvn:jvn+2,i) = (vxyz(:,i) + betaup)/alpha
-    pj(jv:jv+2,i) = vxyz(:,i)
-    lorentz = 1._dp/sqrt(1._dp - dot_product(pj(jvn:jvn+2,i), matmul(gcov(1:3,1:3), pj(jvn:jvn+2,i))))
-    pj(jcs,i) = sqrt(gamma*pr(i)/(dens(i)*w(i)))
-    pj(jptil,i) = sqrtg*pr(i)/(omega(i)*rhostar(i)**2)
-    pj(jwor,i) = w(i)/(omega(i)*rhostar(i))
-    pj(jorho,i) = 1._dp/(omega(i)*rhostar(i))
-    pj(jwrho,i) = w(i)*dens(i)
-    pj(jetil,i) = alpha*u(i)/lorentz
-    pj(jpr,i) = pr(i)
-    pj(jgrad,i) = cnormk/h(i)**(ndim + 1)
-    pj(jh1,i) = 1._dp/h(i)
+    pj(jvn:jvn+2,k) = (vxyz(:,i) + betaup)/alpha
+    pj(jv:jv+2,k) = vxyz(:,i)
+    lorentz = 1._dp/sqrt(1._dp - dot_product(pj(jvn:jvn+2,k), matmul(gcov(1:3,1:3), pj(jvn:jvn+2,k))))
+    pj(jcs,k) = sqrt(gamma*pr(i)/(dens(i)*w(i)))
+    pj(jptil,k) = sqrtg*pr(i)/(omega(i)*rhostar(i)**2)
+    pj(jwor,k) = w(i)/(omega(i)*rhostar(i))
+    pj(jorho,k) = 1._dp/(omega(i)*rhostar(i))
+    pj(jwrho,k) = w(i)*dens(i)
+    pj(jetil,k) = alpha*u(i)/lorentz
+    pj(jpr,k) = pr(i)
+    pj(jgrad,k) = cnormk/h(i)**(ndim + 1)
+    pj(jh1,k) = 1._dp/h(i)
     ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha
     entfac(i) = (gamma - 1._dp)*dens(i)**(1._dp - gamma)*lorentz/alpha
  enddo
@@ -127,17 +128,17 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
  call update_hmax(n, h)
  dtmin = huge(1._dp)
  !$omp parallel default(none) shared(n, xyz, h, pmass, rhostar, omega, ifixed, ien_type, fxyz, den, pj, entfac, &
- !$omp nleaves, leaf_node, node_istart, node_iend, iorder, radkern, radkern2, curved) &
+ !$omp nleaves, leaf_node, node_istart, node_iend, iorder, radkern, radkern2, curved, npart_tree) &
  !$omp private(cand, xcand, rad2cand, jnb, dxnb, ileaf, ncand, nnb, k, i, exact) reduction(min:dtmin)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, nleaves
-    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., n, xyz, cand, xcand, ncand, exact)
+    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., cand, xcand, ncand, exact)
     if (size(rad2cand) < size(cand)) then
        deallocate(rad2cand, jnb, dxnb)
        allocate(rad2cand(size(cand)), jnb(size(cand)), dxnb(3,size(cand)))
     endif
-    rad2cand(1:ncand) = radkern2*h(cand(1:ncand))**2
+    rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        i = iorder(k)
        if (ifixed(i) /= 0) then
@@ -146,7 +147,7 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
           cycle
        endif
        call pair_neighbours(xyz(:,i), h(i), cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
-       call force_on(i, n, pmass, h(i), entfac(i), pj, jnb(1:nnb), dxnb(:,1:nnb), &
+       call force_on(k, npart_tree, pmass, h(i), entfac(i), pj, jnb(1:nnb), dxnb(:,1:nnb), &
                      ien_type, curved, fxyz(:,i), den(i), dtmin)
     enddo
  enddo
@@ -185,8 +186,8 @@ pure subroutine pair_neighbours(xi, hi, cand, xcand, rad2cand, ncand, exact, jnb
  enddo
 end subroutine pair_neighbours
 
-!> The pair sums for particle i over its neighbours jnb at separations dxnb (module header
-!! equations), and its Courant and force steps folded into dtmin.
+!> The pair sums for the particle in tree position i over its neighbours jnb (tree positions)
+!! at separations dxnb (module header equations), and its Courant and force steps folded into dtmin.
 pure subroutine force_on(i, n, pmass, hi, entfaci, pj, jnb, dxnb, ien_type, curved, fi, deni, dtmin)
  integer,  intent(in)    :: i, n, jnb(:), ien_type
  real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dxnb(:,:)

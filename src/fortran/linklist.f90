@@ -9,6 +9,10 @@
 !! particle of the leaf (radius_fac * radkern * max h of the leaf, or of the other node too for
 !! symmetric searches); each particle of the leaf then tests the candidates exactly. The
 !! candidate list is shared by the leaf's particles, so no per-particle lists are stored.
+!! Candidates are tree positions k (the particle is iorder(k)), and the tree keeps a copy of the
+!! positions in that order (xsort): a leaf's candidates are then a few contiguous runs of memory
+!! however the particles are numbered, so the cost per particle does not grow with N as the
+!! arrays outgrow the cache (force.f90 packs its per-particle data in tree order too).
 module linklist
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_size
@@ -22,7 +26,7 @@ module linklist
  integer,  allocatable, public, protected :: leaf_node(:)  !< node index of each leaf
  integer,  allocatable, public, protected :: node_istart(:), node_iend(:)  !< range in iorder
  integer,  allocatable :: node_left(:), node_right(:)
- real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:)
+ real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:), xsort(:,:)
  public :: build_tree, update_hmax, leaf_candidates, count_neighbours, leaf_hmax
 
 contains
@@ -40,10 +44,10 @@ subroutine build_tree(n, xyz, h, ierr)
  nlive = count(h > 0._dp)
  maxnodes = max(1, 4*(nlive/(nleafmax/2) + 1))
  if (allocated(iorder)) deallocate(iorder, leaf_node, node_istart, node_iend, node_left, node_right, &
-                                   node_lo, node_hi, node_hmax)
+                                   node_lo, node_hi, node_hmax, xsort)
  allocate(iorder(max(nlive, 1)), leaf_node(maxnodes), node_istart(maxnodes), node_iend(maxnodes), &
           node_left(maxnodes), node_right(maxnodes), node_lo(3,maxnodes), node_hi(3,maxnodes), &
-          node_hmax(maxnodes), stack(maxnodes))
+          node_hmax(maxnodes), stack(maxnodes), xsort(3,max(nlive, 1)))
  k = 0
  do i0 = 1, n
     if (h(i0) > 0._dp) then
@@ -102,6 +106,9 @@ subroutine build_tree(n, xyz, h, ierr)
     stack(nstack + 2) = nnodes - 1
     nstack = nstack + 2
  enddo
+ do k = 1, nlive
+    xsort(:,k) = xyz(:,iorder(k))
+ enddo
 end subroutine build_tree
 
 !> Refresh the largest smoothing length of every node after h has changed.
@@ -127,16 +134,17 @@ pure real(dp) function leaf_hmax(ileaf)
  leaf_hmax = node_hmax(leaf_node(ileaf))
 end function leaf_hmax
 
-!> Candidate neighbours of the particles of leaf number ileaf: every particle within rsearch
-!! of the leaf's box, or (symmetric) within max(rsearch, radkern*hmax(node)) for the nodes
-!! holding it; the buffers grow as needed. xcand holds each candidate's position at its
+!> Candidate neighbours of the particles of leaf number ileaf, as tree positions cand (the
+!! particles are iorder(cand)): every particle within rsearch of the leaf's box, or (symmetric)
+!! within max(rsearch, radkern*hmax(node)) for the nodes holding it, at the positions of the last
+!! build_tree; the buffers grow as needed. xcand holds each candidate's position at its
 !! periodic image nearest the leaf's centre (dimensions beyond ndim zeroed), so the pair loops
 !! need no minimum image: dx = x_i - xcand. That is the minimum image of every pair that can
 !! matter when the search reach plus the leaf's half-width is at most half the box in each
 !! periodic direction (exact = .true.); otherwise the loop takes min_image pair by pair.
-subroutine leaf_candidates(ileaf, rsearch, symmetric, n, xyz, cand, xcand, ncand, exact)
- integer,  intent(in)                 :: ileaf, n
- real(dp), intent(in)                 :: rsearch, xyz(3,n)
+subroutine leaf_candidates(ileaf, rsearch, symmetric, cand, xcand, ncand, exact)
+ integer,  intent(in)                 :: ileaf
+ real(dp), intent(in)                 :: rsearch
  logical,  intent(in)                 :: symmetric
  integer,  allocatable, intent(inout) :: cand(:)
  real(dp), allocatable, intent(inout) :: xcand(:,:)
@@ -163,11 +171,11 @@ subroutine leaf_candidates(ileaf, rsearch, symmetric, n, xyz, cand, xcand, ncand
        xcand(d,1:ncand) = 0._dp
     elseif (periodic(d)) then
        do kk = 1, ncand
-          xcand(d,kk) = xyz(d,cand(kk)) - boxsize(d)*floor((xyz(d,cand(kk)) - centre(d))/boxsize(d) + 0.5_dp)
+          xcand(d,kk) = xsort(d,cand(kk)) - boxsize(d)*floor((xsort(d,cand(kk)) - centre(d))/boxsize(d) + 0.5_dp)
        enddo
        if (rreach + 0.5_dp*(node_hi(d,leaf) - node_lo(d,leaf)) > 0.5_dp*boxsize(d)) exact = .false.
     else
-       xcand(d,1:ncand) = xyz(d,cand(1:ncand))
+       xcand(d,1:ncand) = xsort(d,cand(1:ncand))
     endif
  enddo
 end subroutine leaf_candidates
@@ -207,7 +215,7 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
        rreach = max(rreach, r)
        do k = node_istart(node), node_iend(node)
           ncand = ncand + 1
-          if (ncand <= size(cand)) cand(ncand) = iorder(k)
+          if (ncand <= size(cand)) cand(ncand) = k
        enddo
     else
        stack(nstack + 1) = node_left(node)
@@ -237,13 +245,13 @@ subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
  allocate(cand(1024), xcand(3,1024))
  !$omp do schedule(dynamic, 4)
  do ileaf = 1, nleaves
-    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, n, xyz, cand, xcand, ncand, exact)
+    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, cand, xcand, ncand, exact)
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        i = iorder(k)
        xi = 0._dp
        xi(1:ndim) = xyz(1:ndim,i)
        do kk = 1, ncand
-          j = cand(kk)
+          j = iorder(cand(kk))
           if (j == i) cycle
           dx = xi - xcand(:,kk)
           if (.not. exact) call min_image(dx)

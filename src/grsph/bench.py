@@ -288,7 +288,10 @@ def main(out: Path) -> None:
         "",
         "## 4. Density cost per particle (3D, cubic kernel, periodic box)",
         "",
-        "One density call from h 30 % too large: tree build, candidates, Newton-Raphson on h.",
+        "One density call from h 30 % too large: tree build, candidates, Newton-Raphson on h. The stream is "
+        "1e-2 wide: with 1e4 particles it is only two smoothing lengths across, nearly one-dimensional, so a "
+        "leaf's candidate list is shorter per neighbour (51 at every N) than in 3D; by 1e6 it is resolved in 3D "
+        "and costs what uniform gas does.",
         "",
         "| particles | uniform [us/particle] | clustered stream [us/particle] |",
         "|---|---|---|",
