@@ -30,13 +30,14 @@ module step_leapfrog
 
  !> State of one particle: position, momentum, and what is cached at that position. For a
  !! fluid particle (fluid = .true.) also its fixed rho* and energy variable en (of kind ien)
- !! and the primitives recovered with them; dust has w = 1 and P = 0.
+ !! and the primitives recovered with them; dust has w = 1 and P = 0. The init routines set
+ !! every component.
  type, public :: geo_state
     real(dp) :: x(3), p(3), v(3), u0, lorentz, sqrtg
     real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), dgcov(0:3,0:3,3)
-    logical  :: fluid = .false.
-    integer  :: ien = 0
-    real(dp) :: rhostar = 0._dp, en = 0._dp, w = 1._dp, dens = 1._dp, u = 0._dp, pr = 0._dp
+    logical  :: fluid
+    integer  :: ien
+    real(dp) :: rhostar, en, w, dens, u, pr
  end type geo_state
 
  real(dp), public, protected :: ptol = 1.e-13_dp  !< relative tolerance of the implicit p iteration
@@ -73,6 +74,14 @@ pure subroutine init_geo_state(x, p, s, ierr)
  real(dp), intent(in)         :: x(3), p(3)
  type(geo_state), intent(out) :: s
  integer, intent(out)         :: ierr
+ s%fluid = .false.
+ s%ien = 0
+ s%rhostar = 0._dp
+ s%en = 0._dp
+ s%w = 1._dp
+ s%dens = 1._dp
+ s%u = 0._dp
+ s%pr = 0._dp
  call set_position(x, p, s, ierr)
 end subroutine init_geo_state
 
@@ -83,6 +92,9 @@ pure subroutine init_fluid_state(x, p, rhostar, en, ien_type, w, s, ierr)
  integer,  intent(in)         :: ien_type
  type(geo_state), intent(out) :: s
  integer, intent(out)         :: ierr
+ s%dens = 1._dp
+ s%u = 0._dp
+ s%pr = 0._dp
  s%fluid = .true.
  s%ien = ien_type
  s%rhostar = rhostar

@@ -92,7 +92,8 @@ def run_main(argv: list[str] | None = None) -> int:
 def plot_main(argv: list[str] | None = None) -> int:
     """grsph-plot DUMP [-o PNG]."""
     ap = argparse.ArgumentParser(
-        prog="grsph-plot", description="Draw a run up to DUMP (test-particle paths, conservation)."
+        prog="grsph-plot",
+        description="Draw a run up to DUMP: test-particle paths and conservation, SPH profiles along x, or against r for the bondi scene.",
     )
     ap.add_argument(
         "dump", help="last dump to include (orbit_00100.h5), or a run name (orbit: its latest dump)"

@@ -90,6 +90,8 @@ def profile_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -
     from grsph import setups
 
     d = read_dump(dump_path)
+    if "bondi_solution" in d.header:
+        return radial_figure(d, dump_path, out, exact)
     f = d.particles.fluid
     x = d.xyz[:, 0]
     live = (d.h > 0) & (d.itype != 3)
@@ -114,6 +116,47 @@ def profile_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -
     for ax in axes[1]:
         ax.set_xlabel("x")
     fig.suptitle(f"{Path(dump_path).name}: t = {d.time:.4g}, {int(live.sum())} particles")
+    out = Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def radial_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """Profiles of a spherical flow (the bondi scene) against r: rho, dr/dt, u and rho*, each
+    particle a point, with the scene's exact solution as a line."""
+    from grsph.setups import bondi
+
+    f = d.particles.fluid
+    live = (d.h > 0) & (d.itype != 3)
+    r = np.linalg.norm(d.xyz, axis=1)
+    vr = np.einsum("ni,ni->n", d.vxyz, d.xyz) / r
+    fields = (
+        ("rho", f["dens"], r"$\rho$"),
+        ("drdt", vr, r"$dr/dt$"),
+        ("u", f["u"], "$u$"),
+        ("rhostar", f["rhostar"], r"$\rho^*$"),
+    )
+    rs = np.geomspace(r[live].min(), r[live].max(), 400) if live.any() else None
+    ref = None
+    if exact and rs is not None:
+        ref = bondi.exact_solution(d.header, rs, d.time)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
+    for ax, (key, values, label) in zip(axes.flat, fields, strict=True):
+        ax.plot(r[live], values[live], ".", ms=2.0, label="grsph")
+        if ref is not None:
+            ax.plot(rs, getattr(ref, key), "k-", lw=0.8, label="exact")
+        ax.set_ylabel(label)
+        ax.set_xscale("log")
+        if key != "drdt":
+            ax.set_yscale("log")
+    axes[0, 0].legend()
+    for ax in axes[1]:
+        ax.set_xlabel("r [M]")
+    fig.suptitle(
+        f"{Path(dump_path).name}: {d.header['bondi_solution']} flow, {d.header['metric']}, t = {d.time:.4g}, "
+        f"{int(live.sum())} gas particles"
+    )
     out = Path(out)
     fig.savefig(out, dpi=110)
     plt.close(fig)
