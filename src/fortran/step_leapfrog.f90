@@ -18,7 +18,9 @@
 !! The same step moves an SPH particle under the metric force alone (the sub-steps of the
 !! hydro step, step_sph.f90): then v(x, p) is the fluid's, from cons2prim at fixed rho* and
 !! entropy or energy (neither changes under the metric force of a stationary metric), and the
-!! force carries the enthalpy and pressure, f_i = (1/2)[w U^0 v^mu v^nu + P g^{mu nu}/(rho U^0)] d_i g_mu nu.
+!! force carries the enthalpy and pressure, f_i = (1/2)[w U^0 v^mu v^nu + P g^{mu nu}/(rho U^0)] d_i g_mu nu
+!! (extern_gr:get_grforce with the state's w and P/rho; called directly: a wrapper taking the
+!! state cost the 2-thread test-particle loop up to a quarter of its speed).
 module step_leapfrog
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_implicit_noconv, ierr_nonfinite
@@ -48,7 +50,7 @@ module step_leapfrog
  !! and with it the fixed point, is not defined more finely than that
  real(dp), parameter :: tol_fluid = 1.e-10_dp
 
- public :: set_leapfrog_params, init_geo_state, init_fluid_state, step_geodesic, metric_force, leapfrog_substep
+ public :: set_leapfrog_params, init_geo_state, init_fluid_state, step_geodesic, leapfrog_substep
 
 contains
 
@@ -132,14 +134,6 @@ pure subroutine state_velocity(s, p, v, lorentz, u0, ierr)
  call velocity_from_momentum(s%gcon, s%w, p, v, lorentz, u0)
 end subroutine state_velocity
 
-!> The metric force on s at velocity v, U^0 (extern_gr), with the state's w and P/rho.
-pure function metric_force(s, v, u0) result(fgr)
- type(geo_state), intent(in) :: s
- real(dp), intent(in)        :: v(3), u0
- real(dp) :: fgr(3)
- call get_grforce(s%gcon, s%dgcov, v, u0, s%w, s%pr/s%dens, fgr)
-end function metric_force
-
 !> Advance one test particle by dt with the scheme of order iorder.
 pure subroutine step_geodesic(dt, s, ierr)
  real(dp), intent(in)           :: dt
@@ -178,7 +172,7 @@ pure subroutine leapfrog_substep(dt, s, ierr)
  u0 = s%u0
  if (gravity) then
     do its = 1, itsmax
-       fgr = metric_force(s, vhalf0, u0)
+       call get_grforce(s%gcon, s%dgcov, vhalf0, u0, s%w, s%pr/s%dens, fgr)
        pnew = s%p + 0.5_dp*dt*fgr
        call state_velocity(s, pnew, vhalf0, lorentz, u0, ierr)
        if (ierr /= ierr_ok) return
@@ -218,7 +212,8 @@ pure subroutine leapfrog_substep(dt, s, ierr)
  if (gravity) then
     call get_metric_derivs(xnew, s%dgcov, ierr)
     if (ierr /= ierr_ok) return
-    s%p = phalf + 0.5_dp*dt*metric_force(s, vhalf, u0)
+    call get_grforce(s%gcon, s%dgcov, vhalf, u0, s%w, s%pr/s%dens, fgr)
+    s%p = phalf + 0.5_dp*dt*fgr
  else
     s%p = phalf
  endif

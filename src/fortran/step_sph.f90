@@ -26,8 +26,9 @@ module step_sph
  use cons2prim,   only: cons2prim_fluid
  use density,     only: get_density
  use force,       only: get_force
- use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep, metric_force
+ use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
  use timestep,    only: dt_metric_substep
+ use extern_gr,   only: get_grforce
  implicit none
  private
  real(dp), public, protected :: tolv = 1.e-2_dp   !< predictor tolerance (PHANTOM's tolv)
@@ -210,18 +211,19 @@ subroutine metric_substeps(n, dt, moving, h, rhostar, en, ien_type, xyz, pxyz, w
  real(dp), intent(inout) :: xyz(3,n), pxyz(3,n), w(n)
  integer,  intent(out)   :: nsub, ierrs(n)
  type(geo_state) :: s
- real(dp) :: dtext, ds
+ real(dp) :: dtext, ds, fgr(3)
  integer  :: i, k, ierr
  ! the sub-step: from the metric force at the start of the step
  dtext = huge(1._dp)
  !$omp parallel do default(none) shared(n, moving, h, rhostar, en, ien_type, xyz, pxyz, w, ierrs) &
- !$omp private(i, s) reduction(min:dtext)
+ !$omp private(i, s, fgr) reduction(min:dtext)
  do i = 1, n
     ierrs(i) = ierr_ok
     if (.not. moving(i)) cycle
     call init_fluid_state(xyz(:,i), pxyz(:,i), rhostar(i), en(i), ien_type, w(i), s, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
-    dtext = min(dtext, dt_metric_substep(metric_radius(s%x), h(i), norm2(metric_force(s, s%v, s%u0))))
+    call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
+    dtext = min(dtext, dt_metric_substep(metric_radius(s%x), h(i), norm2(fgr)))
  enddo
  !$omp end parallel do
  call first_error(ierrs, ierr, i)

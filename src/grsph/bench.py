@@ -268,9 +268,10 @@ def main(out: Path) -> None:
             lines.append(f"| {n} | {maxthreads} | {many:.3e} | {many / one:.2f} |")
     lines += [
         "",
-        "Open: the 2-thread speed-up was 1.8-2.0 when issue 2 closed and is about 1.5 since the hydro work "
-        "of issues 3-4 (side by side with the build of commit cc1d5e0 on this machine: 1.7e6 against 1.4e6 "
-        "particle-steps/s on 2 threads, equal on 1); not explained yet.",
+        "Open: on this machine the 2-thread rate of the test-particle loop varies from run to run between "
+        "about 1.4e6 and 1.87e6 particle-steps/s (speed-up 1.5-2.0; 1 thread steady at 9.4e5); the build of "
+        "commit cc1d5e0 gave 1.66-1.73e6. Calling the metric force directly, without a wrapper taking the "
+        "particle state, brought back the fast runs; the slow ones are not explained yet.",
         "",
         "## 3. 1D shock tubes (quintic kernel, entropy form, t = 0.4)",
         "",
