@@ -22,4 +22,5 @@ py.install_sources(
   'analytic/coordinates.py',
   'analytic/riemann.py',
   'analytic/bondi.py',
+  'analytic/torus.py',
   subdir: 'grsph/analytic')
