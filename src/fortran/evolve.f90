@@ -10,7 +10,7 @@ module evolve
  use grsph_kinds,   only: dp, i8
  use errors,        only: ierr_ok, ierr_bad_param, first_error
  use metric,        only: metric_radius
- use timestep,      only: get_dt_geodesic
+ use timestep,      only: get_dt_geodesic, land_on_output, time_after
  use step_leapfrog, only: geo_state, init_geo_state, step_geodesic
  use step_sph,      only: step_hydro
  use grsph_kinds,   only: i1
@@ -87,11 +87,7 @@ subroutine evolve_one(t, tout, x, p, v, h, nstep, ierr)
     dt = get_dt_geodesic(metric_radius(s%x), ti, tout)
     call step_geodesic(dt, s, ierr)
     if (ierr /= ierr_ok) exit
-    if (dt >= tout - ti) then
-       ti = tout
-    else
-       ti = ti + dt
-    endif
+    ti = time_after(ti, dt, tout)
     nstep = nstep + 1
     xl = s%x
     pl = s%p
@@ -134,17 +130,12 @@ subroutine evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhost
     return
  endif
  do while (t < tout)
-    dt = dtnext
-    if (tout - t <= dt*(1._dp + 1.e-6_dp)) dt = tout - t
+    dt = land_on_output(dtnext, t, tout)
     call step_hydro(n, dt, pmass, ien_type, accradius1, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
                     ifixed, fxyz, den, dtnext, nsub, ierr, ibad)
     nsubsteps = nsubsteps + nsub
     if (ierr /= ierr_ok) exit
-    if (dt >= tout - t) then
-       t = tout
-    else
-       t = t + dt
-    endif
+    t = time_after(t, dt, tout)
     nsteps = nsteps + 1
     nupdates = nupdates + count(h > 0._dp)
  enddo

@@ -94,17 +94,7 @@ subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhost
  nsub = 0
  allocate(phalf(3,n), enhalf(n), ppred(3,n), enpred(n), ierrs(n), moving(n))
  moving = (h > 0._dp .and. ifixed == 0)
- ! half kick
- !$omp parallel do default(none) shared(n, dt, moving, pxyz, en, fxyz, den, phalf, enhalf) private(i)
- do i = 1, n
-    phalf(:,i) = pxyz(:,i)
-    enhalf(i) = en(i)
-    if (moving(i)) then
-       phalf(:,i) = pxyz(:,i) + 0.5_dp*dt*fxyz(:,i)
-       enhalf(i) = en(i) + 0.5_dp*dt*den(i)
-    endif
- enddo
- !$omp end parallel do
+ call half_kick(pxyz, en, phalf, enhalf)
  ! drift: under the metric force in sub-steps, or straight in flat spacetime (old rho*)
  if (has_gravity()) then
     call metric_substeps(n, dt, moving, h, rhostar, enhalf, ien_type, xyz, phalf, w, nsub, ierrs)
@@ -133,17 +123,8 @@ subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhost
  endif
  call get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  if (ierr /= ierr_ok) return
- ! predictor, force, corrector
- !$omp parallel do default(none) shared(n, dt, moving, phalf, enhalf, fxyz, den, ppred, enpred) private(i)
- do i = 1, n
-    ppred(:,i) = phalf(:,i)
-    enpred(i) = enhalf(i)
-    if (moving(i)) then
-       ppred(:,i) = phalf(:,i) + 0.5_dp*dt*fxyz(:,i)
-       enpred(i) = enhalf(i) + 0.5_dp*dt*den(i)
-    endif
- enddo
- !$omp end parallel do
+ ! predictor (the old forces), force, corrector
+ call half_kick(phalf, enhalf, ppred, enpred)
  do its = 1, itsmax_corr
     call cons2prim_fluid(n, xyz, h, rhostar, ppred, enpred, ien_type, w, vxyz, dens, u, pr, ierrs)
     call first_error(ierrs, ierr, ibad)
@@ -175,6 +156,24 @@ subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhost
  call first_error(ierrs, ierr, ibad)
 
 contains
+
+ !> pto = pfrom + dt/2 fxyz, ento = enfrom + dt/2 den for the moving particles (a copy for the
+ !! others): the half kicks of the step with the forces currently in fxyz, den.
+ subroutine half_kick(pfrom, enfrom, pto, ento)
+  real(dp), intent(in)  :: pfrom(3,n), enfrom(n)
+  real(dp), intent(out) :: pto(3,n), ento(n)
+  integer :: k
+  !$omp parallel do default(none) shared(n, dt, moving, pfrom, enfrom, fxyz, den, pto, ento) private(k)
+  do k = 1, n
+     pto(:,k) = pfrom(:,k)
+     ento(k) = enfrom(k)
+     if (moving(k)) then
+        pto(:,k) = pfrom(:,k) + 0.5_dp*dt*fxyz(:,k)
+        ento(k) = enfrom(k) + 0.5_dp*dt*den(k)
+     endif
+  enddo
+  !$omp end parallel do
+ end subroutine half_kick
 
  !> The run stops at a cons2prim failure: leave the conserved state that failed in the arrays
  !! of particle ibad, so that the error message shows it (the dumps on disk are untouched).

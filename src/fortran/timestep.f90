@@ -15,7 +15,7 @@ module timestep
  real(dp), public, protected :: c_force = 0.25_dp  !< metric-force timestep factor (PHANTOM's C_force)
  real(dp), public, protected :: dtfixed = 0._dp    !< fixed timestep (code units); 0 = use C_force
  real(dp), parameter :: dt_snap = 1.e-6_dp         !< relative slack for landing on an output time
- public :: set_timestep_params, get_dt_geodesic, dt_metric_substep
+ public :: set_timestep_params, get_dt_geodesic, dt_metric_substep, land_on_output, time_after
 
 contains
 
@@ -42,8 +42,25 @@ pure real(dp) function get_dt_geodesic(r, t, tout) result(dt)
  else
     dt = tout - t
  endif
- if (tout - t <= dt*(1._dp + dt_snap)) dt = tout - t
+ dt = land_on_output(dt, t, tout)
 end function get_dt_geodesic
+
+!> The step dt from t, shortened (or stretched by at most dt_snap) to end exactly on tout.
+pure real(dp) function land_on_output(dt, t, tout) result(dtout)
+ real(dp), intent(in) :: dt, t, tout
+ dtout = dt
+ if (tout - t <= dt*(1._dp + dt_snap)) dtout = tout - t
+end function land_on_output
+
+!> The time after a step dt from t towards tout: exactly tout for the step that lands on it.
+pure real(dp) function time_after(t, dt, tout) result(tnew)
+ real(dp), intent(in) :: t, dt, tout
+ if (dt >= tout - t) then
+    tnew = tout
+ else
+    tnew = t + dt
+ endif
+end function time_after
 
 !> Metric-force sub-step of an SPH particle at metric radius r, smoothing length h, under a
 !! metric force of magnitude fmag = |f_i| (REFERENCES.md Sec. 1.7, PHANTOM's dt_ext):
