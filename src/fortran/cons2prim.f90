@@ -142,7 +142,15 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     lo = 1._dp
     ! f(w) <= 1 + gfac K rho_max^(gamma-1) - w, so f < 0 just beyond that (rounding margin)
     hi = (1._dp + gfac*max(en, 0._dp)*(rhostar*alpha/sqrtg)**(gamma - 1._dp))*(1._dp + 1.e-10_dp)
-    call safe_newton(lo, hi, w, converged)
+    ! f(1) = gfac K rho^(gamma-1) >= 0 and f(hi) < 0 by construction: no need to evaluate them
+    ! (a pow each, a third of the cost of a solve from a good guess)
+    if (en > 0._dp) then
+       call safe_newton(lo, hi, w, converged, known_signs=.true.)
+    else   ! cold gas, K = 0 to rounding (as the dissipation can leave it): w = 1 if f(1) = 0
+       call residual(lo, fhi, df)
+       converged = (fhi == 0._dp)
+       w = lo
+    endif
     if (.not. converged) ierr = ierr_c2p_noconv
  elseif (ien_type == ien_energy) then
     call plain_newton(w, converged)
@@ -157,7 +165,7 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
           if (fhi >= 0._dp) exit
           lo = hi
        enddo
-       call safe_newton(lo, hi, w, converged)
+       call safe_newton(lo, hi, w, converged, known_signs=.false.)
     endif
     if (.not. converged) ierr = ierr_c2p_noconv
  else
@@ -198,24 +206,30 @@ contains
   enddo
  end subroutine plain_newton
 
- !> Newton-Raphson kept inside [a, b], where f changes sign, falling back to bisection.
- pure subroutine safe_newton(a, b, w, ok)
+ !> Newton-Raphson kept inside [a, b], where f changes sign, falling back to bisection;
+ !! known_signs: f(a) > 0 > f(b) is known, and f is not evaluated there.
+ pure subroutine safe_newton(a, b, w, ok, known_signs)
   real(dp), intent(in)    :: a, b
   real(dp), intent(inout) :: w
   logical,  intent(out)   :: ok
+  logical,  intent(in)    :: known_signs
   real(dp) :: wl, wh, fl, fh, fw, dfw, wnew
   integer  :: its
   ok = .false.
   wl = a
   wh = b
-  call residual(wl, fl, dfw)
-  call residual(wh, fh, dfw)
-  if (fl == 0._dp .or. fh == 0._dp) then
-     w = merge(wl, wh, fl == 0._dp)
-     ok = .true.
-     return
-  elseif (fl*fh > 0._dp) then
-     return
+  if (known_signs) then
+     fl = 1._dp
+  else
+     call residual(wl, fl, dfw)
+     call residual(wh, fh, dfw)
+     if (fl == 0._dp .or. fh == 0._dp) then
+        w = merge(wl, wh, fl == 0._dp)
+        ok = .true.
+        return
+     elseif (fl*fh > 0._dp) then
+        return
+     endif
   endif
   if (.not.(w > wl .and. w < wh)) w = 0.5_dp*(wl + wh)
   do its = 1, 4*itsmax_c2p

@@ -104,8 +104,8 @@ end subroutine evolve_one
 
 !> Advance an SPH fluid from clock(1) = t to tout with global steps; clock(2) holds the
 !! Courant step of the last force evaluation (in: for the first step, out: for the next call).
-!! nsteps counts the steps taken, nupdates the particle-updates, nsubsteps the metric sub-steps
-!! (step_sph). Particles inside accradius1 are accreted (step_sph).
+!! nsteps counts the steps taken, nupdates the particle-updates, nsubsteps the particle-sub-steps
+!! of the metric force (step_sph). Particles inside accradius1 are accreted (step_sph).
 subroutine evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
                         ifixed, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
  integer,     intent(in)    :: n, ien_type

@@ -3,10 +3,11 @@
 !! LP19 Sec. 6, REFERENCES.md Sec. 1.6-1.7):
 !!
 !!   p^{n+1/2} = p^n + dt/2 f^n,  en^{n+1/2} = en^n + dt/2 den^n            (SPH half kick)
-!!   x, p under the metric force alone over dt, in nsub equal sub-steps of the generalised
+!!   x, p under the metric force alone over dt, in nsub_a equal sub-steps of the generalised
 !!   Stoermer-Verlet step (step_leapfrog: implicit kick, implicit drift, kick), at fixed rho*^n
-!!   and en; nsub from dt_ext = min_a C_force min(sqrt(h_a/|f_a|), 2 pi r_a^(3/2)/(100 sqrt M))
-!!   at the start of the step, so that the hole sets the sub-step and the gas the SPH step.
+!!   and en; nsub_a = ceiling(dt/dt_ext,a), dt_ext,a = C_force min(sqrt(h_a/|f_a|),
+!!   2 pi r_a^(3/2)/(100 sqrt M)) at the start of the step (PHANTOM's dt_ext, there the minimum
+!!   over all particles), so that the hole sets the sub-steps and the gas the SPH step.
 !!   (Minkowski: the drift x^{n+1} = x^n + dt v(p^{n+1/2}, en^{n+1/2}; rho*^n) is exact.)
 !!   accretion: particles now inside accradius (metric radius) are removed, their state frozen
 !!   rho*^{n+1}, h, Omega at x^{n+1}                                           (density)
@@ -73,7 +74,7 @@ end subroutine derivs_hydro
 !! current state; on exit those of the new one, and dtcourant the next Courant step (on a
 !! cons2prim failure, ierr and ibad name the particle, whose p and en hold the state that failed,
 !! the others the state at the start of the step). nsub is
-!! the number of metric sub-steps taken (0 in Minkowski); particles inside accradius after the
+!! the number of particle-sub-steps of the metric force taken (0 in Minkowski); particles inside accradius after the
 !! drift are accreted (h < 0), with x, p, en and the primitives frozen at that moment.
 subroutine step_hydro(n, dt, pmass, ien_type, accradius, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
                       ifixed, fxyz, den, dtcourant, nsub, ierr, ibad)
@@ -200,9 +201,12 @@ contains
 
 end subroutine step_hydro
 
-!> The metric part of the step for every moving particle: nsub equal sub-steps of the
-!! generalised leapfrog over dt at fixed rho* and en (module header); x, p and the enthalpy
-!! guess w are updated in place.
+!> The metric part of the step for every moving particle: equal sub-steps of the generalised
+!! leapfrog over dt at fixed rho* and en (module header); x, p and the enthalpy guess w are
+!! updated in place. Each particle takes its own number of sub-steps, ceiling(dt/dt_ext) from
+!! its own metric force at the start of the step: the metric part couples no particles, so the
+!! gas far from the hole need not take the sub-steps of the gas closest to it. nsub returns
+!! the particle-sub-steps taken.
 subroutine metric_substeps(n, dt, moving, h, rhostar, en, ien_type, xyz, pxyz, w, nsub, ierrs)
  integer,  intent(in)    :: n, ien_type
  real(dp), intent(in)    :: dt, h(n), rhostar(n), en(n)
@@ -211,34 +215,25 @@ subroutine metric_substeps(n, dt, moving, h, rhostar, en, ien_type, xyz, pxyz, w
  integer,  intent(out)   :: nsub, ierrs(n)
  type(geo_state) :: s
  real(dp) :: dtext, ds, fgr(3)
- integer  :: i, k, ierr
- ! the sub-step: from the metric force at the start of the step
- dtext = huge(1._dp)
- !$omp parallel do default(none) shared(n, moving, h, rhostar, en, ien_type, xyz, pxyz, w, ierrs) &
- !$omp private(i, s, fgr) reduction(min:dtext)
+ integer  :: i, k, nsubi
+ nsub = 0
+ !$omp parallel do default(none) schedule(dynamic, 64) shared(n, dt, moving, h, rhostar, en, ien_type, xyz, pxyz, &
+ !$omp w, ierrs) private(i, k, s, fgr, dtext, nsubi, ds) reduction(+:nsub)
  do i = 1, n
     ierrs(i) = ierr_ok
     if (.not. moving(i)) cycle
     call init_fluid_state(xyz(:,i), pxyz(:,i), rhostar(i), en(i), ien_type, w(i), s, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
     call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
-    dtext = min(dtext, dt_metric_substep(metric_radius(s%x), h(i), norm2(fgr)))
- enddo
- !$omp end parallel do
- call first_error(ierrs, ierr, i)
- nsub = 1
- if (ierr /= ierr_ok) return
- if (dtext < dt) nsub = ceiling(dt/dtext)
- ds = dt/nsub
- !$omp parallel do default(none) schedule(dynamic, 64) shared(n, moving, rhostar, en, ien_type, xyz, pxyz, w, ierrs, &
- !$omp nsub, ds) private(i, k, s)
- do i = 1, n
-    if (.not. moving(i)) cycle
-    call init_fluid_state(xyz(:,i), pxyz(:,i), rhostar(i), en(i), ien_type, w(i), s, ierrs(i))
-    do k = 1, nsub
-       if (ierrs(i) /= ierr_ok) exit
+    dtext = dt_metric_substep(metric_radius(s%x), h(i), norm2(fgr))
+    nsubi = 1
+    if (dtext < dt) nsubi = ceiling(dt/dtext)
+    ds = dt/nsubi
+    do k = 1, nsubi
        call leapfrog_substep(ds, s, ierrs(i))
+       if (ierrs(i) /= ierr_ok) exit
     enddo
+    nsub = nsub + k - 1
     if (ierrs(i) /= ierr_ok) cycle
     xyz(:,i) = s%x
     call wrap_position(xyz(:,i))

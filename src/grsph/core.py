@@ -347,7 +347,7 @@ def evolve_hydro(
     p, t: float, tout: float, dtnext: float, pmass: float, ien_type: str
 ) -> tuple[float, int, int, int]:
     """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates,
-    metric sub-steps)."""
+    particle-sub-steps of the metric force)."""
     clock = np.array([t, dtnext])
     args = _fluid_args(p, ien_type)
     with fortran_call():
