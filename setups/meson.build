@@ -6,4 +6,5 @@ py.install_sources(
   'sinewave.py',
   'blastwave.py',
   'bondi.py',
+  'torus.py',
   subdir: 'grsph/setups')

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from grsph.setups import torus as scene
 
+from grsph import core
 from grsph.analytic import torus
+from grsph.evfile import read_ev
+from grsph.scene import setup_and_run
 
 
 @pytest.mark.parametrize(
@@ -47,3 +51,114 @@ def test_fm_torus_density_vanishes_outside():
     rho, p, _ = torus.state(r, np.full(3, np.pi / 2), 6.0, 12.0, 0.9375, 13 / 9, 1e-3)
     assert rho[0] == 0 and rho[2] == 0 and rho[1] > 0
     assert p[1] == pytest.approx(1e-3 * rho[1] ** (13 / 9), rel=1e-14)
+
+
+def test_fm_angular_velocity_at_rmax_is_keplerian():
+    """Omega = u^phi/u^t of the torus gas at r_max on the equator equals the circular-orbit
+    1/(r^(3/2) + a), to 1e-12, prograde and retrograde."""
+    for spin, rin, rmax in ((0.9375, 6.0, 12.0), (0.99, 6.0, 12.0), (-0.99, 12.0, 20.0)):
+        omega = torus.angular_velocity(rmax, np.pi / 2, rin, rmax, spin)
+        assert omega == pytest.approx(1 / (rmax**1.5 + spin), rel=1e-12)
+
+
+# ---- the torus scene -------------------------------------------------------------------------
+
+
+def test_torus_setup_places_the_fm_torus(tmp_path):
+    """The initial dump holds the FM torus: equal-mass particles whose total rest mass matches a meridional
+    quadrature of rho* to 2 % (lattice sampling of the surface), rho and u = (h - 1)/gamma of the FM solution at
+    each particle, dx/dt = Omega (-y, x, 0), and, after the relaxation, an SPH density within 15 % rms of rho*
+    (measured 8-10 %, dominated by the surface where the kernel lacks neighbours)."""
+    from grsph.dump import read_dump
+    from grsph.scene import setup
+
+    files = setup("torus", ["npart=5000", "nrelax=20"], tmp_path)
+    d = read_dump(files.dumpfile)
+    p, h = d.particles, d.header
+    core.set_metric("kerr", 1.0, 0.9375)
+    r, _ = core.metric_radius(p.xyz)
+    theta = np.arccos(p.xyz[:, 2] / r)
+    assert np.all(r >= 6.0) and np.all(p.fluid["dens"] > 0)
+    assert np.allclose(p.fluid["dens"], scene.exact_density(h, r, theta), rtol=1e-12)
+    lnh = torus.log_enthalpy(r, theta, 6, 12, 0.9375)
+    assert np.allclose(p.fluid["u"], (np.exp(lnh) - 1) / (4 / 3), rtol=1e-10)
+    omega = torus.angular_velocity(r, theta, 6.0, 12.0, 0.9375)
+    assert np.allclose(p.vxyz[:, 0], -omega * p.xyz[:, 1], rtol=1e-12, atol=0)
+    assert np.allclose(p.vxyz[:, 1], omega * p.xyz[:, 0], rtol=1e-12, atol=0)
+    big_r, z = np.meshgrid(np.linspace(0.01, 45, 900), np.linspace(-21, 21, 840), indexing="ij")
+    x = np.stack([big_r.ravel(), 0 * big_r.ravel(), z.ravel()], axis=1)
+    rhostar = scene.header_fields(h, x)[4]
+    mass = np.sum(rhostar * 2 * np.pi * x[:, 0]) * (45 - 0.01) / 899 * 42 / 839
+    assert p.mass.sum() == pytest.approx(mass, rel=0.02)
+    rms = np.sqrt(np.mean((p.fluid["rhostar"] / scene.header_fields(h, p.xyz)[4] - 1) ** 2))
+    assert rms < 0.15
+
+
+def _torus_run(tmp_path, name, settings):
+    """Set up and run the torus in tmp_path/name; returns (dumps in order, .ev columns)."""
+    from grsph.dump import read_dump
+
+    _, result = setup_and_run("torus", settings, tmp_path / name)
+    return [read_dump(f) for f in result.dumps], read_ev(tmp_path / name / "torus.ev")
+
+
+def test_torus_profile_error_falls_with_resolution(tmp_path):
+    """The default torus (a = 0.9375, r_in = 6, r_max = 12, Kerr BL) over half an orbit at r_max: the equatorial
+    density profile departs from the FM solution less at 2e4 particles than at 5e3. Measured after one orbit:
+    mean relative error 0.153, 0.124, 0.094, 0.074 at 5e3, 1e4, 2e4, 4e4 particles (about h^1), and 0.077 / 0.052
+    at 5e3 / 2e4 after half an orbit; bounds 0.07 at 2e4 and a fall by 0.8. This is an SPH torus drifting, not
+    holding: the constant-l torus is marginally stable and spreads (docs/design-notes.md)."""
+    errors = {}
+    for n in (5000, 20000):
+        dumps, _ = _torus_run(
+            tmp_path, f"n{n}", [f"npart={n}", "nrelax=30", "norbits=0.5", "ndumps=2"]
+        )
+        errors[n] = scene.profile_error(dumps[-1])
+        assert dumps[-1].time == pytest.approx(0.5 * scene.orbital_period(12.0, 0.9375))
+    print(f"profile errors after half an orbit: {errors}")
+    assert errors[20000] < 0.07
+    assert errors[20000] < 0.8 * errors[5000]
+
+
+@pytest.mark.parametrize(
+    ("metric", "spin", "rin", "rmax"),
+    [("kerr", 0.99, 6.0, 12.0), ("kerr", -0.99, 12.0, 20.0), ("kerrschild", 0.9375, 6.0, 12.0)],
+)
+def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
+    """Hard cases: tori around a = +-0.99 holes (the retrograde one outside its 9M ISCO) and the default torus in
+    Kerr-Schild coordinates, 4000 particles for two orbits at r_max while the tori spread and feed the hole: no
+    NaN, no negative pressure, no cons2prim failure (the run reaches tmax); L_z, accreted gas included, conserved
+    to 1e-9 (pairwise forces in an axisymmetric metric: measured 5e-12 to 6e-11) and the worst drift of sum m e,
+    accreted gas included, recorded and below 2e-3 (the entropy form with dissipation conserves it only to the
+    accuracy of the step: measured 4e-5 (a = 0.99), 6e-5 (Kerr-Schild), 5.8e-4 (a = -0.99))."""
+    dumps, ev = _torus_run(
+        tmp_path, "hard",
+        [f"metric={metric}", f"spin={spin}", f"rin={rin}", f"rmax={rmax}", "npart=4000", "nrelax=20",
+         "norbits=2", "ndumps=2"],
+    )  # fmt: skip
+    d = dumps[-1]
+    p = d.particles
+    assert d.time == pytest.approx(2 * scene.orbital_period(rmax, spin))
+    for name in ("dens", "pr", "u", "en"):
+        assert np.all(np.isfinite(p.fluid[name])), name
+    assert np.all(np.isfinite(p.xyz)) and p.fluid["pr"][p.alive].min() >= 0
+    dl = np.abs(ev["angmomz"] / ev["angmomz"][0] - 1).max()
+    de = np.abs(ev["etot"] / ev["etot"][0] - 1).max()
+    print(f"{metric} a = {spin}: worst |dE/E| = {de:.2e}, |dL/L| = {dl:.2e}, profile error "
+          f"{scene.profile_error(d):.3f}, accreted {int((~p.alive).sum())}")  # fmt: skip
+    assert dl < 1e-9
+    assert de < 2e-3
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True, reason="open: the SPH FM torus spreads (density maximum -8 % per orbit)"
+)
+def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
+    """What issue 4 asks and grsph does not yet do: over three orbits at r_max (2e4 particles) the density
+    maximum changes by less than 5 % and the equatorial profile stays within 5 % of the FM solution (measured
+    after one orbit: -8.8 % and 9.4 %)."""
+    dumps, _ = _torus_run(tmp_path, "eq", ["npart=20000", "nrelax=30", "norbits=3", "ndumps=30"])
+    first, last = dumps[1], dumps[-1]
+    assert abs(scene.density_maximum(last) / scene.density_maximum(first) - 1) < 0.05
+    assert scene.profile_error(last) < 0.05

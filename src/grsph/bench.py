@@ -12,9 +12,11 @@
 5. 3D shock-tube slabs (MM1 at LP19's size, MM2): particle-updates per second on 1 and 2
    threads, and their L1 errors.
 6. OpenMP efficiency of the SPH step, 1e4 to 1e6 particles (3D blast wave), 1 and 2 threads.
-7. The injected Michel (Bondi) flow: L1 errors against wall time at three resolutions, and the
-   cost of the metric sub-steps against the SPH density and force.
-8. Memory per particle of an SPH run.
+7. The injected Michel (Bondi) flow: L1 errors against wall time at four resolutions (up to
+   1e5 particles), and the cost of the metric sub-steps against the SPH density and force.
+8. The Fishbone-Moncrief torus: particle-updates per second at 2e4 and 1e5 particles, what the
+   torus kept, and the same cost split.
+9. Memory per particle of an SPH run.
 """
 
 from __future__ import annotations
@@ -149,11 +151,46 @@ def hydro_throughput(npartx: int, threads: int, nsteps: int = 3) -> tuple[int, f
     return d.particles.n, updates / wall
 
 
+def step_split(d, values) -> tuple[float, float, float, float]:
+    """Cost of one SPH step of dump d: (metric sub-steps per particle-step, microseconds per
+    particle-sub-step, microseconds per particle of one density + force evaluation, fraction of the
+    step's time outside one density + force). The sub-step cost is the difference between the step
+    as configured and the step with C_force = 10 (one sub-step each), per extra sub-step."""
+    from grsph import run
+
+    def one_step(c_force: float) -> tuple[float, int, int]:
+        vals = {g: dict(k) for g, k in values.items()}
+        vals["accuracy"]["C_force"] = c_force
+        run.configure_core(vals)
+        stepper = run.HydroStepper(copy_dump(d), vals)
+        t0 = time.perf_counter()
+        nupdates = stepper.advance(d.time, d.time + 0.999 * stepper.dtnext)
+        return time.perf_counter() - t0, stepper.nsubsteps, nupdates
+
+    run.configure_core(values)
+    stepper = run.HydroStepper(copy_dump(d), values)
+    t0 = time.perf_counter()
+    core.derivs_hydro(stepper.p, stepper.pmass, stepper.ien)
+    t_derivs = time.perf_counter() - t0
+    t_step, nsub, nupd = min(one_step(values["accuracy"]["C_force"]) for _ in range(2))
+    t_one, nsub1, _ = min(one_step(10.0) for _ in range(2))
+    per_sub = (t_step - t_one) / (nsub - nsub1) if nsub > nsub1 else float("nan")
+    n = d.particles.n
+    return nsub / nupd, 1e6 * per_sub, 1e6 * t_derivs / n, 1 - t_derivs / t_step
+
+
+def copy_dump(d):
+    """An independent copy of a dump's particles (a stepper changes them in place)."""
+    import copy
+
+    return copy.deepcopy(d)
+
+
 def bondi_row(
     nfreq: int, metric: str = "schwarzschild"
-) -> tuple[int, float, float, dict[str, float], int, float]:
+) -> tuple[int, float, float, dict[str, float], tuple]:
     """The injected Michel flow to t = 20M: (particles, wall seconds, particle-updates/s, L1 errors over
-    3M-15M, metric sub-steps per SPH step, fraction of the step time outside density + force)."""
+    3M-15M, step_split of the final state)."""
     import tempfile
 
     from grsph import params, run
@@ -170,18 +207,33 @@ def bondi_row(
         values = params.read(files.infile, params.RUN_SCHEMA)
         result = run.run(files.infile, progress=False)
         d = read_dump(result.dumps[-1])
-    errs = bondi.l1_errors(d)
-    # one more step of the final state, to split its cost
-    run.configure_core(values)
-    stepper = run.HydroStepper(d, values)
-    t0 = time.perf_counter()
-    core.derivs_hydro(d.particles, stepper.pmass, stepper.ien)
-    t_derivs = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    stepper.advance(d.time, d.time + 0.999 * stepper.dtnext)
-    t_step = time.perf_counter() - t0
     rate = result.nsteps / result.walltime
-    return d.particles.n, result.walltime, rate, errs, stepper.nsubsteps, 1 - t_derivs / t_step
+    return d.particles.n, result.walltime, rate, bondi.l1_errors(d), step_split(d, values)
+
+
+def torus_row(
+    npart: int, spin: float, norbits: float
+) -> tuple[int, float, float, float, float, tuple]:
+    """The FM torus (cubic kernel, r_in = 6, r_max = 12, Kerr BL) run for norbits at r_max:
+    (particles, wall seconds, particle-updates/s, profile error, density-maximum change since the
+    first dump, step_split of the final state)."""
+    import tempfile
+
+    from grsph import params, run
+    from grsph.dump import read_dump
+    from grsph.scene import setup
+    from grsph.setups import torus
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = setup(
+            "torus", [f"npart={npart}", f"spin={spin}", f"norbits={norbits}", "ndumps=10"], tmp
+        )
+        values = params.read(files.infile, params.RUN_SCHEMA)
+        result = run.run(files.infile, progress=False)
+        first, d = read_dump(result.dumps[0]), read_dump(result.dumps[-1])
+    rate = result.nsteps / result.walltime
+    dmax = torus.density_maximum(d) / torus.density_maximum(first) - 1
+    return d.particles.n, result.walltime, rate, torus.profile_error(d), dmax, step_split(d, values)
 
 
 def memory_per_particle(npartx: int = 40) -> float:
@@ -352,30 +404,56 @@ def main(out: Path) -> None:
         "## 7. Bondi (Michel) accretion with injection (quintic kernel, r_c = 8M, injected at 18.1M, t = 20M)",
         "",
         "L1 relative errors (mean over particles) of rho, v_r and u between 3M and 15M against the exact "
-        "solution; the flow starts on it, so this is how well it is kept. `sub-steps` is the number of metric "
-        "sub-steps in one SPH step of the final state; `rest` the fraction of that step's time spent outside one "
-        "density and force evaluation (metric sub-steps, corrector, cons2prim, injection).",
+        "solution; the flow starts on it, so this is how well it is kept. Cost of one SPH step of the final "
+        "state: `sub/step` metric sub-steps per particle-step (each particle takes its own number), `us/sub` "
+        "microseconds per particle-sub-step, `us/SPH` microseconds per particle of one density + force "
+        "evaluation, `rest` the fraction of the step's time outside one density + force (metric sub-steps, "
+        "corrector, cons2prim, injection).",
         "",
-        "| metric | nfreq | particles | wall [s] | particle-updates/s | L1(rho) | L1(v_r) | L1(u) | sub-steps | rest |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| metric | nfreq | particles | wall [s] | particle-updates/s | L1(rho) | L1(v_r) | L1(u) | sub/step | "
+        "us/sub | us/SPH | rest |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for metric, nfreq in (
         ("schwarzschild", 7),
         ("schwarzschild", 10),
         ("schwarzschild", 14),
+        ("schwarzschild", 25),
         ("kerrschild", 10),
     ):
-        n, wall, rate, errs, nsub, rest = bondi_row(nfreq, metric)
+        n, wall, rate, errs, split = bondi_row(nfreq, metric)
         lines.append(
             f"| {metric} | {nfreq} | {n} | {wall:.1f} | {rate:.3e} | {errs['rho']:.3e} | {errs['v']:.3e} | "
-            f"{errs['u']:.3e} | {nsub} | {rest:.2f} |"
+            f"{errs['u']:.3e} | {split[0]:.2f} | {split[1]:.2f} | {split[2]:.2f} | {split[3]:.2f} |"
         )
     lines += [
         "",
-        "Target of issue 4: Bondi at 1e5 particles (quintic) >= 9e4 particle-steps/s on 2 threads (not yet run at "
-        "that size).",
+        "Target of issue 4: Bondi at 1e5 particles (quintic) >= 9e4 particle-steps/s on 2 threads (the nfreq = 25 "
+        "row; PHANTOM's GR build: 4.4e4 on this kind of machine).",
         "",
-        "## 8. Memory",
+        "## 8. Fishbone-Moncrief torus (cubic kernel, Kerr BL, r_in = 6, r_max = 12, global steps)",
+        "",
+        "Particle-updates per second of a whole run (set-up excluded), with what the torus kept: `profile` the "
+        "mean relative error of its equatorial density profile against the FM solution at the end, `d(max)` "
+        "the change of its density maximum since the first dump (the torus spreads; docs/design-notes.md). "
+        "Step cost columns as in section 7.",
+        "",
+        "| a | particles | orbits | wall [s] | particle-updates/s | profile | d(max) | sub/step | us/sub | us/SPH "
+        "| rest |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for npart, spin, norbits in ((20000, 0.9375, 1.0), (100000, 0.9, 0.2)):
+        n, wall, rate, perr, dmax, split = torus_row(npart, spin, norbits)
+        lines.append(
+            f"| {spin} | {n} | {norbits} | {wall:.1f} | {rate:.3e} | {perr:.3f} | {dmax:+.3f} | {split[0]:.2f} | "
+            f"{split[1]:.2f} | {split[2]:.2f} | {split[3]:.2f} |"
+        )
+    lines += [
+        "",
+        "Target of issue 4: a 1e5-particle Kerr (a = 0.9) torus, cubic kernel, global steps, >= 1.4e5 "
+        "particle-steps/s on 2 threads (PHANTOM's GR build: 6.8e4 on this kind of machine).",
+        "",
+        "## 9. Memory",
         "",
         f"Peak resident memory per particle of an SPH run (3D blast wave, 40^3 particles, a few steps, "
         f"everything allocated after the imports, the dumps' copies included): {memory_per_particle():.0f} bytes.",

@@ -14,6 +14,7 @@ py.install_sources(
   'cli.py',
   'inject.py',
   'spheres.py',
+  'relax.py',
   subdir: 'grsph')
 py.install_sources(
   'analytic/__init__.py',

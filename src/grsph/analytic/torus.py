@@ -75,3 +75,21 @@ def state(
         sigma / big_a
     ) * y / np.sqrt(sin2)
     return rho, kappa * rho**gamma, uphi
+
+
+def angular_velocity(r, theta, rin: float, rmax: float, spin: float, m: float = 1.0):
+    """Omega = u^phi/u^t = dphi/dt of the torus gas at BL (r, theta), u^t from u.u = -1 with
+    u^r = u^theta = 0: g_tt (u^t)^2 + 2 g_tphi u^t u^phi + g_phiphi (u^phi)^2 = -1."""
+    r, theta = np.asarray(r, float), np.asarray(theta, float)
+    a = spin * m
+    _, _, uphi = state(r, theta, rin, rmax, spin, 2.0, 1.0, m)  # u^phi does not depend on the EOS
+    sin2 = np.sin(theta) ** 2
+    sigma = r * r + a * a * np.cos(theta) ** 2
+    g_tt = -(1 - 2 * m * r / sigma)
+    g_tphi = -2 * m * a * r * sin2 / sigma
+    g_phiphi = (r * r + a * a + 2 * m * a * a * r * sin2 / sigma) * sin2
+    # the root with u^t > 0 (g_tt < 0 outside the ergosphere, where the torus lies)
+    b = 2 * g_tphi * uphi
+    c = g_phiphi * uphi * uphi + 1
+    ut = (-b - np.sqrt(b * b - 4 * g_tt * c)) / (2 * g_tt)
+    return uphi / ut

@@ -1,0 +1,290 @@
+"""A Fishbone-Moncrief torus around a Kerr hole (REFERENCES.md Sec. 5.1; FM76).
+
+The barotropic torus of constant l = u^t u_phi with its inner edge at rin and its pressure
+maximum at rmax (the EHT code-comparison torus by default: a = 0.9375, rin = 6M, rmax = 12M,
+gamma = 4/3), in equilibrium on circular orbits, in either Cartesian form of the Kerr metric
+(``kerr``: Boyer-Lindquist, LP19's; ``kerrschild``) or in ``schwarzschild`` for a = 0.
+The density is normalised to rhomax at the pressure maximum (without self-gravity the density
+scale only sets the unit of mass; the specific internal energy u = (h - 1)/gamma does not
+depend on it). The region r >= rin is filled: ln h is positive again close to the hole, in a
+region the torus does not reach.
+
+Placement: equal-mass particles on a cubic lattice of spacing dx0 in the metric's Cartesian
+coordinates, each lattice site kept where a quasi-random threshold (an additive recurrence over
+the site indices, so that the kept sites spread evenly) lies below rho*/rho*_max. The number
+density of the particles then follows rho* = sqrt(-g) rho U^0, the conserved density of the
+scheme, and the lattice is intact around the density maximum. dx0 is chosen for about npart
+particles.
+Velocity: the gas turns at Omega = u^phi/u^t about the z axis; with u^r = 0 the Kerr-Schild
+shifts t_KS - t and phi_KS - phi (functions of r only) do not change it, so in both forms
+dx/dt = Omega (-y, x, 0).
+Optional perturbation: u multiplied by 1 + perturb * xi, xi uniform in [-1, 1] (as HARM's
+torus), which seeds the instabilities of a torus without changing its mean state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from grsph.setups import Scene
+
+from grsph import core, metrics
+from grsph.analytic import torus
+from grsph.params import Key, ParamError, Schema, Values
+from grsph.particles import ITYPE_GAS, Particles
+from grsph.relax import relax
+
+SUMMARY = "Fishbone-Moncrief torus in equilibrium around a spinning hole (a = 0.9375)"
+
+SCHEMA: Schema = {
+    "torus": {
+        "metric": Key(
+            "kerr",
+            "Cartesian form of the Kerr metric: kerr (Boyer-Lindquist), kerrschild, or "
+            "schwarzschild (spin 0)",
+            choices=("kerr", "kerrschild", "schwarzschild"),
+        ),
+        "spin": Key(0.9375, "dimensionless spin a/M (negative: retrograde torus)", "", lo=-1.0, hi=1.0),
+        "rin": Key(6.0, "inner edge of the torus (Boyer-Lindquist r)", "M", lo=0.0, lo_open=True),
+        "rmax": Key(12.0, "radius of the pressure maximum", "M", lo=0.0, lo_open=True),
+        "gamma": Key(4.0 / 3.0, "adiabatic index of P = kappa rho^gamma", "", lo=1.0, hi=3.0, lo_open=True),
+        "rhomax": Key(1.0, "density at the pressure maximum", "", lo=0.0, lo_open=True),
+        "npart": Key(100000, "number of particles, about", "", lo=100, hi=100_000_000),
+        "nrelax": Key(30, "iterations relaxing the particles onto rho* (0: none; grsph.relax)", "", lo=0, hi=10000),
+        "perturb": Key(0.0, "relative random perturbation of u (0: none)", "", lo=0.0, hi=0.5),
+        "seed": Key(1, "random seed of the perturbation", "", lo=0, hi=2**31 - 1),
+    },
+    "run": {
+        "kernel": Key("cubic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
+        "alpha": Key(0.1, "artificial viscosity (constant; it is also a shear viscosity)", "", lo=0.0, hi=10.0),
+        "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
+        "norbits": Key(3.0, "run time in orbital periods at rmax", "", lo=0.0, lo_open=True),
+        "ndumps": Key(30, "number of dumps", "", lo=1, hi=100000),
+    },
+}  # fmt: skip
+
+GROUP_DOCS = {"torus": "the torus and its hole (M = 1)", "run": "solver choices and output"}
+HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
+# the 3D additive recurrence of Roberts (2018): alpha_k = 1/phi^k, phi^4 = phi + 1
+_PHI3 = 1.2207440846057595
+_ALPHA3 = np.array([1 / _PHI3, 1 / _PHI3**2, 1 / _PHI3**3])
+
+
+def orbital_period(rmax: float, spin: float) -> float:
+    """2 pi/Omega of the prograde circular orbit at rmax: 2 pi (r^(3/2) + a) (M = 1)."""
+    return float(2 * np.pi * (rmax**1.5 + spin))
+
+
+def make(values: Values) -> Scene:
+    """Particles of the torus, the header entries and the .in settings."""
+    t, run = values["torus"], values["run"]
+    metric, spin, rin, rmax, gamma = t["metric"], t["spin"], t["rin"], t["rmax"], t["gamma"]
+    _check(metric, spin, rin, rmax)
+    core.set_metric(metric, 1.0, spin)
+    core.set_eos(2, gamma)
+    hmax = float(np.exp(torus.log_enthalpy(rmax, np.pi / 2, rin, rmax, spin)))
+    kappa = (hmax - 1) * (gamma - 1) / (gamma * t["rhomax"] ** (gamma - 1))
+
+    def fields(x: np.ndarray) -> tuple[np.ndarray, ...]:
+        return torus_fields(x, rin, rmax, spin, gamma, kappa)
+
+    rextent, zextent = _extent(rin, rmax, spin)
+    dx0, rhostar_max = _lattice_spacing(fields, rextent, zextent, t["npart"])
+    x, rank = _lattice(rextent, zextent, dx0)
+    inside, rho, u, v, rhostar = fields(x)
+    keep = inside & (rank < rhostar / rhostar_max)
+    x, rho, u, v, rhostar = x[keep], rho[keep], u[keep], v[keep], rhostar[keep]
+    n = len(x)
+    if n < 100:
+        raise ParamError(f"&torus npart = {t['npart']}: the lattice holds only {n} particles")
+    mass = rhostar_max * dx0**3
+    hfact = HFACT[run["kernel"]]
+    p = Particles.zeros(n, mass=mass)
+    p.add_fluid()
+    p.xyz[:] = x
+    p.h[:] = hfact * (mass / rhostar) ** (1 / 3)
+    if t["nrelax"] > 0:
+        result = relax(
+            p, lambda xt: fields(xt)[4], run["kernel"], hfact, gamma, t["nrelax"],
+            metric=(metric, 1.0, spin),
+        )  # fmt: skip
+        print(
+            f"relaxed onto rho*: rms density error {result.error_before:.3g} -> {result.error_after:.3g} "
+            f"in {result.iterations} iterations"
+        )
+        _, rho, u, v, rhostar = fields(p.xyz)
+    p.vxyz[:] = v
+    if t["perturb"] > 0:
+        u = u * (1 + t["perturb"] * np.random.default_rng(t["seed"]).uniform(-1, 1, n))
+    f = p.fluid
+    f["dens"][:] = rho
+    f["u"][:] = u
+    f["pr"][:] = (gamma - 1) * rho * u
+    f["w"][:] = 1 + gamma * u
+    core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
+    period = orbital_period(rmax, spin)
+    tmax = run["norbits"] * period
+    header = {
+        "ndim": 3,
+        "periodic": np.zeros(3, dtype=np.int32),
+        "xmin": np.array([-rextent, -rextent, -zextent]),
+        "xmax": np.array([rextent, rextent, zextent]),
+        "ien_type": "entropy",
+        "gamma": gamma,
+        "ieos": 2,
+        "hfact": hfact,
+        "mbh_msun": 1.0,
+        "torus_rin": rin,
+        "torus_rmax": rmax,
+        "torus_kappa": kappa,
+        "torus_rhomax": t["rhomax"],
+        "torus_period": period,
+    }
+    run_values = {
+        "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
+        "metric": {"metric": metric, "mass1": 1.0, "spin": spin},
+        "eos": {"ieos": 2, "gamma": gamma},
+        "hydro": {
+            "kernel": run["kernel"],
+            "hfact": hfact,
+            "ien_type": "entropy",
+            "alpha": run["alpha"],
+            "alphau": run["alphau"],
+        },
+        "accretion": {"accradius1": metrics.default_accradius(metric, spin)},
+    }
+    return Scene(p, header, run_values)
+
+
+def torus_fields(
+    x: np.ndarray, rin: float, rmax: float, spin: float, gamma: float, kappa: float
+) -> tuple[np.ndarray, ...]:
+    """(inside, rho, u, v, rho*) of the FM torus at Cartesian points x (zero outside), in the
+    metric the core holds (its Cartesian BL or KS coordinates)."""
+    n = len(x)
+    rho, u, v, rhostar = np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros(n)
+    r, _ = core.metric_radius(x)
+    inside = r >= rin  # the torus formulae are evaluated only there (Delta < 0 inside r_+)
+    theta = np.arccos(np.clip(x[inside, 2] / r[inside], -1.0, 1.0))
+    rho[inside] = torus.state(r[inside], theta, rin, rmax, spin, gamma, kappa)[0]
+    inside[inside] = rho[inside] > 0
+    theta = np.arccos(np.clip(x[inside, 2] / r[inside], -1.0, 1.0))
+    omega = torus.angular_velocity(r[inside], theta, rin, rmax, spin)
+    xi = x[inside]
+    v[inside] = omega[:, None] * np.stack([-xi[:, 1], xi[:, 0], np.zeros(len(xi))], axis=1)
+    u[inside] = kappa * rho[inside] ** (gamma - 1) / (gamma - 1)
+    m = int(inside.sum())
+    if m:
+        rs = np.zeros(m)
+        core.set_eos(2, gamma)
+        core.prim2cons(
+            xi, v[inside], rho[inside], u[inside], "entropy", rs, np.zeros((m, 3)), np.zeros(m)
+        )
+        rhostar[inside] = rs
+    return inside, rho, u, v, rhostar
+
+
+def header_fields(header: dict, x: np.ndarray) -> tuple[np.ndarray, ...]:
+    """torus_fields of the torus a dump header describes (the core's metric set from it)."""
+    core.set_metric(header["metric"], header["mass1"], header["spin"])
+    return torus_fields(
+        x, header["torus_rin"], header["torus_rmax"], header["spin"], header["gamma"],
+        header["torus_kappa"],
+    )  # fmt: skip
+
+
+def _check(metric: str, spin: float, rin: float, rmax: float) -> None:
+    """Clear errors for a torus that does not exist or that this metric cannot hold."""
+    if metric == "schwarzschild" and spin != 0.0:
+        raise ParamError(f"&torus spin = {spin}: the schwarzschild metric has no spin (use kerr)")
+    if not rin > metrics.horizon_radius(metric, spin):
+        raise ParamError(f"&torus rin = {rin}: the inner edge must lie outside the horizon")
+    if not rmax > rin:
+        raise ParamError(f"&torus rmax = {rmax}: must exceed rin = {rin}")
+    if not torus.log_enthalpy(rmax, np.pi / 2, rin, rmax, spin) > 0:
+        raise ParamError(
+            f"&torus rin = {rin}, rmax = {rmax}, spin = {spin}: no torus (ln h <= 0 at rmax); rin lies "
+            "inside the cusp of this angular momentum, move rin out (a retrograde torus needs "
+            "rin beyond the retrograde ISCO, 9M at a = -0.99)"
+        )
+
+
+def _extent(rin: float, rmax: float, spin: float) -> tuple[float, float]:
+    """Half-widths (cylindrical radius, height) of a box holding the torus, in Cartesian units."""
+    rout = torus.outer_edge(rin, rmax, spin)
+    r, theta = np.meshgrid(np.linspace(rin, rout, 400), np.linspace(1e-3, np.pi / 2, 400))
+    inside = torus.log_enthalpy(r, theta, rin, rmax, spin) > 0
+    zmax = float((r * np.cos(theta))[inside].max())
+    margin = 0.02 * rout
+    return float(np.hypot(rout, spin)) + margin, zmax + margin
+
+
+def _lattice(rextent: float, zextent: float, dx: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sites of a cubic lattice of spacing dx in the box, and each site's quasi-random rank in
+    [0, 1): frac(0.5 + i alpha_1 + j alpha_2 + k alpha_3) of its indices (i, j, k)."""
+    nr, nz = int(np.ceil(rextent / dx)), int(np.ceil(zextent / dx))
+    ir, iz = np.arange(-nr, nr), np.arange(-nz, nz)
+    idx = np.array(np.meshgrid(ir, ir, iz, indexing="ij")).reshape(3, -1).T
+    x = (idx + 0.5) * dx
+    return x, np.mod(0.5 + idx @ _ALPHA3, 1.0)
+
+
+def _lattice_spacing(fields, rextent: float, zextent: float, npart: int) -> tuple[float, float]:
+    """dx0 for about npart particles, N = M/(rho*_max dx0^3), and rho*_max, from the mass
+    M = int rho* 2 pi R dR dz on a meridional grid (the torus is axisymmetric)."""
+    nr, nz = 600, 600
+    rr = (np.arange(nr) + 0.5) * rextent / nr
+    zz = (np.arange(nz) + 0.5 - nz / 2) * 2 * zextent / nz
+    big_r, z = np.meshgrid(rr, zz, indexing="ij")
+    x = np.stack([big_r.ravel(), np.zeros(big_r.size), z.ravel()], axis=1)
+    rhostar = fields(x)[4]
+    mass = float(np.sum(rhostar * 2 * np.pi * x[:, 0]) * (rextent / nr) * (2 * zextent / nz))
+    rhostar_max = float(rhostar.max())
+    return (mass / (rhostar_max * npart)) ** (1 / 3), rhostar_max
+
+
+def exact_density(header: dict, r: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """The FM density of the scene at BL (r, theta)."""
+    return torus.state(
+        r, theta, header["torus_rin"], header["torus_rmax"], header["spin"], header["gamma"],
+        header["torus_kappa"],
+    )[0]  # fmt: skip
+
+
+def equatorial_profile(
+    d, dr: float = 2.0, dz: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bin centres, median SPH density of the live gas within |z| < dz in each bin of metric
+    radius r of width dr from rin, FM density at the centres); NaN where a bin holds < 4 particles."""
+    h = d.header
+    p = d.particles
+    gas = p.alive & (p.itype == ITYPE_GAS)
+    x, rho = p.xyz[gas], p.fluid["dens"][gas]
+    core.set_metric(h["metric"], h["mass1"], h["spin"])
+    r, _ = core.metric_radius(x)
+    edges = np.arange(
+        h["torus_rin"], torus.outer_edge(h["torus_rin"], h["torus_rmax"], h["spin"]) + dr, dr
+    )
+    eq = np.abs(x[:, 2]) < dz
+    k = np.digitize(r[eq], edges) - 1
+    prof = np.array(
+        [
+            np.median(rho[eq][k == i]) if np.sum(k == i) >= 4 else np.nan
+            for i in range(len(edges) - 1)
+        ]
+    )
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    return centres, prof, exact_density(h, centres, np.full(len(centres), np.pi / 2))
+
+
+def profile_error(d) -> float:
+    """Mean |rho_SPH/rho_FM - 1| of the equatorial profile over the bins where rho_FM > rhomax/10
+    (the body of the torus; the steep edges are left out)."""
+    _, prof, exact = equatorial_profile(d)
+    body = exact > 0.1 * d.header["torus_rhomax"]
+    return float(np.nanmean(np.abs(prof[body] / exact[body] - 1)))
+
+
+def density_maximum(d) -> float:
+    """Mean SPH density of the densest 1 % of the live gas, over rhomax."""
+    rho = np.sort(d.particles.fluid["dens"][d.particles.alive])
+    return float(rho[-max(1, len(rho) // 100) :].mean() / d.header["torus_rhomax"])

@@ -1,0 +1,106 @@
+"""Relaxation of equal-mass particles onto a target density (in the way of PHANTOM's relax_star,
+Lucas & Price; Diehl et al. 2015, PASA 32, e048).
+
+Particles placed on a thinned lattice follow a density only on average: the SPH density of
+such an arrangement is noisy, and the noise becomes pressure waves and heat once the run starts.
+Here the particles are moved, at rest, under the difference between the SPH pressure force of
+a fictitious polytrope P = rho*^gamma (in flat space, where the SPH sum is rho* itself) and the
+pressure force that the target density would give:
+
+  a_i = -(grad P/rho*)_SPH,i + gamma rho*_t^(gamma-2) grad rho*_t   (at x_i),
+
+which vanishes where the SPH density equals the target. Each iteration moves every particle
+by dx_i = a_i dt_i^2/2 with dt_i = C h_i/c_s,i (c_s^2 = gamma rho*_t^(gamma-1)), at most
+0.1 h_i, and a move that would leave the target (rho*_t = 0) is not made. The target gradient
+is a central difference. What it converges to is reported as the rms relative density error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from grsph import core
+from grsph.particles import Particles
+
+Target = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass
+class RelaxResult:
+    """rms |rho*_SPH/rho*_t - 1| over the particles before and after, and the iterations taken."""
+
+    error_before: float
+    error_after: float
+    iterations: int
+
+
+def _target_gradient(target: Target, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    grad = np.zeros_like(x)
+    for k in range(3):
+        step = np.zeros_like(x)
+        step[:, k] = dx
+        grad[:, k] = (target(x + step) - target(x - step)) / (2 * dx)
+    return grad
+
+
+def relax(
+    p: Particles,
+    target: Target,
+    kernel: str,
+    hfact: float,
+    gamma: float = 4.0 / 3.0,
+    niter: int = 60,
+    courant: float = 0.3,
+    metric: tuple[str, float, float] = ("minkowski", 1.0, 0.0),
+) -> RelaxResult:
+    """Move the particles of p (fluid, equal mass) so that their SPH density approaches
+    target(x) (module header); positions, h and rhostar are changed in place, the other fields
+    are not. The target is evaluated in ``metric`` = (name, mass, spin), the core's metric on
+    return; the SPH forces of the relaxation in Minkowski."""
+    n = p.n
+
+    def rho_target(x: np.ndarray) -> np.ndarray:
+        core.set_metric(*metric)
+        try:
+            return target(x)
+        finally:
+            core.set_metric("minkowski")
+
+    pmass = float(p.massoftype[0])
+    f = p.fluid
+    core.set_metric("minkowski")
+    core.set_eos(2, gamma)
+    core.set_kernel(kernel, 3)
+    core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
+    core.set_hydro_params(hfact, 1e-4, 0.0, 0.0, 1.0, 0.3, 0.01)
+    state = Particles(p.xyz, np.zeros((n, 3)), np.zeros((n, 3)), p.h, p.itype, p.massoftype)
+    state.add_fluid()
+    state.fluid["en"][:] = 1.0  # K = 1: P = rho*^gamma
+    state.fluid["w"][:] = 1.0
+
+    def rms_error() -> float:
+        return float(np.sqrt(np.mean((state.fluid["rhostar"] / rho_target(state.xyz) - 1) ** 2)))
+
+    core.derivs_hydro(state, pmass, "entropy")
+    before = rms_error()
+    for _ in range(niter):
+        rho_t = rho_target(state.xyz)
+        grad = _target_gradient(rho_target, state.xyz, 1e-3 * state.h)
+        acc = state.fluid["fxyz"] + gamma * rho_t[:, None] ** (gamma - 2) * grad
+        dt2 = (courant * state.h) ** 2 / (gamma * rho_t ** (gamma - 1))  # (C h/c_s)^2
+        dx = 0.5 * acc * dt2[:, None]
+        big = np.linalg.norm(dx, axis=1) > 0.1 * state.h
+        dx[big] *= (0.1 * state.h[big] / np.linalg.norm(dx[big], axis=1))[:, None]
+        xnew = state.xyz + dx
+        stay = rho_target(xnew) > 0
+        state.xyz[stay] = xnew[stay]
+        core.derivs_hydro(state, pmass, "entropy")
+    after = rms_error()
+    p.xyz[:] = state.xyz
+    p.h[:] = state.h
+    f["rhostar"][:] = state.fluid["rhostar"]
+    core.set_metric(*metric)
+    return RelaxResult(before, after, niter)
