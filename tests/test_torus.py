@@ -162,3 +162,13 @@ def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
     first, last = dumps[1], dumps[-1]
     assert abs(scene.density_maximum(last) / scene.density_maximum(first) - 1) < 0.05
     assert scene.profile_error(last) < 0.05
+
+
+def test_plot_draws_the_torus_against_fm(tmp_path, monkeypatch):
+    """grsph-plot DUMP on a torus dump draws its meridional slice and equatorial profile with the FM solution (PNG)."""
+    from grsph import cli
+
+    setup_and_run("torus", ["npart=2000", "nrelax=0", "norbits=0.02", "ndumps=1"], tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert cli.plot_main(["torus_00001.h5", "--exact", "-o", "t.png"]) == 0
+    assert (tmp_path / "t.png").stat().st_size > 20000

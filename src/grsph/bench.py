@@ -155,7 +155,8 @@ def step_split(d, values) -> tuple[float, float, float, float]:
     """Cost of one SPH step of dump d: (metric sub-steps per particle-step, microseconds per
     particle-sub-step, microseconds per particle of one density + force evaluation, fraction of the
     step's time outside one density + force). The sub-step cost is the difference between the step
-    as configured and the step with C_force = 10 (one sub-step each), per extra sub-step."""
+    with C_force/10 (about ten times the sub-steps) and the step with C_force = 10 (one sub-step
+    each), per extra sub-step."""
     from grsph import run
 
     def one_step(c_force: float) -> tuple[float, int, int]:
@@ -172,9 +173,11 @@ def step_split(d, values) -> tuple[float, float, float, float]:
     t0 = time.perf_counter()
     core.derivs_hydro(stepper.p, stepper.pmass, stepper.ien)
     t_derivs = time.perf_counter() - t0
-    t_step, nsub, nupd = min(one_step(values["accuracy"]["C_force"]) for _ in range(2))
+    c_force = values["accuracy"]["C_force"]
+    t_step, nsub, nupd = min(one_step(c_force) for _ in range(2))
+    t_many, nsub_many, _ = min(one_step(0.1 * c_force) for _ in range(2))
     t_one, nsub1, _ = min(one_step(10.0) for _ in range(2))
-    per_sub = (t_step - t_one) / (nsub - nsub1) if nsub > nsub1 else float("nan")
+    per_sub = (t_many - t_one) / (nsub_many - nsub1)
     n = d.particles.n
     return nsub / nupd, 1e6 * per_sub, 1e6 * t_derivs / n, 1 - t_derivs / t_step
 

@@ -3,7 +3,8 @@
 - ``orbit_figure``: the paths of test particles read from a run's dumps (x-y and x-z),
   with the horizon, and the conserved-energy and angular-momentum errors from the .ev file.
 - ``profile_figure``: rho, v_x, P and u of an SPH dump against x, with the scene's exact
-  solution drawn over them when it has one (shock tubes).
+  solution drawn over them when it has one (shock tubes); radial profiles for the bondi scene
+  and a meridional slice and equatorial profile for the torus.
 """
 
 from __future__ import annotations
@@ -92,6 +93,8 @@ def profile_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -
     d = read_dump(dump_path)
     if "bondi_solution" in d.header:
         return radial_figure(d, dump_path, out, exact)
+    if "torus_rin" in d.header:
+        return torus_figure(d, dump_path, out, exact)
     f = d.particles.fluid
     x = d.xyz[:, 0]
     live = (d.h > 0) & (d.itype != 3)
@@ -156,6 +159,45 @@ def radial_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True)
     fig.suptitle(
         f"{Path(dump_path).name}: {d.header['bondi_solution']} flow, {d.header['metric']}, t = {d.time:.4g}, "
         f"{int(live.sum())} gas particles"
+    )
+    out = Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """The torus scene: its meridional slice (particles within |y| < 1 M, coloured by rho) and
+    its equatorial density profile against metric r, with the Fishbone-Moncrief solution."""
+    from grsph.setups import torus
+
+    f = d.particles.fluid
+    live = d.particles.alive
+    x, rho = d.xyz[live], f["dens"][live]
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
+    ax = axes[0]
+    cut = np.abs(x[:, 1]) < 1.0
+    sc = ax.scatter(x[cut, 0], x[cut, 2], c=rho[cut], s=3, cmap="inferno")
+    fig.colorbar(sc, ax=ax, label=r"$\rho$")
+    rh = horizon_radius(str(d.header["metric"]), float(d.header["spin"]), float(d.header["mass1"]))
+    ax.add_patch(plt.Circle((0, 0), rh, color="k"))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [GM/c$^2$]")
+    ax.set_ylabel("z [GM/c$^2$]")
+    ax.set_title("meridional slice |y| < 1")
+    ax = axes[1]
+    r, prof, _ = torus.equatorial_profile(d)
+    ax.plot(r, prof, "o", ms=4, label="grsph (median, |z| < 1)")
+    if exact:
+        rs = np.linspace(float(d.header["torus_rin"]), r[-1] + 1.0, 600)
+        fm = torus.exact_density(d.header, rs, np.full(len(rs), np.pi / 2))
+        ax.plot(rs, fm, "k-", lw=0.8, label="Fishbone-Moncrief")
+    ax.set_xlabel("r [GM/c$^2$]")
+    ax.set_ylabel(r"$\rho$ on the equator")
+    ax.legend()
+    fig.suptitle(
+        f"{Path(dump_path).name}: torus, {d.header['metric']}, a = {float(d.header['spin']):g}, "
+        f"t = {d.time:.4g} ({d.time / float(d.header['torus_period']):.2f} orbits), {int(live.sum())} particles"
     )
     out = Path(out)
     fig.savefig(out, dpi=110)
