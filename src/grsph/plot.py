@@ -22,6 +22,14 @@ from grsph.evfile import read_ev
 from grsph.metrics import horizon_radius
 
 
+def _save(fig, out: str | Path) -> Path:
+    """Write the figure as a PNG and free it."""
+    out = Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def trajectories(last_dump: str | Path) -> tuple[np.ndarray, np.ndarray, dict]:
     """Times (ndump,) and positions (ndump, npart, 3) from dump 0 to ``last_dump``, and its header."""
     prefix, last = split_dump_name(last_dump)
@@ -80,10 +88,7 @@ def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
             ax.legend()
     ax.set_xlabel("t [GM/c$^3$]")
     ax.set_title("conservation (from .ev)")
-    out = Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def profile_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
@@ -119,10 +124,7 @@ def profile_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -
     for ax in axes[1]:
         ax.set_xlabel("x")
     fig.suptitle(f"{Path(dump_path).name}: t = {d.time:.4g}, {int(live.sum())} particles")
-    out = Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def radial_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
@@ -160,10 +162,7 @@ def radial_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True)
         f"{Path(dump_path).name}: {d.header['bondi_solution']} flow, {d.header['metric']}, t = {d.time:.4g}, "
         f"{int(live.sum())} gas particles"
     )
-    out = Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
@@ -199,7 +198,4 @@ def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) 
         f"{Path(dump_path).name}: torus, {d.header['metric']}, a = {float(d.header['spin']):g}, "
         f"t = {d.time:.4g} ({d.time / float(d.header['torus_period']):.2f} orbits), {int(live.sum())} particles"
     )
-    out = Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
