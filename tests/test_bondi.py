@@ -221,3 +221,14 @@ def test_plot_draws_radial_profiles_with_the_exact_solution(tmp_path, monkeypatc
     monkeypatch.chdir(tmp_path)
     assert cli.plot_main(["bondi_00001.h5", "--exact", "-o", "b.png"]) == 0
     assert (tmp_path / "b.png").stat().st_size > 20000
+
+
+def test_plot_draws_the_accretion_rate(tmp_path, monkeypatch):
+    """grsph-plot NAME --accretion draws the accreted mass, the accretion rate with the exact Michel Mdot and the
+    energy drift from the .ev file (PNG)."""
+    from grsph import cli
+
+    setup_and_run("bondi", ["solution=michel", "nfreq=5", "tmax=4", "ndumps=2"], tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert cli.plot_main(["bondi", "--accretion", "-o", "acc.png"]) == 0
+    assert (tmp_path / "acc.png").stat().st_size > 20000

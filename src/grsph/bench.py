@@ -324,7 +324,7 @@ def main(out: Path) -> None:
     lines += [
         "",
         "Open: on this machine the 2-thread rate of the test-particle loop varies from run to run between "
-        "about 1.4e6 and 1.87e6 particle-steps/s (speed-up 1.5-2.0; 1 thread steady at 9.4e5); the build of "
+        "about 1.3e6 and 1.87e6 particle-steps/s (speed-up 1.4-2.0; 1 thread steady at 9.3e5); the build of "
         "commit cc1d5e0 gave 1.66-1.73e6. Calling the metric force directly, without a wrapper taking the "
         "particle state, brought back the fast runs; the slow ones are not explained yet.",
         "",

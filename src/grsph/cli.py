@@ -93,7 +93,7 @@ def plot_main(argv: list[str] | None = None) -> int:
     """grsph-plot DUMP [-o PNG]."""
     ap = argparse.ArgumentParser(
         prog="grsph-plot",
-        description="Draw a run up to DUMP: test-particle paths and conservation, SPH profiles along x, or against r for the bondi scene.",
+        description="Draw a run up to DUMP: test-particle paths and conservation, SPH profiles along x, against r for the bondi scene, the torus against FM, or (--accretion) the accretion history.",
     )
     ap.add_argument(
         "dump", help="last dump to include (orbit_00100.h5), or a run name (orbit: its latest dump)"
@@ -104,14 +104,23 @@ def plot_main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="SPH dumps: draw the scene's exact solution over the profiles",
     )
+    ap.add_argument(
+        "--accretion",
+        action="store_true",
+        help="draw the accreted mass, the accretion rate and the energy drift from the run's .ev file",
+    )
     args = ap.parse_args(argv)
     from grsph.dump import latest_dump, read_dump
-    from grsph.plot import orbit_figure, profile_figure
+    from grsph.plot import accretion_figure, orbit_figure, profile_figure
 
     try:
         dump = Path(args.dump) if Path(args.dump).is_file() else latest_dump(args.dump)
         out = args.output or dump.with_suffix(".png")
-        if read_dump(dump).particles.is_fluid:
+        if args.accretion:
+            out = accretion_figure(
+                dump, args.output or dump.with_name(dump.stem + "_accretion.png")
+            )
+        elif read_dump(dump).particles.is_fluid:
             out = profile_figure(dump, out, exact=args.exact)
         else:
             out = orbit_figure(dump, out)

@@ -2,6 +2,9 @@
 
 - ``orbit_figure``: the paths of test particles read from a run's dumps (x-y and x-z),
   with the horizon, and the conserved-energy and angular-momentum errors from the .ev file.
+- ``accretion_figure``: accreted rest mass and accretion rate against time from the .ev file
+  (with the exact rate of the Michel flow for the bondi scene), and the drift of the conserved
+  energy with the accreted gas included (without injection).
 - ``profile_figure``: rho, v_x, P and u of an SPH dump against x, with the scene's exact
   solution drawn over them when it has one (shock tubes); radial profiles for the bondi scene
   and a meridional slice and equatorial profile for the torus.
@@ -198,4 +201,37 @@ def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) 
         f"{Path(dump_path).name}: torus, {d.header['metric']}, a = {float(d.header['spin']):g}, "
         f"t = {d.time:.4g} ({d.time / float(d.header['torus_period']):.2f} orbits), {int(live.sum())} particles"
     )
+    return _save(fig, out)
+
+
+def accretion_figure(last_dump: str | Path, out: str | Path) -> Path:
+    """From the .ev file of the run of last_dump: accreted rest mass M_acc(t), the accretion rate
+    dM_acc/dt between output rows (with the exact Mdot of the Michel flow), and |dE/E| of sum m e
+    with the accreted gas included (the live-particle count for runs with injection, which adds
+    energy)."""
+    from grsph.analytic import bondi
+
+    header = read_dump(last_dump).header
+    prefix, _ = split_dump_name(last_dump)
+    ev = read_ev(prefix.with_suffix(".ev"))
+    t, macc = ev["time"], ev["macc"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
+    axes[0].plot(t, macc)
+    axes[0].set_ylabel("accreted rest mass")
+    if len(t) > 1:
+        axes[1].step(t[1:], np.diff(macc) / np.diff(t), where="pre", label="grsph")
+    if header.get("bondi_solution") == "michel":
+        mdot = bondi.michel_constants(float(header["bondi_rc"]), float(header["gamma"])).mdot
+        axes[1].axhline(mdot, color="k", lw=0.8, label="exact (Michel)")
+    axes[1].set_ylabel("accretion rate dM/dt")
+    axes[1].legend()
+    if header.get("inject"):  # injected shells bring energy in: show the particle count instead
+        axes[2].plot(t, ev["nalive"])
+        axes[2].set_ylabel("live particles (injection and accretion)")
+    else:
+        axes[2].semilogy(t, np.abs(ev["etot"] / ev["etot"][0] - 1) + 1e-17)
+        axes[2].set_ylabel("|dE/E|, accreted gas included")
+    for ax in axes:
+        ax.set_xlabel("t [GM/c$^3$]")
+    fig.suptitle(f"{prefix.name}.ev: {int(ev['nalive'][-1])} particles alive at t = {t[-1]:.4g}")
     return _save(fig, out)
