@@ -152,7 +152,7 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    strict=True, reason="open: the SPH FM torus spreads (density maximum -8 % per orbit)"
+    strict=True, reason="open: the SPH FM torus spreads (density maximum -6 to -9 % per orbit)"
 )
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
     """What issue 4 asks and grsph does not yet do: over three orbits at r_max (2e4 particles) the density
