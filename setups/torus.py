@@ -80,7 +80,6 @@ def make(values: Values) -> Scene:
     metric, spin, rin, rmax, gamma = t["metric"], t["spin"], t["rin"], t["rmax"], t["gamma"]
     _check(metric, spin, rin, rmax)
     core.set_metric(metric, 1.0, spin)
-    core.set_eos(2, gamma)
     hmax = float(np.exp(torus.log_enthalpy(rmax, np.pi / 2, rin, rmax, spin)))
     kappa = (hmax - 1) * (gamma - 1) / (gamma * t["rhomax"] ** (gamma - 1))
 
@@ -163,15 +162,18 @@ def torus_fields(
     n = len(x)
     rho, u, v, rhostar = np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros(n)
     r, _ = core.metric_radius(x)
-    inside = r >= rin  # the torus formulae are evaluated only there (Delta < 0 inside r_+)
-    theta = np.arccos(np.clip(x[inside, 2] / r[inside], -1.0, 1.0))
-    rho[inside] = torus.state(r[inside], theta, rin, rmax, spin, gamma, kappa)[0]
-    inside[inside] = rho[inside] > 0
-    theta = np.arccos(np.clip(x[inside, 2] / r[inside], -1.0, 1.0))
-    omega = torus.angular_velocity(r[inside], theta, rin, rmax, spin)
+    # the torus formulae are evaluated only at r >= rin (Delta < 0 inside the horizon)
+    outer = np.flatnonzero(r >= rin)
+    theta = np.arccos(np.clip(x[outer, 2] / r[outer], -1.0, 1.0))
+    rho_o, pr_o, _ = torus.state(r[outer], theta, rin, rmax, spin, gamma, kappa)
+    gas = rho_o > 0
+    inside = np.zeros(n, dtype=bool)
+    inside[outer[gas]] = True
+    rho[inside] = rho_o[gas]
+    u[inside] = pr_o[gas] / ((gamma - 1) * rho_o[gas])
+    omega = torus.angular_velocity(r[inside], theta[gas], rmax, spin)
     xi = x[inside]
     v[inside] = omega[:, None] * np.stack([-xi[:, 1], xi[:, 0], np.zeros(len(xi))], axis=1)
-    u[inside] = kappa * rho[inside] ** (gamma - 1) / (gamma - 1)
     m = int(inside.sum())
     if m:
         rs = np.zeros(m)

@@ -56,8 +56,8 @@ def test_fm_torus_density_vanishes_outside():
 def test_fm_angular_velocity_at_rmax_is_keplerian():
     """Omega = u^phi/u^t of the torus gas at r_max on the equator equals the circular-orbit
     1/(r^(3/2) + a), to 1e-12, prograde and retrograde."""
-    for spin, rin, rmax in ((0.9375, 6.0, 12.0), (0.99, 6.0, 12.0), (-0.99, 12.0, 20.0)):
-        omega = torus.angular_velocity(rmax, np.pi / 2, rin, rmax, spin)
+    for spin, rmax in ((0.9375, 12.0), (0.99, 12.0), (-0.99, 20.0)):
+        omega = torus.angular_velocity(rmax, np.pi / 2, rmax, spin)
         assert omega == pytest.approx(1 / (rmax**1.5 + spin), rel=1e-12)
 
 
@@ -82,7 +82,7 @@ def test_torus_setup_places_the_fm_torus(tmp_path):
     assert np.allclose(p.fluid["dens"], scene.exact_density(h, r, theta), rtol=1e-12)
     lnh = torus.log_enthalpy(r, theta, 6, 12, 0.9375)
     assert np.allclose(p.fluid["u"], (np.exp(lnh) - 1) / (4 / 3), rtol=1e-10)
-    omega = torus.angular_velocity(r, theta, 6.0, 12.0, 0.9375)
+    omega = torus.angular_velocity(r, theta, 12.0, 0.9375)
     assert np.allclose(p.vxyz[:, 0], -omega * p.xyz[:, 1], rtol=1e-12, atol=0)
     assert np.allclose(p.vxyz[:, 1], omega * p.xyz[:, 0], rtol=1e-12, atol=0)
     big_r, z = np.meshgrid(np.linspace(0.01, 45, 900), np.linspace(-21, 21, 840), indexing="ij")

@@ -76,18 +76,16 @@ def relax(
     core.set_kernel(kernel, 3)
     core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
     core.set_hydro_params(hfact, 1e-4, 0.0, 0.0, 1.0, 0.3, 0.01)
-    state = Particles(p.xyz, np.zeros((n, 3)), np.zeros((n, 3)), p.h, p.itype, p.massoftype)
+    state = Particles(
+        p.xyz.copy(), np.zeros((n, 3)), np.zeros((n, 3)), p.h.copy(), p.itype, p.massoftype
+    )
     state.add_fluid()
     state.fluid["en"][:] = 1.0  # K = 1: P = rho*^gamma
     state.fluid["w"][:] = 1.0
-
-    def rms_error() -> float:
-        return float(np.sqrt(np.mean((state.fluid["rhostar"] / rho_target(state.xyz) - 1) ** 2)))
-
     core.derivs_hydro(state, pmass, "entropy")
-    before = rms_error()
+    rho_t = rho_target(state.xyz)
+    before = float(np.sqrt(np.mean((state.fluid["rhostar"] / rho_t - 1) ** 2)))
     for _ in range(niter):
-        rho_t = rho_target(state.xyz)
         grad = _target_gradient(rho_target, state.xyz, 1e-3 * state.h)
         acc = state.fluid["fxyz"] + gamma * rho_t[:, None] ** (gamma - 2) * grad
         dt2 = (courant * state.h) ** 2 / (gamma * rho_t ** (gamma - 1))  # (C h/c_s)^2
@@ -95,10 +93,12 @@ def relax(
         big = np.linalg.norm(dx, axis=1) > 0.1 * state.h
         dx[big] *= (0.1 * state.h[big] / np.linalg.norm(dx[big], axis=1))[:, None]
         xnew = state.xyz + dx
-        stay = rho_target(xnew) > 0
+        rho_new = rho_target(xnew)
+        stay = rho_new > 0
         state.xyz[stay] = xnew[stay]
+        rho_t[stay] = rho_new[stay]
         core.derivs_hydro(state, pmass, "entropy")
-    after = rms_error()
+    after = float(np.sqrt(np.mean((state.fluid["rhostar"] / rho_t - 1) ** 2)))
     p.xyz[:] = state.xyz
     p.h[:] = state.h
     f["rhostar"][:] = state.fluid["rhostar"]

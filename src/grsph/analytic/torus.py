@@ -25,13 +25,32 @@ def angular_momentum(rmax: float, spin: float, m: float = 1.0) -> float:
     return float(np.sqrt(m / r) / r * num / (r * r - 3 * m * r + 2 * a * np.sqrt(m * r)))
 
 
-def _potential(r, theta, ell, a, m):
+def _kerr(r, theta, a, m):
+    """sin^2(theta), Sigma, Delta and A of the BL Kerr metric."""
     sin2 = np.sin(theta) ** 2
     sigma = r * r + a * a * np.cos(theta) ** 2
     delta = r * r - 2 * m * r + a * a
-    big_a = (r * r + a * a) ** 2 - delta * a * a * sin2
-    x = np.sqrt(1 + 4 * ell * ell * sigma * sigma * delta / (big_a * big_a * sin2))
+    return sin2, sigma, delta, (r * r + a * a) ** 2 - delta * a * a * sin2
+
+
+def _x(ell, sin2, sigma, delta, big_a):
+    """X = sqrt(1 + 4 l^2 Sigma^2 Delta/(A^2 sin^2 theta)) of the module header."""
+    return np.sqrt(1 + 4 * ell * ell * sigma * sigma * delta / (big_a * big_a * sin2))
+
+
+def _potential(r, theta, ell, a, m):
+    sin2, sigma, delta, big_a = _kerr(r, theta, a, m)
+    x = _x(ell, sin2, sigma, delta, big_a)
     return 0.5 * np.log((1 + x) / (sigma * delta / big_a)) - 0.5 * x - 2 * a * m * r * ell / big_a
+
+
+def _uphi(r, theta, ell, a, m):
+    """u^phi of the torus gas: 2aMr sqrt(1 + y^2)/sqrt(A Sigma Delta) + sqrt(Sigma/A) y/sin(theta)."""
+    sin2, sigma, delta, big_a = _kerr(r, theta, a, m)
+    y = np.sqrt(0.5 * (_x(ell, sin2, sigma, delta, big_a) - 1))
+    return 2 * a * m * r * np.sqrt(1 + y * y) / np.sqrt(big_a * sigma * delta) + np.sqrt(
+        sigma / big_a
+    ) * y / np.sqrt(sin2)
 
 
 def log_enthalpy(r, theta, rin: float, rmax: float, spin: float, m: float = 1.0):
@@ -63,28 +82,18 @@ def state(
     inside = (lnh > 0) & (r >= rin)
     h = np.exp(np.where(inside, lnh, 0.0))
     rho = np.where(inside, ((h - 1) * (gamma - 1) / (kappa * gamma)) ** (1 / (gamma - 1)), 0.0)
-    ell = angular_momentum(rmax, spin, m)
-    sin2 = np.sin(theta) ** 2
-    sigma = r * r + a * a * np.cos(theta) ** 2
-    delta = r * r - 2 * m * r + a * a
-    big_a = (r * r + a * a) ** 2 - delta * a * a * sin2
-    y = np.sqrt(
-        0.5 * (np.sqrt(1 + 4 * ell * ell * sigma * sigma * delta / (big_a * big_a * sin2)) - 1)
-    )
-    uphi = 2 * a * m * r * np.sqrt(1 + y * y) / np.sqrt(big_a * sigma * delta) + np.sqrt(
-        sigma / big_a
-    ) * y / np.sqrt(sin2)
+    uphi = _uphi(r, theta, angular_momentum(rmax, spin, m), a, m)
     return rho, kappa * rho**gamma, uphi
 
 
-def angular_velocity(r, theta, rin: float, rmax: float, spin: float, m: float = 1.0):
-    """Omega = u^phi/u^t = dphi/dt of the torus gas at BL (r, theta), u^t from u.u = -1 with
-    u^r = u^theta = 0: g_tt (u^t)^2 + 2 g_tphi u^t u^phi + g_phiphi (u^phi)^2 = -1."""
+def angular_velocity(r, theta, rmax: float, spin: float, m: float = 1.0):
+    """Omega = u^phi/u^t = dphi/dt of the torus gas at BL (r, theta) (it depends on rmax through l
+    only), u^t from u.u = -1 with u^r = u^theta = 0:
+    g_tt (u^t)^2 + 2 g_tphi u^t u^phi + g_phiphi (u^phi)^2 = -1."""
     r, theta = np.asarray(r, float), np.asarray(theta, float)
     a = spin * m
-    _, _, uphi = state(r, theta, rin, rmax, spin, 2.0, 1.0, m)  # u^phi does not depend on the EOS
-    sin2 = np.sin(theta) ** 2
-    sigma = r * r + a * a * np.cos(theta) ** 2
+    uphi = _uphi(r, theta, angular_momentum(rmax, spin, m), a, m)
+    sin2, sigma, _, _ = _kerr(r, theta, a, m)
     g_tt = -(1 - 2 * m * r / sigma)
     g_tphi = -2 * m * a * r * sin2 / sigma
     g_phiphi = (r * r + a * a + 2 * m * a * a * r * sin2 / sigma) * sin2
