@@ -9,12 +9,16 @@ scale only sets the unit of mass; the specific internal energy u = (h - 1)/gamma
 depend on it). The region r >= rin is filled: ln h is positive again close to the hole, in a
 region the torus does not reach.
 
-Placement: equal-mass particles on a cubic lattice of spacing dx0 in the metric's Cartesian
-coordinates, each lattice site kept where a quasi-random threshold (an additive recurrence over
-the site indices, so that the kept sites spread evenly) lies below rho*/rho*_max. The number
-density of the particles then follows rho* = sqrt(-g) rho U^0, the conserved density of the
-scheme, and the lattice is intact around the density maximum. dx0 is chosen for about npart
-particles.
+Placement: equal-mass particles on rings about the z axis, each ring uniformly spaced in phi (a
+random phase per ring) so that the differential rotation of the torus only slides the rings past
+one another: a ring turns rigidly at its Omega and keeps its order, where a lattice would be sheared
+into disorder within a tenth of an orbit (the disorder is SPH noise, and the noise heats the torus).
+The rings stand on points of the meridional half-plane (R, z) whose number density is
+n2 = (rho*/m)^(2/3) (a square lattice of spacing (m/rho*_max)^(1/3), each site kept where a
+quasi-random threshold, an additive recurrence over its indices, lies below n2/n2_max), relaxed in
+two dimensions onto n2 (grsph.relax, ndim = 2); the ring at a point of SPH number density n2_k has
+N_k = 2 pi R_k rho*_k/(m n2_k) particles, so that the particles' number density follows
+rho* = sqrt(-g) rho U^0, the conserved density of the scheme. m is chosen for about npart particles.
 Velocity: the gas turns at Omega = u^phi/u^t about the z axis; with u^r = 0 the Kerr-Schild
 shifts t_KS - t and phi_KS - phi (functions of r only) do not change it, so in both forms
 dx/dt = Omega (-y, x, 0).
@@ -49,9 +53,9 @@ SCHEMA: Schema = {
         "gamma": Key(4.0 / 3.0, "adiabatic index of P = kappa rho^gamma", "", lo=1.0, hi=3.0, lo_open=True),
         "rhomax": Key(1.0, "density at the pressure maximum", "", lo=0.0, lo_open=True),
         "npart": Key(100000, "number of particles, about", "", lo=100, hi=100_000_000),
-        "nrelax": Key(30, "iterations relaxing the particles onto rho* (0: none; grsph.relax)", "", lo=0, hi=10000),
+        "nrelax": Key(100, "iterations relaxing the meridional ring positions (0: none; grsph.relax)", "", lo=0, hi=10000),
         "perturb": Key(0.0, "relative random perturbation of u (0: none)", "", lo=0.0, hi=0.5),
-        "seed": Key(1, "random seed of the perturbation", "", lo=0, hi=2**31 - 1),
+        "seed": Key(1, "random seed of the ring phases and of the perturbation", "", lo=0, hi=2**31 - 1),
     },
     "run": {
         "kernel": Key("cubic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
@@ -64,9 +68,9 @@ SCHEMA: Schema = {
 
 GROUP_DOCS = {"torus": "the torus and its hole (M = 1)", "run": "solver choices and output"}
 HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
-# the 3D additive recurrence of Roberts (2018): alpha_k = 1/phi^k, phi^4 = phi + 1
-_PHI3 = 1.2207440846057595
-_ALPHA3 = np.array([1 / _PHI3, 1 / _PHI3**2, 1 / _PHI3**3])
+# the 2D additive recurrence of Roberts (2018): alpha_k = 1/phi^k, phi^3 = phi + 1 (the plastic number)
+_PHI2 = 1.324717957244746
+_ALPHA2 = np.array([1 / _PHI2, 1 / _PHI2**2])
 
 
 def orbital_period(rmax: float, spin: float) -> float:
@@ -87,33 +91,24 @@ def make(values: Values) -> Scene:
         return torus_fields(x, rin, rmax, spin, gamma, kappa)
 
     rextent, zextent = _extent(rin, rmax, spin)
-    dx0, rhostar_max = _lattice_spacing(fields, rextent, zextent, t["npart"])
-    x, rank = _lattice(rextent, zextent, dx0)
+    total, rhostar_max = _mass_and_peak(fields, rextent, zextent)
+    mass = total / t["npart"]
+    hfact = HFACT[run["kernel"]]
+    rng = np.random.default_rng(t["seed"])
+    x = _rings(fields, rextent, zextent, mass, rhostar_max, run["kernel"], hfact, gamma, t["nrelax"],
+               (metric, 1.0, spin), rng)  # fmt: skip
     inside, rho, u, v, rhostar = fields(x)
-    keep = inside & (rank < rhostar / rhostar_max)
-    x, rho, u, v, rhostar = x[keep], rho[keep], u[keep], v[keep], rhostar[keep]
+    x, rho, u, v, rhostar = x[inside], rho[inside], u[inside], v[inside], rhostar[inside]
     n = len(x)
     if n < 100:
-        raise ParamError(f"&torus npart = {t['npart']}: the lattice holds only {n} particles")
-    mass = rhostar_max * dx0**3
-    hfact = HFACT[run["kernel"]]
+        raise ParamError(f"&torus npart = {t['npart']}: the rings hold only {n} particles")
     p = Particles.zeros(n, mass=mass)
     p.add_fluid()
     p.xyz[:] = x
     p.h[:] = hfact * (mass / rhostar) ** (1 / 3)
-    if t["nrelax"] > 0:
-        result = relax(
-            p, lambda xt: fields(xt)[4], run["kernel"], hfact, gamma, t["nrelax"],
-            metric=(metric, 1.0, spin),
-        )  # fmt: skip
-        print(
-            f"relaxed onto rho*: rms density error {result.error_before:.3g} -> {result.error_after:.3g} "
-            f"in {result.iterations} iterations"
-        )
-        _, rho, u, v, rhostar = fields(p.xyz)
     p.vxyz[:] = v
     if t["perturb"] > 0:
-        u = u * (1 + t["perturb"] * np.random.default_rng(t["seed"]).uniform(-1, 1, n))
+        u = u * (1 + t["perturb"] * rng.uniform(-1, 1, n))
     f = p.fluid
     f["dens"][:] = rho
     f["u"][:] = u
@@ -220,19 +215,49 @@ def _extent(rin: float, rmax: float, spin: float) -> tuple[float, float]:
     return float(np.hypot(rout, spin)) + margin, zmax + margin
 
 
-def _lattice(rextent: float, zextent: float, dx: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sites of a cubic lattice of spacing dx in the box, and each site's quasi-random rank in
-    [0, 1): frac(0.5 + i alpha_1 + j alpha_2 + k alpha_3) of its indices (i, j, k)."""
-    nr, nz = int(np.ceil(rextent / dx)), int(np.ceil(zextent / dx))
-    ir, iz = np.arange(-nr, nr), np.arange(-nz, nz)
-    idx = np.array(np.meshgrid(ir, ir, iz, indexing="ij")).reshape(3, -1).T
-    x = (idx + 0.5) * dx
-    return x, np.mod(0.5 + idx @ _ALPHA3, 1.0)
+def _rings(
+    fields, rextent, zextent, mass, rhostar_max, kernel, hfact, gamma, nrelax, metric, rng
+) -> np.ndarray:
+    """Positions of the particles on rings (module header): the meridional points, relaxed in 2D
+    onto n2 = (rho*/m)^(2/3), each carrying N_k = 2 pi R_k rho*_k/(m n2_k) particles at phases
+    2 pi (j + xi_k)/N_k, xi_k uniform in [0, 1)."""
+
+    def rhostar(rz: np.ndarray) -> np.ndarray:
+        return fields(np.stack([rz[:, 0], np.zeros(len(rz)), rz[:, 1]], axis=1))[4]
+
+    def n2(xy: np.ndarray) -> np.ndarray:  # points (R, z, 0) of the relaxation
+        return (rhostar(xy) / mass) ** (2 / 3)
+
+    d0 = (mass / rhostar_max) ** (1 / 3)
+    nr, nz = int(np.ceil(rextent / d0)), int(np.ceil(zextent / d0))
+    idx = np.array(np.meshgrid(np.arange(nr), np.arange(-nz, nz), indexing="ij")).reshape(2, -1).T
+    rz = (idx + 0.5) * d0
+    rank = np.mod(0.5 + idx @ _ALPHA2, 1.0)
+    keep = rank < (rhostar(rz) / rhostar_max) ** (2 / 3)
+    npts = int(keep.sum())
+    points = Particles.zeros(npts, mass=1.0)
+    points.add_fluid()
+    points.xyz[:, :2] = rz[keep]
+    points.h[:] = hfact / np.sqrt(n2(points.xyz))
+    result = relax(points, n2, kernel, hfact, gamma, nrelax, metric=metric, ndim=2)
+    print(
+        f"{npts} rings, meridional points relaxed onto (rho*/m)^(2/3): rms density error "
+        f"{result.error_before:.3g} -> {result.error_after:.3g} in {result.iterations} iterations"
+    )
+    big_r, z = points.xyz[:, 0], points.xyz[:, 1]
+    nphi = np.maximum(
+        1, np.rint(2 * np.pi * big_r * rhostar(points.xyz) / (mass * points.fluid["rhostar"]))
+    )
+    nphi = nphi.astype(int)
+    ring = np.repeat(np.arange(npts), nphi)
+    j = np.arange(ring.size) - np.repeat(np.cumsum(nphi) - nphi, nphi)
+    phi = 2 * np.pi * (j + rng.uniform(0, 1, npts)[ring]) / nphi[ring]
+    return np.stack([big_r[ring] * np.cos(phi), big_r[ring] * np.sin(phi), z[ring]], axis=1)
 
 
-def _lattice_spacing(fields, rextent: float, zextent: float, npart: int) -> tuple[float, float]:
-    """dx0 for about npart particles, N = M/(rho*_max dx0^3), and rho*_max, from the mass
-    M = int rho* 2 pi R dR dz on a meridional grid (the torus is axisymmetric)."""
+def _mass_and_peak(fields, rextent: float, zextent: float) -> tuple[float, float]:
+    """Rest mass M = int rho* 2 pi R dR dz of the torus, on a meridional grid (it is
+    axisymmetric), and rho*_max."""
     nr, nz = 600, 600
     rr = (np.arange(nr) + 0.5) * rextent / nr
     zz = (np.arange(nz) + 0.5 - nz / 2) * 2 * zextent / nz
@@ -240,8 +265,7 @@ def _lattice_spacing(fields, rextent: float, zextent: float, npart: int) -> tupl
     x = np.stack([big_r.ravel(), np.zeros(big_r.size), z.ravel()], axis=1)
     rhostar = fields(x)[4]
     mass = float(np.sum(rhostar * 2 * np.pi * x[:, 0]) * (rextent / nr) * (2 * zextent / nz))
-    rhostar_max = float(rhostar.max())
-    return (mass / (rhostar_max * npart)) ** (1 / 3), rhostar_max
+    return mass, float(rhostar.max())
 
 
 def exact_density(header: dict, r: np.ndarray, theta: np.ndarray) -> np.ndarray:

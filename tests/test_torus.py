@@ -65,14 +65,15 @@ def test_fm_angular_velocity_at_rmax_is_keplerian():
 
 
 def test_torus_setup_places_the_fm_torus(tmp_path):
-    """The initial dump holds the FM torus: equal-mass particles whose total rest mass matches a meridional
-    quadrature of rho* to 2 % (lattice sampling of the surface), rho and u = (h - 1)/gamma of the FM solution at
-    each particle, dx/dt = Omega (-y, x, 0), and, after the relaxation, an SPH density within 15 % rms of rho*
-    (measured 8-10 %, dominated by the surface where the kernel lacks neighbours)."""
+    """The initial dump holds the FM torus on rings: equal-mass particles whose total rest mass matches a
+    meridional quadrature of rho* to 3 % (the rings' counts are rounded, the surface points see half a kernel),
+    rho and u = (h - 1)/gamma of the FM solution at each particle, dx/dt = Omega (-y, x, 0); the particles of each
+    ring share R and z and are evenly spaced in phi (so the shear only slides rings past one another); and their
+    3D SPH density follows rho* to 15 % rms (measured 12 % at 5e3 particles, dominated by the surface)."""
     from grsph.dump import read_dump
     from grsph.scene import setup
 
-    files = setup("torus", ["npart=5000", "nrelax=20"], tmp_path)
+    files = setup("torus", ["npart=5000"], tmp_path)
     d = read_dump(files.dumpfile)
     p, h = d.particles, d.header
     core.set_metric("kerr", 1.0, 0.9375)
@@ -89,8 +90,23 @@ def test_torus_setup_places_the_fm_torus(tmp_path):
     x = np.stack([big_r.ravel(), 0 * big_r.ravel(), z.ravel()], axis=1)
     rhostar = scene.header_fields(h, x)[4]
     mass = np.sum(rhostar * 2 * np.pi * x[:, 0]) * (45 - 0.01) / 899 * 42 / 839
-    assert p.mass.sum() == pytest.approx(mass, rel=0.02)
-    rms = np.sqrt(np.mean((p.fluid["rhostar"] / scene.header_fields(h, p.xyz)[4] - 1) ** 2))
+    assert p.mass.sum() == pytest.approx(mass, rel=0.03)
+    # rings: one (R, z) per ring, the phases of its particles evenly spaced
+    cyl = np.round(np.stack([np.hypot(p.xyz[:, 0], p.xyz[:, 1]), p.xyz[:, 2]], axis=1), 9)
+    _, ring, count = np.unique(cyl, axis=0, return_inverse=True, return_counts=True)
+    ring = ring.ravel()
+    assert len(count) > 50 and count.min() >= 1
+    phi = np.arctan2(p.xyz[:, 1], p.xyz[:, 0])
+    for k in np.flatnonzero(count > 1)[::7]:
+        gaps = np.diff(np.sort(phi[ring == k]))
+        assert np.allclose(gaps, 2 * np.pi / count[k], rtol=1e-9)
+    core.set_kernel("cubic", 3)
+    core.set_density_params(h["hfact"], 1e-4)
+    core.set_boundaries(np.zeros(3, dtype=bool), h["xmin"], h["xmax"])
+    hh, sph, om = p.h.copy(), np.zeros(p.n), np.zeros(p.n)
+    core.density(p.xyz, float(p.massoftype[0]), hh, sph, om)
+    rms = np.sqrt(np.mean((sph / p.fluid["rhostar"] - 1) ** 2))
+    print(f"{len(count)} rings, 3D SPH density against rho*: rms {rms:.3f}")
     assert rms < 0.15
 
 
@@ -104,20 +120,47 @@ def _torus_run(tmp_path, name, settings):
 
 def test_torus_profile_error_falls_with_resolution(tmp_path):
     """The default torus (a = 0.9375, r_in = 6, r_max = 12, Kerr BL) over half an orbit at r_max: the equatorial
-    density profile departs from the FM solution less at 2e4 particles than at 5e3. Measured after one orbit:
-    mean relative error 0.153, 0.124, 0.094, 0.074 at 5e3, 1e4, 2e4, 4e4 particles (about h^1), and 0.077 / 0.052
-    at 5e3 / 2e4 after half an orbit; bounds 0.07 at 2e4 and a fall by 0.8. This is an SPH torus drifting, not
-    holding: the constant-l torus is marginally stable and spreads (docs/design-notes.md)."""
+    density profile departs from the FM solution less at 2e4 particles than at 5e3. Measured: mean relative
+    error 0.098 / 0.060 at 5e3 / 2e4 after half an orbit; bounds 0.07 at 2e4 and a fall by 0.8."""
     errors = {}
     for n in (5000, 20000):
-        dumps, _ = _torus_run(
-            tmp_path, f"n{n}", [f"npart={n}", "nrelax=30", "norbits=0.5", "ndumps=2"]
-        )
+        dumps, _ = _torus_run(tmp_path, f"n{n}", [f"npart={n}", "norbits=0.5", "ndumps=2"])
         errors[n] = scene.profile_error(dumps[-1])
         assert dumps[-1].time == pytest.approx(0.5 * scene.orbital_period(12.0, 0.9375))
     print(f"profile errors after half an orbit: {errors}")
     assert errors[20000] < 0.07
     assert errors[20000] < 0.8 * errors[5000]
+
+
+def _core_entropy_rise(first, last) -> float:
+    """Mean relative rise of K = P/rho^gamma from ``first`` to ``last`` over the particles denser than
+    0.7 rhomax in ``first``."""
+    g = first.header["gamma"]
+    k0 = first.particles.fluid["pr"] / first.particles.fluid["dens"] ** g
+    k1 = last.particles.fluid["pr"] / last.particles.fluid["dens"] ** g
+    core_ = (
+        first.particles.fluid["dens"] > 0.7 * first.header["torus_rhomax"]
+    ) & last.particles.alive
+    return float(np.mean(k1[core_] / k0[core_]) - 1)
+
+
+def test_torus_holds_equilibrium_for_one_orbit(tmp_path):
+    """Over one orbit at r_max (1e4 particles on rings) the torus stays close to FM: its density maximum changes
+    by less than 9 % from the first dump (t = 0.1 orbit; it breathes by 2-4 % about its mean, the rings' meridional
+    settling), the equatorial profile error stays below 0.10, and the dense core (rho > 0.7 rhomax) gains less
+    than 4 % in entropy K. Measured -6.0 %, 0.077 and 1.5 %; the bounds leave room for other seeds and would fail
+    the lattice placement grsph had before (-9.4 %, 0.124, 9.1 %), whose sheared disorder heats the torus. Over
+    several orbits the torus still spreads (the xfail test below)."""
+    dumps, _ = _torus_run(tmp_path, "orbit", ["npart=10000", "norbits=1", "ndumps=10"])
+    first, last = dumps[0], dumps[-1]  # the run's dumps: t = 0.1, 0.2, ..., 1 orbit
+    ddmax = scene.density_maximum(last) / scene.density_maximum(first) - 1
+    heat = _core_entropy_rise(first, last)
+    print(
+        f"one orbit: density maximum {ddmax:+.3f}, profile {scene.profile_error(last):.3f}, core K {heat:+.3f}"
+    )
+    assert abs(ddmax) < 0.09
+    assert scene.profile_error(last) < 0.10
+    assert heat < 0.04
 
 
 @pytest.mark.parametrize(
@@ -133,8 +176,8 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     accuracy of the step: measured 4e-5 (a = 0.99), 6e-5 (Kerr-Schild), 5.8e-4 (a = -0.99))."""
     dumps, ev = _torus_run(
         tmp_path, "hard",
-        [f"metric={metric}", f"spin={spin}", f"rin={rin}", f"rmax={rmax}", "npart=4000", "nrelax=20",
-         "norbits=2", "ndumps=2"],
+        [f"metric={metric}", f"spin={spin}", f"rin={rin}", f"rmax={rmax}", "npart=4000", "norbits=2",
+         "ndumps=2"],
     )  # fmt: skip
     d = dumps[-1]
     p = d.particles
@@ -152,13 +195,14 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
 
 @pytest.mark.slow
 @pytest.mark.xfail(
-    strict=True, reason="open: the SPH FM torus spreads (density maximum -6 to -9 % per orbit)"
+    strict=True,
+    reason="open: the SPH FM torus spreads after its first orbit (density maximum -30 % in three)",
 )
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
     """What issue 4 asks and grsph does not yet do: over three orbits at r_max (2e4 particles) the density
-    maximum changes by less than 5 % and the equatorial profile stays within 5 % of the FM solution (measured
-    after one orbit: -8.8 % and 9.4 %)."""
-    dumps, _ = _torus_run(tmp_path, "eq", ["npart=20000", "nrelax=30", "norbits=3", "ndumps=30"])
+    maximum changes by less than 5 % and the equatorial profile stays within 5 % of the FM solution (measured:
+    -5 % and 0.084 after one orbit, -30 % and 0.21 after three: the rings are disordered from the inner edge out)."""
+    dumps, _ = _torus_run(tmp_path, "eq", ["npart=20000", "norbits=3", "ndumps=30"])
     first, last = dumps[1], dumps[-1]
     assert abs(scene.density_maximum(last) / scene.density_maximum(first) - 1) < 0.05
     assert scene.profile_error(last) < 0.05

@@ -37,9 +37,9 @@ class RelaxResult:
     iterations: int
 
 
-def _target_gradient(target: Target, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+def _target_gradient(target: Target, x: np.ndarray, dx: np.ndarray, ndim: int) -> np.ndarray:
     grad = np.zeros_like(x)
-    for k in range(3):
+    for k in range(ndim):
         step = np.zeros_like(x)
         step[:, k] = dx
         grad[:, k] = (target(x + step) - target(x - step)) / (2 * dx)
@@ -55,11 +55,13 @@ def relax(
     niter: int = 60,
     courant: float = 0.3,
     metric: tuple[str, float, float] = ("minkowski", 1.0, 0.0),
+    ndim: int = 3,
 ) -> RelaxResult:
     """Move the particles of p (fluid, equal mass) so that their SPH density approaches
     target(x) (module header); positions, h and rhostar are changed in place, the other fields
     are not. The target is evaluated in ``metric`` = (name, mass, spin), the core's metric on
-    return; the SPH forces of the relaxation in Minkowski."""
+    return; the SPH forces of the relaxation in Minkowski, in ndim dimensions (ndim = 2: points
+    (x, y, 0) of a plane, the kernel and the density two-dimensional)."""
     n = p.n
 
     def rho_target(x: np.ndarray) -> np.ndarray:
@@ -73,7 +75,7 @@ def relax(
     f = p.fluid
     core.set_metric("minkowski")
     core.set_eos(2, gamma)
-    core.set_kernel(kernel, 3)
+    core.set_kernel(kernel, ndim)
     core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
     core.set_hydro_params(hfact, 1e-4, 0.0, 0.0, 1.0, 0.3, 0.01)
     state = Particles(
@@ -86,7 +88,7 @@ def relax(
     rho_t = rho_target(state.xyz)
     before = float(np.sqrt(np.mean((state.fluid["rhostar"] / rho_t - 1) ** 2)))
     for _ in range(niter):
-        grad = _target_gradient(rho_target, state.xyz, 1e-3 * state.h)
+        grad = _target_gradient(rho_target, state.xyz, 1e-3 * state.h, ndim)
         acc = state.fluid["fxyz"] + gamma * rho_t[:, None] ** (gamma - 2) * grad
         dt2 = (courant * state.h) ** 2 / (gamma * rho_t ** (gamma - 1))  # (C h/c_s)^2
         dx = 0.5 * acc * dt2[:, None]
