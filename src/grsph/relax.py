@@ -61,7 +61,8 @@ def relax(
     target(x) (module header); positions, h and rhostar are changed in place, the other fields
     are not. The target is evaluated in ``metric`` = (name, mass, spin), the core's metric on
     return; the SPH forces of the relaxation in Minkowski, in ndim dimensions (ndim = 2: points
-    (x, y, 0) of a plane, the kernel and the density two-dimensional)."""
+    (x, y, 0) of a plane, the kernel and the density two-dimensional). The core's kernel, equation
+    of state, boundaries and SPH parameters are left as the relaxation set them: a run sets its own."""
     n = p.n
 
     def rho_target(x: np.ndarray) -> np.ndarray:
