@@ -213,11 +213,15 @@ def test_michel_flow_agrees_in_schwarzschild_and_kerr_schild(tmp_path):
     assert (r < 2.0).sum() > 10 and r.min() > 1.0
 
 
-def test_plot_draws_radial_profiles_with_the_exact_solution(tmp_path, monkeypatch):
-    """grsph-plot DUMP --exact on a bondi dump draws rho, dr/dt, u and rho* against r with the exact flow (PNG)."""
+@pytest.mark.parametrize(
+    "settings", [["solution=michel", "nfreq=5", "tmax=2"], ["npart=2000", "tmax=2"]]
+)
+def test_plot_draws_radial_profiles_with_the_exact_solution(tmp_path, monkeypatch, settings):
+    """grsph-plot DUMP --exact on a bondi dump, Michel flow or the pressureless geodesic shell (u = 0), draws
+    rho, dr/dt, u and rho* against r with the exact flow (PNG)."""
     from grsph import cli
 
-    setup_and_run("bondi", ["solution=michel", "nfreq=5", "tmax=2", "ndumps=1"], tmp_path)
+    setup_and_run("bondi", [*settings, "ndumps=1"], tmp_path)
     monkeypatch.chdir(tmp_path)
     assert cli.plot_main(["bondi_00001.h5", "--exact", "-o", "b.png"]) == 0
     assert (tmp_path / "b.png").stat().st_size > 20000

@@ -156,7 +156,8 @@ def radial_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True)
             ax.plot(rs, getattr(ref, key), "k-", lw=0.8, label="exact")
         ax.set_ylabel(label)
         ax.set_xscale("log")
-        if key != "drdt":
+        # u of the pressureless geodesic shell is zero: a log axis only for positive data
+        if key != "drdt" and live.any() and values[live].min() > 0:
             ax.set_yscale("log")
     axes[0, 0].legend()
     for ax in axes[1]:
