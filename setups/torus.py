@@ -60,6 +60,12 @@ SCHEMA: Schema = {
     "run": {
         "kernel": Key("cubic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
         "alpha": Key(0.1, "artificial viscosity (constant; it is also a shear viscosity)", "", lo=0.0, hi=10.0),
+        "viscosity": Key(
+            "standard",
+            "velocity jump the viscosity sees: standard or reconstructed (no viscosity on a smooth shear; "
+            "with alpha = 3 the torus holds longer, docs/design-notes.md)",
+            choices=("standard", "reconstructed"),
+        ),
         "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
         "norbits": Key(3.0, "run time in orbital periods at rmax", "", lo=0.0, lo_open=True),
         "ndumps": Key(30, "number of dumps", "", lo=1, hi=100000),
@@ -142,6 +148,7 @@ def make(values: Values) -> Scene:
             "hfact": hfact,
             "ien_type": "entropy",
             "alpha": run["alpha"],
+            "viscosity": run["viscosity"],
             "alphau": run["alphau"],
         },
         "accretion": {"accradius1": metrics.default_accradius(metric, spin)},

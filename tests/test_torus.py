@@ -163,6 +163,24 @@ def test_torus_holds_equilibrium_for_one_orbit(tmp_path):
     assert heat < 0.04
 
 
+def test_reconstructed_viscosity_keeps_the_torus_longer(tmp_path):
+    """With the reconstructed viscosity at alpha = 3 (a smooth shear meets none, particle noise is damped faster
+    than the ring disorder grows) the 1e4-particle torus keeps its density maximum to 10 % of its value at 0.1
+    orbit over two orbits and its core (rho > 0.7 rhomax) gains less than 5 % in entropy. Measured -7.8 % and
+    +2.7 %; the standard viscosity (alpha = 0.1) loses 18 % and heats the core by 10 % over the same two orbits."""
+    dumps, _ = _torus_run(
+        tmp_path,
+        "recon",
+        ["npart=10000", "norbits=2", "ndumps=20", "viscosity=reconstructed", "alpha=3"],
+    )
+    first, last = dumps[0], dumps[-1]
+    ddmax = scene.density_maximum(last) / scene.density_maximum(first) - 1
+    heat = _core_entropy_rise(first, last)
+    print(f"two orbits, reconstructed viscosity: density maximum {ddmax:+.3f}, core K {heat:+.3f}")
+    assert abs(ddmax) < 0.10
+    assert heat < 0.05
+
+
 @pytest.mark.parametrize(
     ("metric", "spin", "rin", "rmax"),
     [("kerr", 0.99, 6.0, 12.0), ("kerr", -0.99, 12.0, 20.0), ("kerrschild", 0.9375, 6.0, 12.0)],
@@ -196,13 +214,18 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="open: the SPH FM torus spreads after its first orbit (density maximum -30 % in three)",
+    reason="open: the SPH FM torus spreads (4e4, reconstructed viscosity: density maximum -7 % in three orbits)",
 )
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
-    """What issue 4 asks and grsph does not yet do: over three orbits at r_max (2e4 particles) the density
-    maximum changes by less than 5 % and the equatorial profile stays within 5 % of the FM solution (measured:
-    -5 % and 0.084 after one orbit, -30 % and 0.21 after three: the rings are disordered from the inner edge out)."""
-    dumps, _ = _torus_run(tmp_path, "eq", ["npart=20000", "norbits=3", "ndumps=30"])
+    """What issue 4 asks and grsph does not yet do: over three orbits at r_max (4e4 particles, the reconstructed
+    viscosity at alpha = 3, grsph's best) the density maximum changes by less than 5 % and the equatorial profile
+    stays within 5 % of the FM solution. Measured -7.1 % and 0.090 (standard viscosity: -22 %, 0.15; 1e4
+    particles: -17 %, 0.17): the inner edge loses angular momentum and its ring order goes first."""
+    dumps, _ = _torus_run(
+        tmp_path,
+        "eq",
+        ["npart=40000", "norbits=3", "ndumps=30", "viscosity=reconstructed", "alpha=3"],
+    )
     first, last = dumps[1], dumps[-1]
     assert abs(scene.density_maximum(last) / scene.density_maximum(first) - 1) < 0.05
     assert scene.profile_error(last) < 0.05

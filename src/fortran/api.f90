@@ -249,15 +249,17 @@ subroutine api_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  call get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
 end subroutine api_density
 
-!> SPH parameters: hfact, tolh, alpha, alphau, beta, C_cour, tolv.
-subroutine api_set_hydro_params(hfact, tolh, alpha, alphau, beta, c_cour, tolv, ierr)
+!> SPH parameters: hfact, tolh, alpha, alphau, beta, C_cour, tolv, and ivisc (0 standard, 1
+!! reconstructed viscosity).
+subroutine api_set_hydro_params(hfact, tolh, alpha, alphau, beta, c_cour, tolv, ivisc, ierr)
  use density,  only: set_density_params
  use force,    only: set_force_params
  use step_sph, only: set_step_params
  real(dp), intent(in)  :: hfact, tolh, alpha, alphau, beta, c_cour, tolv
+ integer,  intent(in)  :: ivisc
  integer,  intent(out) :: ierr
  call set_density_params(hfact, tolh, ierr)
- if (ierr == 0) call set_force_params(alpha, alphau, beta, c_cour, ierr)
+ if (ierr == 0) call set_force_params(alpha, alphau, beta, c_cour, ivisc, ierr)
  if (ierr == 0) call set_step_params(tolv, ierr)
 end subroutine api_set_hydro_params
 

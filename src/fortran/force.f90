@@ -17,6 +17,14 @@
 !!   L^cond_a = sum_b alpha_u v_sig^u (e~_a - e~_b) 1/2 m [F_ab(h_a)/(Omega_a rho*_a) + F_ab(h_b)/(Omega_b rho*_b)],
 !!   v_sig^u = min(1, sqrt(2|P_a - P_b|/(w_a rho_a + w_b rho_b))) in Minkowski (LP19 eq. 60),
 !!   v_sig^u = v_ab in curved spacetime (eq. 61).
+!! Reconstructed viscosity (viscosity = 'reconstructed'; Frontiere et al. 2017, Rosswog 2020): V*_a
+!! and V*_b above are first carried to the pair midpoint with each particle's linear-exact velocity
+!! gradient D (D = S M^-1, S_ik = sum_b (V_b - V_a)^i x_ab^k F_ab(h_a)/r, M_jk = -sum_b x_ab^j x_ab^k
+!! F_ab(h_a)/r), limited by van Leer's limiter of the projected slopes s = rhat.D.rhat:
+!!   V*_a -> V*_a - 1/2 phi |x_ab| s_a,  V*_b -> V*_b + 1/2 phi |x_ab| s_b,
+!!   phi = min(1, 4 s_a s_b/(s_a + s_b)^2) if s_a s_b > 0, else 0,
+!! so that a linear velocity field (a smooth shear) meets no viscosity and particle noise and shocks
+!! do; the pair must approach in the actual velocities as well, which keeps the heating >= 0.
 !! beta = 1 is LP19's signal speed. The step is min_a of the Courant condition
 !! C_cour h_a/max(v_sig, c_s) and the force condition C_force sqrt(h_a/|dp_a/dt|) (PHANTOM's, with
 !! the momentum per baryon in place of the velocity: it stops a pressure jump from kicking cold
@@ -40,6 +48,8 @@ module force
  real(dp), public, protected :: alphau = 0.1_dp    !< conductivity parameter
  real(dp), public, protected :: beta_av = 1._dp    !< factor on v_ab in the signal speed
  real(dp), public, protected :: c_cour = 0.3_dp    !< Courant factor
+ integer,  public, parameter :: ivisc_standard = 0, ivisc_reconstructed = 1
+ integer,  public, protected :: ivisc = ivisc_standard   !< which velocity jump the viscosity sees
  ! What the pair sums need of each particle, packed in one column per particle so that a
  ! neighbour costs two cache lines, not one per array.
  integer, parameter :: jvn = 1        !< 1:3, normal-frame velocity V^i = (v^i + beta^i)/alpha
@@ -54,17 +64,21 @@ module force
  integer, parameter :: jgrad = 14     !< C_d/h^(d+1): F_ab = jgrad f'(q)
  integer, parameter :: jh1 = 15       !< 1/h
  integer, parameter :: nj = 15
+ integer, parameter :: pass_gradient = 1, pass_force = 2
  public :: set_force_params, get_force
 
 contains
 
-!> Dissipation parameters (alpha, alphau, beta >= 0) and the Courant factor (0 < C_cour <= 1).
-subroutine set_force_params(alpha_in, alphau_in, beta_in, c_cour_in, ierr)
+!> Dissipation parameters (alpha, alphau, beta >= 0), the Courant factor (0 < C_cour <= 1) and the
+!! viscosity's velocity jump (ivisc_standard or ivisc_reconstructed).
+subroutine set_force_params(alpha_in, alphau_in, beta_in, c_cour_in, ivisc_in, ierr)
  real(dp), intent(in)  :: alpha_in, alphau_in, beta_in, c_cour_in
+ integer,  intent(in)  :: ivisc_in
  integer,  intent(out) :: ierr
  ierr = ierr_ok
  if (.not.(alpha_in >= 0._dp .and. alphau_in >= 0._dp .and. beta_in >= 0._dp) .or. &
-     .not.(c_cour_in > 0._dp .and. c_cour_in <= 1._dp)) then
+     .not.(c_cour_in > 0._dp .and. c_cour_in <= 1._dp) .or. &
+     (ivisc_in /= ivisc_standard .and. ivisc_in /= ivisc_reconstructed)) then
     ierr = ierr_bad_param
     return
  endif
@@ -72,6 +86,7 @@ subroutine set_force_params(alpha_in, alphau_in, beta_in, c_cour_in, ierr)
  alphau = alphau_in
  beta_av = beta_in
  c_cour = c_cour_in
+ ivisc = ivisc_in
 end subroutine set_force_params
 
 !> Forces fxyz = dp/dt and den = d(en)/dt of every live, unfixed particle, from the primitive
@@ -84,11 +99,11 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
  integer(i1), intent(in)  :: ifixed(n)
  real(dp),    intent(out) :: fxyz(3,n), den(n), dtcourant
  integer,     intent(out) :: ierr, ibad
- real(dp), allocatable :: pj(:,:), entfac(:), xcand(:,:), rad2cand(:), dxnb(:,:)
- integer,  allocatable :: cand(:), jnb(:), ierrs(:)
+ real(dp), allocatable :: pj(:,:), entfac(:), dvn(:,:,:)
+ integer,  allocatable :: ierrs(:)
  real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), alpha, betaup(3), gammaup(3,3), lorentz, dtmin, sqrtg
- integer  :: i, ileaf, ncand, k, nnb
- logical  :: curved, exact
+ integer  :: i, k
+ logical  :: curved
 
  ierr = ierr_ok
  ibad = 0
@@ -126,9 +141,32 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
  call update_hmax(n, h)
+ allocate(dvn(3,3,max(npart_tree, 1)))
+ dvn = 0._dp
  dtmin = huge(1._dp)
- !$omp parallel default(none) shared(n, xyz, h, pmass, rhostar, omega, ifixed, ien_type, fxyz, den, pj, entfac, &
- !$omp nleaves, leaf_node, node_istart, node_iend, iorder, radkern, radkern2, curved, npart_tree) &
+ if (ivisc == ivisc_reconstructed) then
+    call pair_pass(pass_gradient, n, xyz, h, pmass, ifixed, ien_type, curved, pj, entfac, dvn, fxyz, den, dtmin)
+ endif
+ call pair_pass(pass_force, n, xyz, h, pmass, ifixed, ien_type, curved, pj, entfac, dvn, fxyz, den, dtmin)
+ where (h <= 0._dp) den = 0._dp
+ dtcourant = dtmin
+end subroutine get_force
+
+!> One pass over the particles, leaf by leaf (OpenMP): pass_gradient fills dvn with the velocity
+!! gradients (neighbours inside h_i), pass_force the forces, den and dtmin (neighbours inside
+!! either kernel). Columns of pj and dvn are tree positions.
+subroutine pair_pass(pass, n, xyz, h, pmass, ifixed, ien_type, curved, pj, entfac, dvn, fxyz, den, dtmin)
+ integer,     intent(in)    :: pass, n, ien_type
+ real(dp),    intent(in)    :: xyz(3,n), h(n), pmass, pj(:,:), entfac(n)
+ integer(i1), intent(in)    :: ifixed(n)
+ logical,     intent(in)    :: curved
+ real(dp),    intent(inout) :: dvn(:,:,:), fxyz(3,n), den(n), dtmin
+ real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:)
+ integer,  allocatable :: cand(:), jnb(:)
+ integer  :: i, ileaf, ncand, k, nnb
+ logical  :: exact
+ !$omp parallel default(none) shared(pass, n, xyz, h, pmass, ifixed, ien_type, fxyz, den, pj, entfac, dvn, &
+ !$omp nleaves, leaf_node, node_istart, node_iend, iorder, radkern, curved, npart_tree) &
  !$omp private(cand, xcand, rad2cand, jnb, dxnb, ileaf, ncand, nnb, k, i, exact) reduction(min:dtmin)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096))
  !$omp do schedule(dynamic, 2)
@@ -138,25 +176,31 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
        deallocate(rad2cand, jnb, dxnb)
        allocate(rad2cand(size(cand)), jnb(size(cand)), dxnb(3,size(cand)))
     endif
-    rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
+    if (pass == pass_force) then
+       rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
+    else
+       rad2cand(1:ncand) = 0._dp     ! the gradient of i sums over its own kernel only
+    endif
     do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
        i = iorder(k)
-       if (ifixed(i) /= 0) then
+       if (pass == pass_force .and. ifixed(i) /= 0) then
           fxyz(:,i) = 0._dp
           den(i) = 0._dp
           cycle
        endif
        call pair_neighbours(xyz(:,i), h(i), cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
-       call force_on(k, npart_tree, pmass, h(i), entfac(i), pj, jnb(1:nnb), dxnb(:,1:nnb), &
-                     ien_type, curved, fxyz(:,i), den(i), dtmin)
+       if (pass == pass_force) then
+          call force_on(k, npart_tree, pmass, h(i), entfac(i), pj, dvn, jnb(1:nnb), dxnb(:,1:nnb), &
+                        ien_type, curved, fxyz(:,i), den(i), dtmin)
+       else
+          call velocity_gradient(k, npart_tree, pj, jnb(1:nnb), dxnb(:,1:nnb), dvn(:,:,k))
+       endif
     enddo
  enddo
  !$omp end do
  deallocate(cand, xcand, rad2cand, jnb, dxnb)
  !$omp end parallel
- where (h <= 0._dp) den = 0._dp
- dtcourant = dtmin
-end subroutine get_force
+end subroutine pair_pass
 
 !> The candidates j /= i inside either kernel, |x_ij|^2 < max(radkern^2 h_i^2, rad2cand_j), with
 !! their separations dx = x_i - x_j (a cheap loop over all candidates, so that the pair sums see
@@ -188,15 +232,15 @@ end subroutine pair_neighbours
 
 !> The pair sums for the particle in tree position i over its neighbours jnb (tree positions)
 !! at separations dxnb (module header equations), and its Courant and force steps folded into dtmin.
-pure subroutine force_on(i, n, pmass, hi, entfaci, pj, jnb, dxnb, ien_type, curved, fi, deni, dtmin)
+pure subroutine force_on(i, n, pmass, hi, entfaci, pj, dvn, jnb, dxnb, ien_type, curved, fi, deni, dtmin)
  integer,  intent(in)    :: i, n, jnb(:), ien_type
- real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dxnb(:,:)
+ real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dvn(3,3,n), dxnb(:,:)
  logical,  intent(in)    :: curved
  real(dp), intent(out)   :: fi(3), deni
  real(dp), intent(inout) :: dtmin
  real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, gsa, gsb, vab
  real(dp) :: vsiga, vsigb, vsigmax, dmom, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, fnorm, csi
- real(dp) :: avfaca
+ real(dp) :: avfaca, vra, vrb, sa, sb, phi
  integer  :: kk, j
 
  fi = 0._dp
@@ -229,15 +273,25 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, jnb, dxnb, ien_type, curv
     vstara = dot_product(vni, rhat)
     vstarb = dot_product(pj(jvn:jvn+2,j), rhat)
     vab = abs(vstara - vstarb)/(1._dp - vstara*vstarb)
+    vra = vstara     ! what the viscosity sees of V*_a, V*_b
+    vrb = vstarb
+    if (ivisc == ivisc_reconstructed) then
+       sa = dot_product(rhat, matmul(dvn(:,:,i), rhat))
+       sb = dot_product(rhat, matmul(dvn(:,:,j), rhat))
+       phi = 0._dp
+       if (sa*sb > 0._dp) phi = min(1._dp, 4._dp*sa*sb/(sa + sb)**2)
+       vra = vstara - 0.5_dp*phi*r*sa
+       vrb = vstarb + 0.5_dp*phi*r*sb
+    endif
     vsiga = (beta_av*vab + csi)/(1._dp + beta_av*vab*csi)
     vsigmax = max(vsigmax, vsiga)
     dvr = dot_product(vi - pj(jv:jv+2,j), rhat)
     aterm = pj(jptil,i)
     bterm = pj(jptil,j)
     if (dvr < 0._dp) then
-       gsa = 1._dp/sqrt(1._dp - vstara*vstara)
-       gsb = 1._dp/sqrt(1._dp - vstarb*vstarb)
-       dmom = gsa*vstara - gsb*vstarb
+       gsa = 1._dp/sqrt(1._dp - vra*vra)
+       gsb = 1._dp/sqrt(1._dp - vrb*vrb)
+       dmom = gsa*vra - gsb*vrb
        ! approaching in the normal frame too: with a varying shift the two frames can disagree,
        ! and viscosity there would cool (lvisc < 0: a negative entropy in cold gas). The test is
        ! the same seen from b, so the pair force stays antisymmetric; in Minkowski it is dvr < 0.
@@ -270,5 +324,51 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, jnb, dxnb, ien_type, curv
  fnorm = norm2(fi)
  if (fnorm > 1.e-300_dp*hi) dtmin = min(dtmin, c_force*sqrt(hi/fnorm))   ! h/|f| stays finite
 end subroutine force_on
+
+!> Linear-exact gradient d(i,k) = dV^i/dx^k of the normal-frame velocity at the particle in tree
+!! position i, D = S M^-1 (module header): exact for a linear field on any particle arrangement,
+!! whatever the particle volumes (they cancel, so equal masses need none). The unused dimensions
+!! of a 1D or 2D run get M_kk = 1, so that M stays invertible; with fewer neighbours than
+!! dimensions (M singular) the gradient is zero, the standard viscosity.
+pure subroutine velocity_gradient(i, n, pj, jnb, dxnb, d)
+ integer,  intent(in)  :: i, n, jnb(:)
+ real(dp), intent(in)  :: pj(nj,n), dxnb(:,:)
+ real(dp), intent(out) :: d(3,3)
+ real(dp) :: smat(3,3), mmat(3,3), cof(3,3), r, q, f, df, fr, det
+ integer  :: kk, j, k
+ smat = 0._dp
+ mmat = 0._dp
+ do kk = 1, size(jnb)
+    j = jnb(kk)
+    r = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)
+    q = r*pj(jh1,i)
+    if (q >= radkern) cycle
+    call get_kernel(q, f, df)
+    fr = df/r
+    do k = 1, 3
+       smat(:,k) = smat(:,k) + (pj(jvn:jvn+2,j) - pj(jvn:jvn+2,i))*dxnb(k,kk)*fr
+       mmat(:,k) = mmat(:,k) - dxnb(:,kk)*dxnb(k,kk)*fr
+    enddo
+ enddo
+ do k = ndim + 1, 3
+    mmat(k,k) = 1._dp
+ enddo
+ ! M^-1 = cofactor matrix / det (M is symmetric)
+ cof(1,1) = mmat(2,2)*mmat(3,3) - mmat(2,3)*mmat(3,2)
+ cof(1,2) = mmat(1,3)*mmat(3,2) - mmat(1,2)*mmat(3,3)
+ cof(1,3) = mmat(1,2)*mmat(2,3) - mmat(1,3)*mmat(2,2)
+ cof(2,2) = mmat(1,1)*mmat(3,3) - mmat(1,3)*mmat(3,1)
+ cof(2,3) = mmat(1,3)*mmat(2,1) - mmat(1,1)*mmat(2,3)
+ cof(3,3) = mmat(1,1)*mmat(2,2) - mmat(1,2)*mmat(2,1)
+ cof(2,1) = cof(1,2)
+ cof(3,1) = cof(1,3)
+ cof(3,2) = cof(2,3)
+ det = mmat(1,1)*cof(1,1) + mmat(1,2)*cof(2,1) + mmat(1,3)*cof(3,1)
+ if (abs(det) > 1.e-12_dp*(mmat(1,1) + mmat(2,2) + mmat(3,3))**3) then
+    d = matmul(smat, cof)/det
+ else
+    d = 0._dp
+ endif
+end subroutine velocity_gradient
 
 end module force

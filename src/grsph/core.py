@@ -290,10 +290,25 @@ def density(
     check(ierr, ibad, "density", _state_describer(xyz=xyz, h=h))
 
 
+VISCOSITIES = {"standard": 0, "reconstructed": 1}
+
+
 def set_hydro_params(
-    hfact: float, tolh: float, alpha: float, alphau: float, beta: float, c_cour: float, tolv: float
+    hfact: float,
+    tolh: float,
+    alpha: float,
+    alphau: float,
+    beta: float,
+    c_cour: float,
+    tolv: float,
+    viscosity: str = "standard",
 ) -> None:
-    """Density, dissipation, Courant and predictor-corrector parameters of the SPH solver."""
+    """Density, dissipation, Courant and predictor-corrector parameters of the SPH solver;
+    ``viscosity`` is the velocity jump the artificial viscosity sees (force.f90 header)."""
+    if viscosity not in VISCOSITIES:
+        raise ValueError(
+            f"set_hydro_params: viscosity {viscosity!r} is not one of {tuple(VISCOSITIES)}"
+        )
     _require_finite(
         "set_hydro_params",
         hfact=hfact,
@@ -304,7 +319,9 @@ def set_hydro_params(
         c_cour=c_cour,
         tolv=tolv,
     )
-    ierr = api.api_set_hydro_params(hfact, tolh, alpha, alphau, beta, c_cour, tolv)
+    ierr = api.api_set_hydro_params(
+        hfact, tolh, alpha, alphau, beta, c_cour, tolv, VISCOSITIES[viscosity]
+    )
     check(ierr, 0, "set_hydro_params")
 
 

@@ -100,6 +100,13 @@ RUN_SCHEMA: Schema = {
         ),
         "ien_type": Key("entropy", "evolved energy variable", choices=("entropy", "energy")),
         "alpha": Key(1.0, "artificial viscosity", "", lo=0.0, hi=10.0),
+        "viscosity": Key(
+            "standard",
+            "velocity jump the viscosity sees: standard (the pair's, LP19) or reconstructed (what is "
+            "left after a limited linear reconstruction to the pair midpoint: a smooth shear meets no "
+            "viscosity; one more neighbour pass, ~27 % of a torus step)",
+            choices=("standard", "reconstructed"),
+        ),
         "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
         "beta": Key(
             1.0,

@@ -120,6 +120,7 @@ class HydroStepper:
             hyd["beta"],
             acc["C_cour"],
             acc["tolv"],
+            hyd["viscosity"],
         )
         self.nsubsteps = 0
         self.inflow = MichelInflow.from_header(hdr) if hdr.get("inject") == "michel" else None
