@@ -171,7 +171,8 @@ subroutine pair_pass(pass, n, xyz, h, pmass, ifixed, ien_type, curved, pj, entfa
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, nleaves
-    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., cand, xcand, ncand, exact)
+    ! the gradient needs only the own kernels of the leaf: no symmetric search
+    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), pass == pass_force, cand, xcand, ncand, exact)
     if (size(rad2cand) < size(cand)) then
        deallocate(rad2cand, jnb, dxnb)
        allocate(rad2cand(size(cand)), jnb(size(cand)), dxnb(3,size(cand)))
