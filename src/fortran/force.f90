@@ -141,11 +141,12 @@ subroutine get_force(n, xyz, vxyz, h, pmass, rhostar, omega, dens, u, pr, w, ifi
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
  call update_hmax(n, h)
- allocate(dvn(3,3,max(npart_tree, 1)))
- dvn = 0._dp
  dtmin = huge(1._dp)
  if (ivisc == ivisc_reconstructed) then
+    allocate(dvn(3,3,max(npart_tree, 1)))
     call pair_pass(pass_gradient, n, xyz, h, pmass, ifixed, ien_type, curved, pj, entfac, dvn, fxyz, den, dtmin)
+ else
+    allocate(dvn(3,3,1))   ! not read by the standard viscosity
  endif
  call pair_pass(pass_force, n, xyz, h, pmass, ifixed, ien_type, curved, pj, entfac, dvn, fxyz, den, dtmin)
  where (h <= 0._dp) den = 0._dp
@@ -191,7 +192,7 @@ subroutine pair_pass(pass, n, xyz, h, pmass, ifixed, ien_type, curved, pj, entfa
        endif
        call pair_neighbours(xyz(:,i), h(i), cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
        if (pass == pass_force) then
-          call force_on(k, npart_tree, pmass, h(i), entfac(i), pj, dvn, jnb(1:nnb), dxnb(:,1:nnb), &
+          call force_on(k, npart_tree, pmass, h(i), entfac(i), pj, size(dvn, 3), dvn, jnb(1:nnb), dxnb(:,1:nnb), &
                         ien_type, curved, fxyz(:,i), den(i), dtmin)
        else
           call velocity_gradient(k, npart_tree, pj, jnb(1:nnb), dxnb(:,1:nnb), dvn(:,:,k))
@@ -232,10 +233,11 @@ pure subroutine pair_neighbours(xi, hi, cand, xcand, rad2cand, ncand, exact, jnb
 end subroutine pair_neighbours
 
 !> The pair sums for the particle in tree position i over its neighbours jnb (tree positions)
-!! at separations dxnb (module header equations), and its Courant and force steps folded into dtmin.
-pure subroutine force_on(i, n, pmass, hi, entfaci, pj, dvn, jnb, dxnb, ien_type, curved, fi, deni, dtmin)
- integer,  intent(in)    :: i, n, jnb(:), ien_type
- real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dvn(3,3,n), dxnb(:,:)
+!! at separations dxnb (module header equations), and its Courant and force steps folded into dtmin;
+!! dvn holds the velocity gradients of the reconstructed viscosity (nd = 1, unread, with the standard one).
+pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_type, curved, fi, deni, dtmin)
+ integer,  intent(in)    :: i, n, nd, jnb(:), ien_type
+ real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dvn(3,3,nd), dxnb(:,:)
  logical,  intent(in)    :: curved
  real(dp), intent(out)   :: fi(3), deni
  real(dp), intent(inout) :: dtmin
