@@ -63,7 +63,7 @@ SCHEMA: Schema = {
         "viscosity": Key(
             "standard",
             "velocity jump the viscosity sees: standard or reconstructed (no viscosity on a smooth shear; "
-            "with alpha = 3 the torus holds longer, docs/design-notes.md)",
+            "with alpha = 6 the torus holds longer, docs/design-notes.md)",
             choices=("standard", "reconstructed"),
         ),
         "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),

@@ -164,14 +164,15 @@ def test_torus_holds_equilibrium_for_one_orbit(tmp_path):
 
 
 def test_reconstructed_viscosity_keeps_the_torus_longer(tmp_path):
-    """With the reconstructed viscosity at alpha = 3 (a smooth shear meets none, particle noise is damped faster
+    """With the reconstructed viscosity at alpha = 6 (a smooth shear meets none, particle noise is damped faster
     than the ring disorder grows) the 1e4-particle torus keeps its density maximum to 10 % of its value at 0.1
-    orbit over two orbits and its core (rho > 0.7 rhomax) gains less than 5 % in entropy. Measured -7.8 % and
-    +2.7 %; the standard viscosity (alpha = 0.1) loses 18 % and heats the core by 10 % over the same two orbits."""
+    orbit over two orbits and its core (rho > 0.7 rhomax) gains less than 5 % in entropy. Measured -8.3 %, -8.8 %,
+    -8.6 % and +3.6-3.7 % for seeds 1, 2, 3; the standard viscosity (alpha = 0.1) loses 18 % and heats the core
+    by 10 % over the same two orbits."""
     dumps, _ = _torus_run(
         tmp_path,
         "recon",
-        ["npart=10000", "norbits=2", "ndumps=20", "viscosity=reconstructed", "alpha=3"],
+        ["npart=10000", "norbits=2", "ndumps=20", "viscosity=reconstructed", "alpha=6"],
     )
     first, last = dumps[0], dumps[-1]
     ddmax = scene.density_maximum(last) / scene.density_maximum(first) - 1
@@ -214,20 +215,24 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="open: the SPH FM torus spreads (4e4, reconstructed viscosity: density maximum -7 % in three orbits)",
+    reason="open: the SPH FM torus spreads (4e4, reconstructed viscosity: profile error 0.07 after three orbits)",
 )
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
     """What issue 4 asks and grsph does not yet do: over three orbits at r_max (4e4 particles, the reconstructed
-    viscosity at alpha = 3, grsph's best) the density maximum changes by less than 5 % and the equatorial profile
-    stays within 5 % of the FM solution. Measured -7.1 % and 0.090 (standard viscosity: -22 %, 0.15; 1e4
-    particles: -17 %, 0.17): the inner edge loses angular momentum and its ring order goes first."""
+    viscosity at alpha = 6, grsph's best) the density maximum changes by less than 5 % and the equatorial profile
+    stays within 5 % of the FM solution. Measured -4.4 % and 0.073 (8e4 particles: -6.5 % and 0.047; standard
+    viscosity at 4e4: -22 %, 0.15): the inner edge loses angular momentum and its ring order goes first."""
     dumps, _ = _torus_run(
         tmp_path,
         "eq",
-        ["npart=40000", "norbits=3", "ndumps=30", "viscosity=reconstructed", "alpha=3"],
+        ["npart=40000", "norbits=3", "ndumps=30", "viscosity=reconstructed", "alpha=6"],
     )
     first, last = dumps[1], dumps[-1]
-    assert abs(scene.density_maximum(last) / scene.density_maximum(first) - 1) < 0.05
+    ddmax = scene.density_maximum(last) / scene.density_maximum(first) - 1
+    print(
+        f"three orbits: density maximum {ddmax:+.3f}, profile error {scene.profile_error(last):.3f}"
+    )
+    assert abs(ddmax) < 0.05
     assert scene.profile_error(last) < 0.05
 
 

@@ -82,7 +82,7 @@ def _mm1_errors(tmp_path, viscosity: str) -> dict[str, float]:
 
 def test_reconstructed_viscosity_captures_the_mm1_shock(tmp_path):
     """Marti & Mueller problem 1 at nx = 200 with the reconstructed viscosity: L1 errors of rho, v, P below the
-    standard run's bounds and L1(rho) below 0.9 of the standard run's (measured 0.122 against 0.153: the smooth
+    standard run's bounds and L1(rho) below 0.9 of the standard run's (measured 0.121 against 0.153: the smooth
     rarefaction meets less viscosity)."""
     std = _mm1_errors(tmp_path / "std", "standard")
     rec = _mm1_errors(tmp_path / "rec", "reconstructed")

@@ -23,8 +23,9 @@
 !! F_ab(h_a)/r), limited by van Leer's limiter of the projected slopes s = rhat.D.rhat:
 !!   V*_a -> V*_a - 1/2 phi |x_ab| s_a,  V*_b -> V*_b + 1/2 phi |x_ab| s_b,
 !!   phi = min(1, 4 s_a s_b/(s_a + s_b)^2) if s_a s_b > 0, else 0,
-!! so that a linear velocity field (a smooth shear) meets no viscosity and particle noise and shocks
-!! do; the pair must approach in the actual velocities as well, which keeps the heating >= 0.
+!! and v_ab in the viscosity's signal speeds is their relative speed too (the Courant step keeps the
+!! pair's), so that a linear velocity field (a smooth shear) meets no viscosity and particle noise and
+!! shocks do; the pair must approach in the actual velocities as well, which keeps the heating >= 0.
 !! beta = 1 is LP19's signal speed. The step is min_a of the Courant condition
 !! C_cour h_a/max(v_sig, c_s) and the force condition C_force sqrt(h_a/|dp_a/dt|) (PHANTOM's, with
 !! the momentum per baryon in place of the velocity: it stops a pressure jump from kicking cold
@@ -243,7 +244,7 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
  real(dp), intent(inout) :: dtmin
  real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, gsa, gsb, vab
  real(dp) :: vsiga, vsigb, vsigmax, dmom, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, fnorm, csi
- real(dp) :: avfaca, vra, vrb, sa, sb, phi
+ real(dp) :: avfaca, vra, vrb, sa, sb, phi, vvis
  integer  :: kk, j
 
  fi = 0._dp
@@ -276,8 +277,11 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
     vstara = dot_product(vni, rhat)
     vstarb = dot_product(pj(jvn:jvn+2,j), rhat)
     vab = abs(vstara - vstarb)/(1._dp - vstara*vstarb)
-    vra = vstara     ! what the viscosity sees of V*_a, V*_b
+    vsiga = (beta_av*vab + csi)/(1._dp + beta_av*vab*csi)
+    vsigmax = max(vsigmax, vsiga)
+    vra = vstara     ! what the viscosity sees of V*_a, V*_b, and their relative speed
     vrb = vstarb
+    vvis = vab
     if (ivisc == ivisc_reconstructed) then
        sa = dot_product(rhat, matmul(dvn(:,:,i), rhat))
        sb = dot_product(rhat, matmul(dvn(:,:,j), rhat))
@@ -285,9 +289,11 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
        if (sa*sb > 0._dp) phi = min(1._dp, 4._dp*sa*sb/(sa + sb)**2)
        vra = vstara - 0.5_dp*phi*r*sa
        vrb = vstarb + 0.5_dp*phi*r*sb
+       ! the viscosity's signal speed from the reconstructed jump too (the step keeps the pair's):
+       ! a smooth shear must not raise it where the gas is cold, at a torus's inner edge
+       vvis = abs(vra - vrb)/(1._dp - vra*vrb)
+       vsiga = (beta_av*vvis + csi)/(1._dp + beta_av*vvis*csi)
     endif
-    vsiga = (beta_av*vab + csi)/(1._dp + beta_av*vab*csi)
-    vsigmax = max(vsigmax, vsiga)
     dvr = dot_product(vi - pj(jv:jv+2,j), rhat)
     aterm = pj(jptil,i)
     bterm = pj(jptil,j)
@@ -299,7 +305,7 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
        ! and viscosity there would cool (lvisc < 0: a negative entropy in cold gas). The test is
        ! the same seen from b, so the pair force stays antisymmetric; in Minkowski it is dvr < 0.
        if (dmom < 0._dp) then
-          vsigb = (beta_av*vab + pj(jcs,j))/(1._dp + beta_av*vab*pj(jcs,j))
+          vsigb = (beta_av*vvis + pj(jcs,j))/(1._dp + beta_av*vvis*pj(jcs,j))
           qa = avfaca*vsiga*dmom
           qb = -0.5_dp*alpha_av*pj(jwor,j)*vsigb*dmom
           lvisc = lvisc + pmass*qa*dvr*fa
