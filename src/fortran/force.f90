@@ -292,7 +292,6 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
        ! the viscosity's signal speed from the reconstructed jump too (the step keeps the pair's):
        ! a smooth shear must not raise it where the gas is cold, at a torus's inner edge
        vvis = abs(vra - vrb)/(1._dp - vra*vrb)
-       vsiga = (beta_av*vvis + csi)/(1._dp + beta_av*vvis*csi)
     endif
     dvr = dot_product(vi - pj(jv:jv+2,j), rhat)
     aterm = pj(jptil,i)
@@ -305,6 +304,7 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
        ! and viscosity there would cool (lvisc < 0: a negative entropy in cold gas). The test is
        ! the same seen from b, so the pair force stays antisymmetric; in Minkowski it is dvr < 0.
        if (dmom < 0._dp) then
+          if (ivisc == ivisc_reconstructed) vsiga = (beta_av*vvis + csi)/(1._dp + beta_av*vvis*csi)
           vsigb = (beta_av*vvis + pj(jcs,j))/(1._dp + beta_av*vvis*pj(jcs,j))
           qa = avfaca*vsiga*dmom
           qb = -0.5_dp*alpha_av*pj(jwor,j)*vsigb*dmom
