@@ -58,12 +58,25 @@ SCHEMA: Schema = {
         "seed": Key(1, "random seed of the ring phases and of the perturbation", "", lo=0, hi=2**31 - 1),
     },
     "run": {
-        "kernel": Key("cubic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
-        "alpha": Key(0.1, "artificial viscosity (constant; it is also a shear viscosity)", "", lo=0.0, hi=10.0),
+        "kernel": Key(
+            "wendlandc4",
+            "SPH kernel (Wendland C4's ~110 neighbours hold the torus longest from ~4e4 particles; the cubic's "
+            "~60 cost 25 % less per run and hold better at 1e4)",
+            choices=("cubic", "quintic", "wendlandc4"),
+        ),
+        "alpha": Key(
+            6.0,
+            "artificial viscosity (constant; 6 for the reconstructed viscosity, which a smooth shear does not "
+            "feel; ~0.1 for the standard one, which is also a shear viscosity)",
+            "",
+            lo=0.0,
+            hi=10.0,
+        ),
         "viscosity": Key(
-            "standard",
-            "velocity jump the viscosity sees: standard or reconstructed (no viscosity on a smooth shear; "
-            "with alpha = 6 the torus holds longer, docs/design-notes.md)",
+            "reconstructed",
+            "velocity jump the viscosity sees: reconstructed (what a limited linear reconstruction leaves; the "
+            "torus holds longest) or standard (the pair's, LP19; 27 % cheaper, the torus spreads: "
+            "docs/design-notes.md)",
             choices=("standard", "reconstructed"),
         ),
         "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
@@ -313,8 +326,20 @@ def profile_error(d) -> float:
     """Mean |rho_SPH/rho_FM - 1| of the equatorial profile over the bins where rho_FM > rhomax/10
     (the body of the torus; the steep edges are left out)."""
     _, prof, exact = equatorial_profile(d)
-    body = exact > 0.1 * d.header["torus_rhomax"]
-    return float(np.nanmean(np.abs(prof[body] / exact[body] - 1)))
+    return _body_deviation(prof, exact, exact, d.header["torus_rhomax"])
+
+
+def profile_change(first, last) -> float:
+    """Mean |rho_last/rho_first - 1| of the equatorial profiles of two dumps of one run, over the
+    bins of the torus body (rho_FM > rhomax/10), as in profile_error."""
+    _, ref, exact = equatorial_profile(first)
+    return _body_deviation(equatorial_profile(last)[1], ref, exact, first.header["torus_rhomax"])
+
+
+def _body_deviation(prof: np.ndarray, ref: np.ndarray, exact: np.ndarray, rhomax: float) -> float:
+    """Mean |prof/ref - 1| over the bins where the FM density exact > rhomax/10 (NaN bins left out)."""
+    body = exact > 0.1 * rhomax
+    return float(np.nanmean(np.abs(prof[body] / ref[body] - 1)))
 
 
 def density_maximum(d) -> float:

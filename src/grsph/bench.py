@@ -215,11 +215,11 @@ def bondi_row(
 
 
 def torus_row(
-    npart: int, spin: float, norbits: float
+    npart: int, spin: float, norbits: float, solver: tuple[str, str, float]
 ) -> tuple[int, float, float, float, float, tuple]:
-    """The FM torus (cubic kernel, r_in = 6, r_max = 12, Kerr BL) run for norbits at r_max:
-    (particles, wall seconds, particle-updates/s, profile error, density-maximum change since the
-    first dump, step_split of the final state)."""
+    """The FM torus (r_in = 6, r_max = 12, Kerr BL) with solver = (kernel, viscosity, alpha) run for
+    norbits at r_max: (particles, wall seconds, particle-updates/s, profile error, density-maximum
+    change since the first dump, step_split of the final state)."""
     import tempfile
 
     from grsph import params, run
@@ -228,9 +228,10 @@ def torus_row(
     from grsph.setups import torus
 
     with tempfile.TemporaryDirectory() as tmp:
-        files = setup(
-            "torus", [f"npart={npart}", f"spin={spin}", f"norbits={norbits}", "ndumps=10"], tmp
-        )
+        kernel, viscosity, alpha = solver
+        settings = [f"npart={npart}", f"spin={spin}", f"norbits={norbits}", "ndumps=10"]
+        settings += [f"kernel={kernel}", f"viscosity={viscosity}", f"alpha={alpha}"]
+        files = setup("torus", settings, tmp)
         values = params.read(files.infile, params.RUN_SCHEMA)
         result = run.run(files.infile, progress=False)
         first, d = read_dump(result.dumps[0]), read_dump(result.dumps[-1])
@@ -434,27 +435,39 @@ def main(out: Path) -> None:
         "Target of issue 4: Bondi at 1e5 particles (quintic) >= 9e4 particle-steps/s on 2 threads (the nfreq = 25 "
         "row; PHANTOM's GR build: 4.4e4 on this kind of machine).",
         "",
-        "## 8. Fishbone-Moncrief torus (cubic kernel, Kerr BL, r_in = 6, r_max = 12, global steps)",
+        "## 8. Fishbone-Moncrief torus (Kerr BL, r_in = 6, r_max = 12, global steps)",
         "",
         "Particle-updates per second of a whole run (set-up excluded), with what the torus kept: `profile` the "
         "mean relative error of its equatorial density profile against the FM solution at the end, `d(max)` "
-        "the change of its density maximum since the first dump (the torus spreads; docs/design-notes.md). "
-        "Step cost columns as in section 7.",
+        "the change of its density maximum since the first dump (docs/design-notes.md). The scene's default "
+        "solver is the Wendland C4 kernel with the reconstructed viscosity at alpha = 6; the target below was set "
+        "for the cubic kernel, run here with LP19's standard viscosity (alpha = 0.1) and with the reconstructed "
+        "one. Step cost columns as in section 7.",
         "",
-        "| a | particles | orbits | wall [s] | particle-updates/s | profile | d(max) | sub/step | us/sub | us/SPH "
-        "| rest |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| kernel | viscosity | alpha | a | particles | orbits | wall [s] | particle-updates/s | profile | d(max) "
+        "| sub/step | us/sub | us/SPH | rest |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for npart, spin, norbits in ((20000, 0.9375, 1.0), (100000, 0.9, 0.2)):
-        n, wall, rate, perr, dmax, split = torus_row(npart, spin, norbits)
+    standard = ("cubic", "standard", 0.1)
+    reconstructed = ("cubic", "reconstructed", 6.0)
+    default = ("wendlandc4", "reconstructed", 6.0)
+    for npart, spin, norbits, solver in (
+        (20000, 0.9375, 1.0, standard),
+        (20000, 0.9375, 1.0, default),
+        (100000, 0.9, 0.2, standard),
+        (100000, 0.9, 0.2, reconstructed),
+        (100000, 0.9, 0.2, default),
+    ):
+        n, wall, rate, perr, dmax, split = torus_row(npart, spin, norbits, solver)
         lines.append(
-            f"| {spin} | {n} | {norbits} | {wall:.1f} | {rate:.3e} | {perr:.3f} | {dmax:+.3f} | {split[0]:.2f} | "
-            f"{split[1]:.2f} | {split[2]:.2f} | {split[3]:.2f} |"
+            f"| {solver[0]} | {solver[1]} | {solver[2]:g} | {spin} | {n} | {norbits} | {wall:.1f} | {rate:.3e} | "
+            f"{perr:.3f} | {dmax:+.3f} | {split[0]:.2f} | {split[1]:.2f} | {split[2]:.2f} | {split[3]:.2f} |"
         )
     lines += [
         "",
         "Target of issue 4: a 1e5-particle Kerr (a = 0.9) torus, cubic kernel, global steps, >= 1.4e5 "
-        "particle-steps/s on 2 threads (PHANTOM's GR build: 6.8e4 on this kind of machine).",
+        "particle-steps/s on 2 threads (the cubic standard row at 1e5; PHANTOM's GR build: 6.8e4 on this kind "
+        "of machine).",
         "",
         "## 9. Memory",
         "",
