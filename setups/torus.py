@@ -22,6 +22,8 @@ rho* = sqrt(-g) rho U^0, the conserved density of the scheme. m is chosen for ab
 Velocity: the gas turns at Omega = u^phi/u^t about the z axis; with u^r = 0 the Kerr-Schild
 shifts t_KS - t and phi_KS - phi (functions of r only) do not change it, so in both forms
 dx/dt = Omega (-y, x, 0).
+Solver: Wendland C4 with the reconstructed viscosity at alpha = 6 by default, the combination that
+keeps this torus in equilibrium over three orbits at 8e4 particles (docs/design-notes.md).
 Optional perturbation: u multiplied by 1 + perturb * xi, xi uniform in [-1, 1] (as HARM's
 torus), which seeds the instabilities of a torus without changing its mean state.
 """
@@ -75,8 +77,8 @@ SCHEMA: Schema = {
         "viscosity": Key(
             "reconstructed",
             "velocity jump the viscosity sees: reconstructed (what a limited linear reconstruction leaves; the "
-            "torus holds longest) or standard (the pair's, LP19; 27 % cheaper, the torus spreads: "
-            "docs/design-notes.md)",
+            "torus holds longest) or standard (the pair's, LP19; a quarter cheaper per step, the torus "
+            "spreads: docs/design-notes.md)",
             choices=("standard", "reconstructed"),
         ),
         "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
