@@ -25,7 +25,7 @@ gfortran:
 	$*/bin/python -m pip install -q $(DEPS)
 	touch $@
 
-# the venv's bin/ must be on PATH so meson-python finds the venv's meson and ninja (BUILD.md pitfalls 6, 8)
+# the venv's bin/ must be on PATH so meson-python finds the venv's meson and ninja (docs/building.md)
 install: gfortran $(VENV)/.deps-ok
 	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/python -m pip install -q --no-build-isolation -e . -Cbuild-dir=build
 	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/python -c "import grsph.core"

@@ -32,39 +32,46 @@ incdir_f2py = run_command(py, ['-c', 'import numpy.f2py; print(numpy.f2py.get_in
 np_dep = declare_dependency(compile_args: ['-I' + incdir_numpy, '-I' + incdir_f2py])
 
 # --- the core -------------------------------------------------------------------------------
-build_config = configure_file(input: 'src/fortran/build_config.f90.in', output: 'build_config.f90',
+build_config = configure_file(input: 'src/fortran/base/build_config.f90.in', output: 'build_config.f90',
   configuration: {'DEBUG_BUILD': get_option('checks') ? '.true.' : '.false.'})
 
+# one folder per layer (docs/design.md); meson's scanner orders the modules by their use statements
 core_sources = files(
-  'src/fortran/grsph_kinds.f90',
-  'src/fortran/physcon.f90',
-  'src/fortran/errors.f90',
-  'src/fortran/omp_info.f90',
-  'src/fortran/fpe_traps.f90',
-  'src/fortran/kerr_radius.f90',
-  'src/fortran/metric_minkowski.f90',
-  'src/fortran/metric_schwarzschild.f90',
-  'src/fortran/metric_kerr.f90',
-  'src/fortran/metric_kerrschild.f90',
-  'src/fortran/metric.f90',
-  'src/fortran/metric_tools.f90',
-  'src/fortran/kernel.f90',
-  'src/fortran/eos.f90',
-  'src/fortran/boundary.f90',
-  'src/fortran/linklist.f90',
-  'src/fortran/density.f90',
-  'src/fortran/cons2prim.f90',
-  'src/fortran/extern_gr.f90',
-  'src/fortran/step_leapfrog.f90',
-  'src/fortran/timestep.f90',
-  'src/fortran/force.f90',
-  'src/fortran/step_sph.f90',
-  'src/fortran/evolve.f90',
+  # base: kinds, constants, error codes, OpenMP and FP-trap helpers
+  'src/fortran/base/grsph_kinds.f90',
+  'src/fortran/base/physcon.f90',
+  'src/fortran/base/errors.f90',
+  'src/fortran/base/omp_info.f90',
+  'src/fortran/base/fpe_traps.f90',
+  # metric: every spacetime behind one interface, and the 3+1 tools
+  'src/fortran/metric/kerr_radius.f90',
+  'src/fortran/metric/metric_minkowski.f90',
+  'src/fortran/metric/metric_schwarzschild.f90',
+  'src/fortran/metric/metric_kerr.f90',
+  'src/fortran/metric/metric_kerrschild.f90',
+  'src/fortran/metric/metric.f90',
+  'src/fortran/metric/metric_tools.f90',
+  # matter: equation of state, primitive <-> conserved variables
+  'src/fortran/matter/eos.f90',
+  'src/fortran/matter/cons2prim.f90',
+  # sph: kernels, box, neighbour tree, density, forces
+  'src/fortran/sph/kernel.f90',
+  'src/fortran/sph/boundary.f90',
+  'src/fortran/sph/linklist.f90',
+  'src/fortran/sph/density.f90',
+  'src/fortran/sph/force.f90',
+  # gravity: the metric source term (later: self-gravity, approximate gravity models)
+  'src/fortran/gravity/extern_gr.f90',
+  # integrate: timesteps, the leapfrog, the SPH step, the loops to the next output time
+  'src/fortran/integrate/step_leapfrog.f90',
+  'src/fortran/integrate/timestep.f90',
+  'src/fortran/integrate/step_sph.f90',
+  'src/fortran/integrate/evolve.f90',
 )
 core_lib = static_library('grsphcore', [core_sources, build_config],
   dependencies: omp_dep, pic: true)
 
-api_src = files('src/fortran/api.f90')
+api_src = files('src/fortran/api/api.f90')
 f2py_map = meson.project_source_root() / '.f2py_f2cmap'
 core_c = custom_target('_coremodule.c',
   input: api_src,

@@ -1,4 +1,4 @@
-"""Spherical relativistic blast wave in a 3D box (LP19's `srblast`, REFERENCES.md Sec. 1.8).
+"""Spherical relativistic blast wave in a 3D box (LP19's `srblast`, their Sec. 5).
 
 A cubic lattice of npartx^3 equal-mass particles fills a box of side `boxsize` (1) centred on
 `centre`, rho = 1 everywhere at rest, P = pin inside r < rblast and pout outside (0 by
@@ -14,9 +14,11 @@ from __future__ import annotations
 import numpy as np
 from grsph.setups import Scene
 
-from grsph import core, metrics
+from grsph import core
 from grsph.params import Key, ParamError, Schema, Values
 from grsph.particles import Particles
+from grsph.variants import KERNELS, METRICS
+from grsph.variants import metric as spacetime
 
 SUMMARY = "3D spherical relativistic blast wave (P = 100 inside r = 0.125) in a periodic box"
 
@@ -29,14 +31,14 @@ SCHEMA: Schema = {
         "gamma": Key(5.0 / 3.0, "adiabatic index", "", lo=1.0, hi=3.0, lo_open=True),
         "npartx": Key(40, "particles per side of the box", "", lo=4, hi=1000),
         "boxsize": Key(1.0, "side of the box", "", lo=0.0, lo_open=True),
-        "metric": Key("minkowski", "spacetime", choices=tuple(metrics.METRICS)),
+        "metric": Key("minkowski", "spacetime", choices=tuple(METRICS)),
         "spin": Key(0.0, "dimensionless spin a/M (kerr, kerrschild)", "", lo=-1.0, hi=1.0),
         "centre": Key(
             [0.0, 0.0, 0.0], "centre of the blast and of the box (x, y, z)", "M", multi=True
         ),
     },
     "run": {
-        "kernel": Key("quintic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
+        "kernel": Key("quintic", "SPH kernel", choices=tuple(KERNELS)),
         "alphau": Key(
             1.0, "artificial conductivity (1, as PHANTOM's srblast)", "", lo=0.0, hi=10.0
         ),
@@ -46,7 +48,6 @@ SCHEMA: Schema = {
 }
 
 GROUP_DOCS = {"blast": "the blast", "run": "solver choices and output"}
-HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
 
 
 def make(values: Values) -> Scene:
@@ -56,13 +57,14 @@ def make(values: Values) -> Scene:
     centre = np.asarray(b["centre"], dtype=float)
     if centre.shape != (3,):
         raise ParamError(f"&blast centre = {b['centre']}: expected three values x, y, z")
-    if not metrics.is_spinning(metric) and b["spin"] != 0.0:
-        raise ParamError(f"&blast spin = {b['spin']}: the {metric} metric has no spin")
+    why = spacetime(metric).spin_error(b["spin"])
+    if why:
+        raise ParamError(f"&blast spin = {b['spin']}: {why}")
     if not 2 * b["rblast"] < side:
         raise ParamError(
             f"&blast rblast = {b['rblast']}: the blast must fit in the box (boxsize = {side})"
         )
-    racc = metrics.default_accradius(metric, b["spin"])
+    racc = spacetime(metric).default_accradius(b["spin"])
     if metric != "minkowski" and np.linalg.norm(centre) - np.sqrt(3) / 2 * side <= racc:
         raise ParamError(
             f"&blast centre = {list(centre)}: the box must lie outside the accretion radius {racc:.3g}M"
@@ -79,7 +81,7 @@ def make(values: Values) -> Scene:
     f["pr"][:] = np.where(inside, b["pin"], b["pout"])
     f["u"][:] = f["pr"] / ((b["gamma"] - 1) * f["dens"])
     f["w"][:] = 1 + b["gamma"] / (b["gamma"] - 1) * f["pr"] / f["dens"]
-    hfact = HFACT[run["kernel"]]
+    hfact = KERNELS[run["kernel"]].hfact
     p.h[:] = hfact * side / nx
     core.set_metric(metric, 1.0, b["spin"])
     core.set_eos(2, b["gamma"])

@@ -1,4 +1,4 @@
-"""Spherical accretion onto a Schwarzschild hole (LP19's `grbondi`, REFERENCES.md Sec. 4).
+"""Spherical accretion onto a Schwarzschild hole (LP19's `grbondi`; Michel 1972, docs/theory.md).
 
 ``solution = michel``: the steady sonic-point flow of a polytrope (K = 1, sonic radius rc, 8M by
 default), LP19's injection test: the region from the accretion radius out to rinject (18.1M)
@@ -28,6 +28,7 @@ from grsph.inject import MichelInflow
 from grsph.params import Key, ParamError, Schema, Values
 from grsph.particles import ITYPE_GAS, Particles
 from grsph.spheres import shell_mass, stretched_shell
+from grsph.variants import KERNELS
 
 SUMMARY = (
     "spherical accretion onto a Schwarzschild hole: geodesic shell, or Michel flow with injection"
@@ -75,7 +76,7 @@ SCHEMA: Schema = {
         "kernel": Key(
             "quintic",
             "SPH kernel (LP19 used the quintic)",
-            choices=("cubic", "quintic", "wendlandc4"),
+            choices=tuple(KERNELS),
         ),
         "tmax": Key(0.0, "end time (0: 10 free-fall times at rout, LP19's)", "M", lo=0.0),
         "ndumps": Key(20, "number of dumps", "", lo=1, hi=100000),
@@ -83,7 +84,6 @@ SCHEMA: Schema = {
 }
 
 GROUP_DOCS = {"bondi": "the flow and its hole (M = 1)", "run": "solver choices and output"}
-HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
 ACCRADIUS = {"schwarzschild": 2.1, "kerrschild": 1.0}
 
 
@@ -97,7 +97,7 @@ def make(values: Values) -> Scene:
     b, run = values["bondi"], values["run"]
     coords = b["metric"]
     accradius = b["accradius"] or ACCRADIUS[coords]
-    hfact = HFACT[run["kernel"]]
+    hfact = KERNELS[run["kernel"]].hfact
     core.set_metric(coords)
     core.set_eos(2, b["gamma"])
     if b["solution"] == "michel":

@@ -22,9 +22,9 @@ from grsph.setups import Scene
 
 from grsph import core
 from grsph.analytic import coordinates, kerr
-from grsph.metrics import default_accradius, horizon_radius, is_spinning
 from grsph.params import METRIC_GROUP, Key, ParamError, Schema, Values
 from grsph.particles import Particles
+from grsph.variants import metric as spacetime
 
 SUMMARY = (
     "test-particle orbits (circular, perturbed, inclined, eccentric, radial infall) in any metric"
@@ -94,8 +94,9 @@ GROUP_DOCS = {"metric": "the spacetime", "orbit": "the orbits", "output": "run l
 def _check_radius(
     r: float, metric: str, spin: float, prograde: bool, what: str, circular: bool
 ) -> None:
-    rh = horizon_radius(metric, spin)
-    if metric == "minkowski":
+    rh = spacetime(metric).horizon(spin)
+    racc = spacetime(metric).default_accradius(spin)
+    if not spacetime(metric).curved:
         return
     if circular and r <= kerr.r_photon(spin, prograde):
         raise ParamError(
@@ -103,10 +104,10 @@ def _check_radius(
             f"r_ph = {kerr.r_photon(spin, prograde):.6g} (spin {spin}, "
             f"{'prograde' if prograde else 'retrograde'})"
         )
-    if r <= default_accradius(metric, spin):
+    if r <= racc:
         raise ParamError(
             f"&orbit {what} = {r}: must lie outside the accretion radius "
-            f"{default_accradius(metric, spin):.6g} (horizon r_+ = {rh:.6g})"
+            f"{racc:.6g} (horizon r_+ = {rh:.6g})"
         )
 
 
@@ -156,10 +157,9 @@ def _bl_states(values: Values) -> tuple[list[tuple[float, ...]], float]:
 def make(values: Values) -> Scene:
     """Build the particles of the orbit scene from resolved .setup values."""
     metric, spin = values["metric"]["metric"], values["metric"]["spin"]
-    if not is_spinning(metric) and spin != 0.0:
-        raise ParamError(
-            f"&metric spin = {spin}: the {metric} metric has no spin (use kerr or kerrschild)"
-        )
+    why = spacetime(metric).spin_error(spin)
+    if why:
+        raise ParamError(f"&metric spin = {spin}: {why}")
     states, period = _bl_states(values)
     p = Particles.zeros(len(states), mass=1.0 / len(states))
     for i, (r, th, ph, rdot, thdot, phdot) in enumerate(states):
@@ -172,6 +172,6 @@ def make(values: Values) -> Scene:
     run = {
         "run": {"tmax": out["norbits"] * period, "dtmax": period / out["ndumps"]},
         "metric": {"metric": metric, "mass1": 1.0, "spin": spin},
-        "accretion": {"accradius1": default_accradius(metric, spin)},
+        "accretion": {"accradius1": spacetime(metric).default_accradius(spin)},
     }
     return Scene(p, {"mbh_msun": out["mbh"]}, run)

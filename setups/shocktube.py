@@ -6,7 +6,7 @@ spacing set by its density (rho* = Gamma rho), so the mass per particle is the s
 In a slab both states sit on cubic lattices of nearly isotropic spacing; the width across the
 tube is nyz right-state spacings, rounded to a whole number of left-state spacings (the right
 lattice is stretched across by at most half a spacing and its x spacing set to keep the mass). Beyond each end, fixed particles of the same state (PHANTOM's boundary type 3) form
-walls as deep as the kernel's reach. Presets (REFERENCES.md Sec. 2.1):
+walls as deep as the kernel's reach. Presets (Marti & Mueller 2003, Living Rev. Relativ. 6, 7, Sec. 6.2):
 - ``mm1``: rho, P = (10, 40/3) | (1, 1e-6), gamma 5/3 (mildly relativistic; LP19's first tube)
 - ``mm2``: (1, 1000) | (1, 0.01), gamma 5/3 (blast wave, Lorentz factor 3.59 in the shell)
 - ``sod_nr``: (1, 1e-4) | (0.125, 1e-5), gamma 1.4: Sod's problem with c_s ~ 1e-2, the
@@ -24,6 +24,7 @@ from grsph import core
 from grsph.analytic.riemann import State, solve_newtonian, solve_sr
 from grsph.params import Key, ParamError, Schema, Values
 from grsph.particles import ITYPE_BOUNDARY, Particles
+from grsph.variants import ENERGY_VARIABLES, KERNELS
 
 SUMMARY = "relativistic shock tube in 1D: Marti & Mueller problems 1 and 2, a Newtonian-limit Sod, or any states"
 
@@ -70,17 +71,15 @@ SCHEMA: Schema = {
         "kernel": Key(
             "quintic",
             "SPH kernel (LP19 used the quintic)",
-            choices=("cubic", "quintic", "wendlandc4"),
+            choices=tuple(KERNELS),
         ),
-        "ien_type": Key("entropy", "evolved energy variable", choices=("entropy", "energy")),
+        "ien_type": Key("entropy", "evolved energy variable", choices=tuple(ENERGY_VARIABLES)),
         "tmax": Key(0.0, "end time (0: the preset's, 0.4 for mm1 and mm2)", "", lo=0.0),
         "ndumps": Key(10, "number of dumps", "", lo=1, hi=100000),
     },
 }
 
 GROUP_DOCS = {"shocktube": "the two states and the tube", "run": "solver choices and output"}
-HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
-RADKERN = {"cubic": 2.0, "quintic": 3.0, "wendlandc4": 2.0}
 
 
 def states(values: Values) -> tuple[State, State, float]:
@@ -128,7 +127,7 @@ def make(values: Values) -> Scene:
         )
     kernel, ien = run["kernel"], run["ien_type"]
     ndim = st["ndim"]
-    hfact = HFACT[kernel]
+    hfact = KERNELS[kernel].hfact
     dxl = (st["x0"] - st["xleft"]) / st["nx"]
     dens_l, dens_r = left.rho * _lorentz(left.v), right.rho * _lorentz(right.v)  # rho* at t = 0
     if ndim == 1:
@@ -140,7 +139,7 @@ def make(values: Values) -> Scene:
         dyl, dyr = dxl, width / st["nyz"]
     mass = dens_l * dxl * dyl ** (ndim - 1)  # rho* dV, equal for every particle
     dxr = mass / (dens_r * dyr ** (ndim - 1))
-    nwall = int(np.ceil(RADKERN[kernel] * hfact)) + 2
+    nwall = int(np.ceil(KERNELS[kernel].radkern * hfact)) + 2
     xl = _lattice(st["xleft"], st["x0"], dxl, nwall, right=False)
     xr = _lattice(st["x0"], st["xright"], dxr, nwall, right=True)
     x = np.concatenate([_slab(xl, dyl, width, ndim), _slab(xr, dyr, width, ndim)])

@@ -17,6 +17,7 @@ from scipy.optimize import brentq
 from grsph import core
 from grsph.params import Key, Schema, Values
 from grsph.particles import Particles
+from grsph.variants import ENERGY_VARIABLES, KERNELS
 
 SUMMARY = "small-amplitude relativistic sound wave in a periodic 1D box (convergence, conservation)"
 
@@ -29,8 +30,8 @@ SCHEMA: Schema = {
         "nx": Key(64, "particles in the box [0, 1)", "", lo=8, hi=10_000_000),
     },
     "run": {
-        "kernel": Key("quintic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
-        "ien_type": Key("entropy", "evolved energy variable", choices=("entropy", "energy")),
+        "kernel": Key("quintic", "SPH kernel", choices=tuple(KERNELS)),
+        "ien_type": Key("entropy", "evolved energy variable", choices=tuple(ENERGY_VARIABLES)),
         "alpha": Key(0.0, "artificial viscosity in the .in file", "", lo=0.0, hi=10.0),
         "alphau": Key(0.0, "artificial conductivity in the .in file", "", lo=0.0, hi=10.0),
         "nperiods": Key(1.0, "run length in wave periods 1/c_s", "", lo=0.0, lo_open=True),
@@ -39,7 +40,6 @@ SCHEMA: Schema = {
 }
 
 GROUP_DOCS = {"wave": "the background and the wave", "run": "solver choices and output"}
-HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
 
 
 def sound_speed(rho0: float, p0: float, gamma: float) -> float:
@@ -83,7 +83,7 @@ def make(values: Values) -> Scene:
     f["dens"][:], f["pr"][:], f["u"][:] = prof["rho"], prof["p"], prof["u"]
     f["w"][:] = 1 + wv["gamma"] / (wv["gamma"] - 1) * f["pr"] / f["dens"]
     p.vxyz[:, 0] = prof["v"]
-    hfact = HFACT[run["kernel"]]
+    hfact = KERNELS[run["kernel"]].hfact
     p.h[:] = hfact / nx
     core.set_metric("minkowski")
     core.set_eos(2, wv["gamma"])

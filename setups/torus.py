@@ -1,4 +1,4 @@
-"""A Fishbone-Moncrief torus around a Kerr hole (REFERENCES.md Sec. 5.1; FM76).
+"""A Fishbone-Moncrief torus around a Kerr hole (Fishbone & Moncrief 1976, ApJ 207, 962).
 
 The barotropic torus of constant l = u^t u_phi with its inner edge at rin and its pressure
 maximum at rmax (the EHT code-comparison torus by default: a = 0.9375, rin = 6M, rmax = 12M,
@@ -33,11 +33,13 @@ from __future__ import annotations
 import numpy as np
 from grsph.setups import Scene
 
-from grsph import core, metrics
+from grsph import core
 from grsph.analytic import torus
 from grsph.params import Key, ParamError, Schema, Values
 from grsph.particles import ITYPE_GAS, Particles
 from grsph.relax import relax
+from grsph.variants import KERNELS, VISCOSITIES
+from grsph.variants import metric as spacetime
 
 SUMMARY = "Fishbone-Moncrief torus in equilibrium around a spinning hole (a = 0.9375)"
 
@@ -62,9 +64,9 @@ SCHEMA: Schema = {
     "run": {
         "kernel": Key(
             "wendlandc4",
-            "SPH kernel (Wendland C4's ~110 neighbours hold the torus longest from ~4e4 particles; the cubic's "
-            "~60 cost 25 % less per run and hold better at 1e4)",
-            choices=("cubic", "quintic", "wendlandc4"),
+            "SPH kernel (Wendland C4's ~110 neighbours hold the torus longest at 4e4 particles and more; the "
+            "cubic's ~60 are cheaper and hold better at 1e4: docs/benchmarks.md)",
+            choices=tuple(KERNELS),
         ),
         "alpha": Key(
             6.0,
@@ -77,9 +79,9 @@ SCHEMA: Schema = {
         "viscosity": Key(
             "reconstructed",
             "velocity jump the viscosity sees: reconstructed (what a limited linear reconstruction leaves; the "
-            "torus holds longest) or standard (the pair's, LP19; a quarter cheaper per step, the torus "
+            "torus holds longest) or standard (the pair's, LP19; cheaper per step, but the torus "
             "spreads: docs/design-notes.md)",
-            choices=("standard", "reconstructed"),
+            choices=tuple(VISCOSITIES),
         ),
         "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
         "norbits": Key(3.0, "run time in orbital periods at rmax", "", lo=0.0, lo_open=True),
@@ -88,7 +90,6 @@ SCHEMA: Schema = {
 }  # fmt: skip
 
 GROUP_DOCS = {"torus": "the torus and its hole (M = 1)", "run": "solver choices and output"}
-HFACT = {"cubic": 1.2, "quintic": 1.0, "wendlandc4": 1.5}
 # the 2D additive recurrence of Roberts (2018): alpha_k = 1/phi^k, phi^3 = phi + 1 (the plastic number)
 _PHI2 = 1.324717957244746
 _ALPHA2 = np.array([1 / _PHI2, 1 / _PHI2**2])
@@ -114,7 +115,7 @@ def make(values: Values) -> Scene:
     rextent, zextent = _extent(rin, rmax, spin)
     total, rhostar_max = _mass_and_peak(fields, rextent, zextent)
     mass = total / t["npart"]
-    hfact = HFACT[run["kernel"]]
+    hfact = KERNELS[run["kernel"]].hfact
     rng = np.random.default_rng(t["seed"])
     x = _rings(fields, rextent, zextent, mass, rhostar_max, run["kernel"], hfact, gamma, t["nrelax"],
                (metric, 1.0, spin), rng)  # fmt: skip
@@ -166,7 +167,7 @@ def make(values: Values) -> Scene:
             "viscosity": run["viscosity"],
             "alphau": run["alphau"],
         },
-        "accretion": {"accradius1": metrics.default_accradius(metric, spin)},
+        "accretion": {"accradius1": spacetime(metric).default_accradius(spin)},
     }
     return Scene(p, header, run_values)
 
@@ -213,9 +214,10 @@ def header_fields(header: dict, x: np.ndarray) -> tuple[np.ndarray, ...]:
 
 def _check(metric: str, spin: float, rin: float, rmax: float) -> None:
     """Clear errors for a torus that does not exist or that this metric cannot hold."""
-    if metric == "schwarzschild" and spin != 0.0:
-        raise ParamError(f"&torus spin = {spin}: the schwarzschild metric has no spin (use kerr)")
-    if not rin > metrics.horizon_radius(metric, spin):
+    why = spacetime(metric).spin_error(spin)
+    if why:
+        raise ParamError(f"&torus spin = {spin}: {why}")
+    if not rin > spacetime(metric).horizon(spin):
         raise ParamError(f"&torus rin = {rin}: the inner edge must lie outside the horizon")
     if not rmax > rin:
         raise ParamError(f"&torus rmax = {rmax}: must exceed rin = {rin}")

@@ -1,4 +1,4 @@
-"""The exact solutions of grsph.analytic against the reference numbers of REFERENCES.md Sec. 3."""
+"""The exact solutions of grsph.analytic against the reference numbers of docs/theory.md (reference values)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from grsph.analytic import kerr
 from grsph.analytic import schwarzschild as sw
 
-# (a, prograde) -> (r_isco, E_isco, L_isco), REFERENCES.md Sec. 3.1 table (6 digits)
+# (a, prograde) -> (r_isco, E_isco, L_isco), Bardeen, Press & Teukolsky 1972, evaluated with KerrGeoPy (6 digits)
 ISCO = {
     (0.0, True): (6.0, 0.942809, 3.464102),
     (0.5, True): (4.23300, 0.917882, 2.902866),
@@ -32,7 +32,7 @@ def test_isco_radius_energy_angmom(a, prograde):
 
 
 def test_epicyclic_table():
-    """Omega_phi, kappa_r, Omega_theta at (r, a) from REFERENCES.md Sec. 3.4 (9 digits)."""
+    """Omega_phi, kappa_r, Omega_theta at (r, a) from Okazaki, Kato & Fukue 1987, evaluated with KerrGeoPy (9 digits)."""
     assert kerr.omega_phi(10, 0.9) == pytest.approx(3.07476822e-2, rel=1e-8)
     assert kerr.kappa_r(10, 0.9) == pytest.approx(2.38841217e-2, rel=1e-8)
     assert kerr.omega_theta(10, 0.9) == pytest.approx(2.93387998e-2, rel=1e-8)
@@ -42,7 +42,7 @@ def test_epicyclic_table():
 
 
 def test_spherical_orbit_frequencies():
-    """Exact nodal precession of inclined circular orbits at r = 10, 45 deg (REFERENCES.md Sec. 3.4, KerrGeoPy)."""
+    """Exact nodal precession of inclined circular orbits at r = 10, 45 deg (KerrGeoPy's fundamental frequencies)."""
     for a, omega_nod in ((0.9, 1.5148e-3), (0.999, 1.6452e-3)):
         w_th, w_ph = kerr.spherical_orbit_frequencies(10.0, np.radians(45), a)
         assert w_ph - w_th == pytest.approx(omega_nod, rel=1e-4)  # 5 digits quoted
@@ -53,7 +53,7 @@ def test_spherical_orbit_frequencies():
 
 
 def test_precession_of_phantom_orbit():
-    """x0 = 90, v_y = 0.0521157 in Schwarzschild: 82.3925 deg per radial period, T_r = 2389.998 (REFERENCES.md 3.5)."""
+    """x0 = 90, v_y = 0.0521157 in Schwarzschild: 82.3925 deg per radial period, T_r = 2389.998 (Cutler, Kennefick & Poisson 1994)."""
     x0, vy = 90.0, 0.0521157
     ut = 1 / np.sqrt(1 - 2 / x0 - vy**2)
     energy, angmom = (1 - 2 / x0) * ut, x0 * vy * ut
@@ -68,7 +68,7 @@ def test_precession_of_phantom_orbit():
 
 
 def test_radial_infall_times():
-    """Infall from rest at r0 = 10: tau and t_BL to r = 6, 3, 2.1, and tau to 0 (REFERENCES.md Sec. 3.6)."""
+    """Infall from rest at r0 = 10: tau and t_BL to r = 6, 3, 2.1, and tau to 0 (MTW Sec. 31.4)."""
     np.testing.assert_allclose(
         sw.infall_proper_time([6, 3, 2.1, 0], 10), [26.2652, 32.4099, 33.5873, 35.1241], atol=1e-4
     )

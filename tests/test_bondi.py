@@ -36,7 +36,7 @@ def _profile_errors(d) -> tuple[float, float, float]:
 
 
 def test_michel_solution_matches_reference_table():
-    """The sonic-point solver reproduces REFERENCES.md Sec. 4.3 (r_c = 8M, gamma 5/3) to its 7 printed digits."""
+    """The sonic-point solver reproduces the table of docs/theory.md (r_c = 8M, gamma 5/3) to its 7 printed digits."""
     k = bondi.michel_constants(8.0, 5.0 / 3.0)
     assert k.tc == pytest.approx(5.2173913e-2, rel=1e-7)
     assert k.c1 == pytest.approx(1.9067778e-1, rel=1e-7)
@@ -219,7 +219,7 @@ def test_michel_flow_agrees_in_schwarzschild_and_kerr_schild(tmp_path):
 def test_plot_draws_radial_profiles_with_the_exact_solution(tmp_path, monkeypatch, settings):
     """grsph-plot DUMP --exact on a bondi dump, Michel flow or the pressureless geodesic shell (u = 0), draws
     rho, dr/dt, u and rho* against r with the exact flow (PNG)."""
-    from grsph import cli
+    from grsph.apps import cli
 
     setup_and_run("bondi", [*settings, "ndumps=1"], tmp_path)
     monkeypatch.chdir(tmp_path)
@@ -230,7 +230,7 @@ def test_plot_draws_radial_profiles_with_the_exact_solution(tmp_path, monkeypatc
 def test_plot_draws_the_accretion_rate(tmp_path, monkeypatch):
     """grsph-plot NAME --accretion draws the accreted mass, the accretion rate with the exact Michel Mdot and the
     energy drift from the .ev file (PNG)."""
-    from grsph import cli
+    from grsph.apps import cli
 
     setup_and_run("bondi", ["solution=michel", "nfreq=5", "tmax=4", "ndumps=2"], tmp_path)
     monkeypatch.chdir(tmp_path)

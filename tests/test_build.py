@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import grsph
-from grsph import core, metrics, setups
+from grsph import core, setups, variants
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,14 +57,33 @@ def test_arrays_updated_in_place():
     assert p[0, 1] > 0.3
 
 
-def test_metric_registry_matches_core():
-    """grsph.metrics.METRICS mirrors the selectors of src/fortran/metric.f90."""
-    assert metrics.available() == core.metric_ids()
+@pytest.mark.parametrize("family", list(variants.FAMILY_IDS))
+def test_variant_registry_matches_core(family):
+    """Each registry of grsph.variants holds exactly the core's selectors of its family, once each."""
+    registry = variants.REGISTRIES[family]
+    ids = [v.id for v in registry.values()]
+    assert len(set(ids)) == len(ids)
+    assert set(ids) == variants.core_ids(family)
+
+
+def test_kernel_and_metric_properties_come_from_the_core():
+    """The registry's kernel radii and hfact are the core's, and the spin rule is the core's too."""
+    for k in variants.KERNELS.values():
+        core.set_kernel(k.name, 3)
+        _, _, radkern, _, hfact = core.kernel_values(np.zeros(1))
+        assert (radkern, hfact) == (k.radkern, k.hfact)
+    for m in variants.METRICS.values():
+        if m.rotating:
+            core.set_metric(m.name, 1.0, 0.5)
+        else:
+            with pytest.raises(core.GrsphError, match="spin"):
+                core.set_metric(m.name, 1.0, 0.5)
+            assert m.spin_error(0.5) is not None
 
 
 def test_error_messages_match_fortran_codes():
     """Every named ierr code of errors.f90 has a message in grsph.core.ERROR_MESSAGES."""
-    text = (ROOT / "src" / "fortran" / "errors.f90").read_text()
+    text = (ROOT / "src" / "fortran" / "base" / "errors.f90").read_text()
     codes = {int(v) for v in re.findall(r"::\s*ierr_\w+\s*=\s*(\d+)", text)} - {0}
     assert codes == set(core.ERROR_MESSAGES)
 

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from grsph import core
+from grsph import core, variants
 from grsph.analytic.coordinates import position
 from grsph.core import GrsphError
 
@@ -16,7 +16,7 @@ GAMMA = 5.0 / 3.0
 
 
 def _grid(metric: str, spin: float):
-    """PHANTOM's test_cons2prim grid (REFERENCES.md Sec. 1.5): r in {2.1 .. 10}, 5 x 5 angles, v^i in
+    """PHANTOM's test_cons2prim grid (its test_cons2prim): r in {2.1 .. 10}, 5 x 5 angles, v^i in
     {0, .25, .5, .75, .999} (timelike only), u in 1e-3 .. 1e7, rho in 1e-10 .. 1e3."""
     core.set_metric(metric, 1.0, spin)
     rs = [5.0] if metric == "minkowski" else [2.1, 2.5, 3.0, 5.0, 10.0]
@@ -55,12 +55,9 @@ def _round_trip(xyz, v, rho, u, ien, guess_error=1e-2):
     return v2, d2, u2, pr, p
 
 
+# every registered metric; the rotating ones at a = 0.9 and -0.99
 METRICS = [
-    ("minkowski", 0.0),
-    ("schwarzschild", 0.0),
-    ("kerr", 0.9),
-    ("kerr", -0.99),
-    ("kerrschild", 0.9),
+    (m.name, a) for m in variants.METRICS.values() for a in ((0.9, -0.99) if m.rotating else (0.0,))
 ]
 
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from grsph import core
+from grsph.variants import KERNELS
 
-CASES = [(k, d) for k in core.KERNELS for d in (1, 2, 3)]
+CASES = [(k, d) for k in KERNELS for d in (1, 2, 3)]
 
 
 def _setup(kernel, ndim, periodic=True, tolh=1e-8):

@@ -1,23 +1,20 @@
-"""Tier 1: the four metrics against identities and independent constructions, to round-off."""
+"""The metrics against identities and independent constructions, to round-off."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from grsph import core, metrics
+from grsph import core
 from grsph.analytic import coordinates
 from grsph.core import GrsphError
+from grsph.variants import METRICS
 
+# every registered metric; the rotating ones at spins of both signs, extremal and zero
 CASES = [
-    ("minkowski", 0.0),
-    ("schwarzschild", 0.0),
-    ("kerr", 0.9),
-    ("kerr", -0.5),
-    ("kerr", 1.0),
-    ("kerrschild", 0.9),
-    ("kerrschild", -0.99),
-    ("kerrschild", 0.0),
+    (m.name, a)
+    for m in METRICS.values()
+    for a in ((0.9, -0.5, 1.0, -0.99, 0.0) if m.rotating else (0.0,))
 ]
 EPS = np.finfo(float).eps
 
@@ -110,7 +107,7 @@ def test_metric_is_the_transformed_boyer_lindquist_metric(metric, spin):
 
 
 def test_kerr_bl_component_form():
-    """Cartesian-BL Kerr matches the component formulas of REFERENCES.md Sec. 6.3 (g_xx, g_xy, g_xz, g_zz, g_tx)."""
+    """Cartesian-BL Kerr matches the component formulas of docs/theory.md (Metrics) (g_xx, g_xy, g_xz, g_zz, g_tx)."""
     a = 0.9
     core.set_metric("kerr", 1.0, a)
     x, y, z = 5.0, 3.0, 2.0
@@ -140,7 +137,7 @@ def test_kerr_radius_solves_spheroid_equation():
     r = core.metric_radius(pts)[0]
     lhs = (pts[:, 0] ** 2 + pts[:, 1] ** 2) / (r * r + a * a) + pts[:, 2] ** 2 / (r * r)
     np.testing.assert_allclose(lhs, 1.0, rtol=1e-13)
-    # PHANTOM's misplaced bracket would give 43.67 at (5,3,2), a = 0.9 (REFERENCES.md Sec. 1.9)
+    # PHANTOM's misplaced bracket would give 43.67 at (5,3,2), a = 0.9 (docs/theory.md, Metrics)
     core.set_metric("kerrschild", 1.0, 0.9)
     assert core.metric_radius(np.array([5.0, 3.0, 2.0]))[0][0] ** 2 == pytest.approx(
         37.28, abs=0.01
@@ -152,7 +149,7 @@ def test_horizon_radius(spin):
     """The core and Python agree on r_+ = M + sqrt(M^2 - a^2)."""
     core.set_metric("kerr", 1.0, spin)
     assert core.metric_radius(np.zeros((1, 3)) + 5)[1] == pytest.approx(
-        metrics.horizon_radius("kerr", spin)
+        METRICS["kerr"].horizon(spin)
     )
 
 
@@ -174,7 +171,7 @@ def test_bad_spacetime_parameters_raise(metric, mass, spin, match):
     with pytest.raises(GrsphError, match=match):
         core.set_metric(metric, mass, spin)
     assert core.metric_radius(np.array([[5.0, 0, 0]]))[1] == pytest.approx(
-        metrics.horizon_radius("kerr", 0.5)
+        METRICS["kerr"].horizon(0.5)
     )
 
 

@@ -14,7 +14,7 @@ from helpers import fit_sinusoid, observed_order, sample, state, unwrapped_azimu
 from grsph import core
 from grsph.analytic import kerr
 from grsph.analytic import schwarzschild as sw
-from grsph.metrics import default_accradius
+from grsph.variants import METRICS
 
 CIRCULAR = [
     ("schwarzschild", 0.0, True, 10.0),
@@ -29,7 +29,7 @@ CIRCULAR = [
 
 def _setup(metric, spin, **integrator):
     core.set_metric(metric, 1.0, spin)
-    core.set_integrator(accradius1=default_accradius(metric, spin), **integrator)
+    core.set_integrator(accradius1=METRICS[metric].default_accradius(spin), **integrator)
 
 
 @pytest.mark.parametrize(("metric", "spin", "prograde", "r"), CIRCULAR)

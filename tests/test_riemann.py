@@ -7,7 +7,7 @@ import pytest
 
 from grsph.analytic.riemann import State, solve_newtonian, solve_sr, wave_speeds
 
-# REFERENCES.md Sec. 2.1: r3d2's independent solver, 12 digits
+# an independent exact solver (r3d2), 12 digits (docs/theory.md, reference values)
 MM = {
     "mm1": (
         State(10.0, 0.0, 40.0 / 3.0),

@@ -1,4 +1,4 @@
-"""Tier 1: the Fishbone-Moncrief torus of grsph.analytic.torus against REFERENCES.md Sec. 5.1 and Kerr orbits."""
+"""Tier 1: the Fishbone-Moncrief torus of grsph.analytic.torus against the reference numbers of docs/theory.md and Kerr orbits."""
 
 from __future__ import annotations
 
@@ -210,7 +210,7 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
 
 @pytest.mark.slow
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
-    """Issue 4's equilibrium: at every dump over three orbits at r_max (8e4 particles, Wendland C4 kernel,
+    """The equilibrium: at every dump over three orbits at r_max (8e4 particles, Wendland C4 kernel,
     reconstructed viscosity at alpha = 6) the density maximum and the equatorial density profile differ by less than
     5 % from the first dump (0.25 orbit, after the rings' meridional settling, which moves the maximum by 2-4 %).
     5 % is above that settling and far below what a spreading torus loses (the standard viscosity at 4e4: -22 %,
@@ -238,7 +238,7 @@ def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
 
 def test_plot_draws_the_torus_against_fm(tmp_path, monkeypatch):
     """grsph-plot DUMP on a torus dump draws its meridional slice and equatorial profile with the FM solution (PNG)."""
-    from grsph import cli
+    from grsph.apps import cli
 
     setup_and_run("torus", ["npart=2000", "nrelax=0", "norbits=0.02", "ndumps=1"], tmp_path)
     monkeypatch.chdir(tmp_path)

@@ -11,7 +11,8 @@ import time
 import numpy as np
 import pytest
 
-from grsph import cli, params, read_dump
+from grsph import params, read_dump
+from grsph.apps import cli
 from grsph.evfile import read_ev
 
 
@@ -138,7 +139,7 @@ def test_sigterm_stops_with_a_final_dump(in_tmp):
         [
             sys.executable,
             "-c",
-            "import sys; from grsph.cli import run_main; "
+            "import sys; from grsph.apps.cli import run_main; "
             "sys.exit(run_main(['orbit.in', '--quiet']))",
         ],
         stderr=subprocess.PIPE,

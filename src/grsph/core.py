@@ -4,7 +4,7 @@ Every wrapper passes Python-owned float64 arrays to Fortran without copying ((n,
 arrays go in as their Fortran-ordered (3, n) transposes) and raises ``GrsphError`` when the
 core returns an error code, naming the particle (0-based index) and its state. In a debug
 build (``make debug``) floating-point traps are switched on around each call and off again
-before numpy runs (BUILD.md, debug build items 4-6).
+before numpy runs (docs/building.md, debug build).
 """
 
 from __future__ import annotations
@@ -15,10 +15,11 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from grsph import _core
+from grsph.variants import ENERGY_VARIABLES, VISCOSITIES, kernel, metric
 
 api = _core.api
 
-#: Messages for the codes of src/fortran/errors.f90 (a test checks they stay in step).
+#: Messages for the codes of src/fortran/base/errors.f90 (a test checks they stay in step).
 ERROR_MESSAGES: dict[int, str] = {
     1: "unknown metric selector",
     2: "black-hole mass must be > 0",
@@ -103,24 +104,12 @@ def set_num_threads(n: int) -> None:
     api.api_set_num_threads(int(n))
 
 
-def metric_ids() -> dict[str, int]:
-    """The core's metric selectors by name."""
-    ids = api.api_metric_ids()
-    return dict(
-        zip(
-            ("minkowski", "schwarzschild", "kerr", "kerrschild"), (int(i) for i in ids), strict=True
-        )
-    )
-
-
 def set_metric(name: str, mass: float = 1.0, spin: float = 0.0) -> None:
     """Choose the spacetime for every following call."""
-    ids = metric_ids()
-    if name not in ids:
-        raise ValueError(f"unknown metric {name!r}; expected one of {', '.join(ids)}")
+    ident = metric(name).id
     _require_finite("set_metric", mass=mass, spin=spin)
     with fortran_call():
-        ierr = api.api_set_metric(ids[name], float(mass), float(spin))
+        ierr = api.api_set_metric(ident, float(mass), float(spin))
     check(ierr, 0, f"set_metric({name!r}, mass={mass}, spin={spin})")
 
 
@@ -204,15 +193,9 @@ def evolve_dust(
     return int(nsteps)
 
 
-KERNELS: dict[str, int] = {"cubic": 1, "quintic": 2, "wendlandc4": 3}
-ENERGY_VARIABLES: dict[str, int] = {"entropy": 1, "energy": 2}
-
-
 def set_kernel(name: str, ndim: int) -> None:
     """Choose the SPH kernel and the number of dimensions."""
-    if name not in KERNELS:
-        raise ValueError(f"unknown kernel {name!r}; expected one of {', '.join(KERNELS)}")
-    check(api.api_set_kernel(KERNELS[name], int(ndim)), 0, f"set_kernel({name!r}, ndim={ndim})")
+    check(api.api_set_kernel(kernel(name).id, int(ndim)), 0, f"set_kernel({name!r}, ndim={ndim})")
 
 
 def kernel_values(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float, float]:
@@ -232,7 +215,7 @@ def prim2cons(xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en) -> None:
     """Fill rho*, p_i and the entropy or energy variable in place from v, rho and u."""
     with fortran_call():
         ierr, ibad = api.api_prim2cons(
-            _f(xyz), _f(vxyz), dens, u, ENERGY_VARIABLES[ien_type], rhostar, _f(pxyz), en
+            _f(xyz), _f(vxyz), dens, u, ENERGY_VARIABLES[ien_type].id, rhostar, _f(pxyz), en
         )
     check(ierr, ibad, "prim2cons", _state_describer(xyz=xyz, vxyz=vxyz, dens=dens, u=u))
 
@@ -241,7 +224,7 @@ def cons2prim(xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr) -> None:
     """Recover v, rho, u, P (and the enthalpy w, used as the next guess) in place."""
     with fortran_call():
         ierr, ibad = api.api_cons2prim(
-            _f(xyz), rhostar, _f(pxyz), en, ENERGY_VARIABLES[ien_type], w, _f(vxyz), dens, u, pr
+            _f(xyz), rhostar, _f(pxyz), en, ENERGY_VARIABLES[ien_type].id, w, _f(vxyz), dens, u, pr
         )
     check(
         ierr,
@@ -290,9 +273,6 @@ def density(
     check(ierr, ibad, "density", _state_describer(xyz=xyz, h=h))
 
 
-VISCOSITIES = {"standard": 0, "reconstructed": 1}
-
-
 def set_hydro_params(
     hfact: float,
     tolh: float,
@@ -320,7 +300,7 @@ def set_hydro_params(
         tolv=tolv,
     )
     ierr = api.api_set_hydro_params(
-        hfact, tolh, alpha, alphau, beta, c_cour, tolv, VISCOSITIES[viscosity]
+        hfact, tolh, alpha, alphau, beta, c_cour, tolv, VISCOSITIES[viscosity].id
     )
     check(ierr, 0, "set_hydro_params")
 
@@ -328,7 +308,7 @@ def set_hydro_params(
 def _fluid_args(p, ien_type: str):
     f = p.fluid
     return (
-        ENERGY_VARIABLES[ien_type],
+        ENERGY_VARIABLES[ien_type].id,
         _f(p.xyz),
         _f(p.pxyz),
         f["en"],

@@ -1,4 +1,4 @@
-"""The inflow boundary of the steady Bondi (Michel) flow: LP19's injection (REFERENCES.md Sec. 1.8).
+"""The inflow boundary of the steady Bondi (Michel) flow: LP19's injection (LP19 Sec. 5).
 
 At t = 0 the region inside the injection radius holds the exact flow on a radially stretched
 lattice (``initial``). Shells of particles on icosahedral geodesic spheres (10 nfreq^2 + 2 points, each shell turned by

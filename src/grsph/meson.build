@@ -1,17 +1,13 @@
 py.install_sources(
   '__init__.py',
   'core.py',
-  'metrics.py',
+  'variants.py',
   'particles.py',
   'params.py',
   'dump.py',
   'evfile.py',
   'run.py',
   'scene.py',
-  'docgen.py',
-  'plot.py',
-  'bench.py',
-  'cli.py',
   'inject.py',
   'spheres.py',
   'relax.py',
@@ -25,3 +21,10 @@ py.install_sources(
   'analytic/bondi.py',
   'analytic/torus.py',
   subdir: 'grsph/analytic')
+py.install_sources(
+  'apps/__init__.py',
+  'apps/cli.py',
+  'apps/plot.py',
+  'apps/bench.py',
+  'apps/docgen.py',
+  subdir: 'grsph/apps')

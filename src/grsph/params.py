@@ -1,7 +1,7 @@
 """Namelist parameter files (``NAME.in``, ``NAME.setup``): schemas, reading, validation, writing.
 
 A schema is ``{group: {key: Key}}``. Files are Fortran namelists read with f90nml; since
-f90nml accepts anything (typo keys, strings for numbers; BUILD.md), every value is checked
+f90nml accepts anything (typo keys, strings for numbers; docs/building.md), every value is checked
 here against its Key, and errors name the file, group and key and say what was expected
 (with a "did you mean" for misspelt names). Files are written with a comment per key
 (meaning, units, allowed values), fully resolved, like PHANTOM's ``.in`` files.
@@ -17,7 +17,7 @@ from typing import Any
 
 import f90nml
 
-from grsph.metrics import METRICS
+from grsph.variants import ENERGY_VARIABLES, EOS, KERNELS, METRICS, VISCOSITIES
 
 Values = dict[str, dict[str, Any]]
 
@@ -84,28 +84,29 @@ RUN_SCHEMA: Schema = {
     "eos": {
         "ieos": Key(
             11,
-            "equation of state: 2 = adiabatic ideal gas, 11 = zero pressure (test particles)",
-            choices=(2, 11),
+            "equation of state: " + ", ".join(f"{i} = {v.doc}" for i, v in EOS.items()),
+            choices=tuple(EOS),
         ),
         "gamma": Key(5.0 / 3.0, "adiabatic index (ieos = 2)", "", lo=1.0, hi=3.0, lo_open=True),
     },
     "hydro": {
-        "kernel": Key("quintic", "SPH kernel", choices=("cubic", "quintic", "wendlandc4")),
+        "kernel": Key("quintic", "SPH kernel", choices=tuple(KERNELS)),
         "hfact": Key(
             1.0,
-            "h = hfact (m/rho*)^(1/d): 1.2 cubic, 1.0 quintic, 1.5 Wendland C4",
+            "h = hfact (m/rho*)^(1/d): "
+            + ", ".join(f"{k.hfact:g} {k.name}" for k in KERNELS.values()),
             "",
             lo=0.5,
             hi=3.0,
         ),
-        "ien_type": Key("entropy", "evolved energy variable", choices=("entropy", "energy")),
+        "ien_type": Key("entropy", "evolved energy variable", choices=tuple(ENERGY_VARIABLES)),
         "alpha": Key(1.0, "artificial viscosity", "", lo=0.0, hi=10.0),
         "viscosity": Key(
             "standard",
-            "velocity jump the viscosity sees: standard (the pair's, LP19) or reconstructed (what is "
-            "left after a limited linear reconstruction to the pair midpoint: a smooth shear meets no "
-            "viscosity; one more neighbour pass, ~27 % of a torus step)",
-            choices=("standard", "reconstructed"),
+            "velocity jump the viscosity sees: "
+            + "; ".join(f"{v.name}: {v.doc}" for v in VISCOSITIES.values())
+            + " (one more neighbour pass per force: docs/benchmarks.md gives the cost)",
+            choices=tuple(VISCOSITIES),
         ),
         "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
         "beta": Key(

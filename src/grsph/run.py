@@ -26,7 +26,7 @@ from grsph import core, params
 from grsph.dump import Dump, dump_name, read_dump, split_dump_name, write_dump
 from grsph.evfile import EvFile, diagnostics
 from grsph.inject import MichelInflow
-from grsph.metrics import BOYER_LINDQUIST, horizon_radius, is_spinning
+from grsph.variants import metric
 
 
 @dataclass
@@ -43,13 +43,13 @@ class RunResult:
 def check_run_values(values: params.Values, source: str) -> None:
     """Cross-key checks that a schema cannot express."""
     m = values["metric"]
-    if not is_spinning(m["metric"]) and m["spin"] != 0.0:
-        raise params.ParamError(
-            f"{source}: &metric spin = {m['spin']}: the {m['metric']} metric has no spin"
-        )
+    spacetime = metric(m["metric"])
+    why = spacetime.spin_error(m["spin"])
+    if why:
+        raise params.ParamError(f"{source}: &metric spin = {m['spin']}: {why}")
     racc = values["accretion"]["accradius1"]
-    rh = horizon_radius(m["metric"], m["spin"], m["mass1"])
-    if m["metric"] in BOYER_LINDQUIST and racc <= rh:
+    rh = spacetime.horizon(m["spin"], m["mass1"])
+    if spacetime.singular_horizon and racc <= rh:
         raise params.ParamError(
             f"{source}: &accretion accradius1 = {racc}: must exceed the horizon r_+ = {rh:.6g} in "
             f"Boyer-Lindquist coordinates (the horizon is a coordinate singularity there)"

@@ -1,4 +1,4 @@
-"""Exact spherical accretion onto a Schwarzschild hole (mass ``m``), REFERENCES.md Sec. 4.
+"""Exact spherical accretion onto a Schwarzschild hole (mass ``m``), Michel 1972, in the form of Hawley, Smarr & Wilson 1984.
 
 Two steady radial flows, both in the Schwarzschild radius r (the same in Boyer-Lindquist and in
 Kerr-Schild coordinates for a = 0):

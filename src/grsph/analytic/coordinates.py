@@ -2,7 +2,7 @@
 
 - ``minkowski``: flat spherical coordinates, x = r sin(th) cos(ph), ...
 - ``schwarzschild``, ``kerr``: Cartesian Boyer-Lindquist, x = sqrt(r^2+a^2) sin(th) cos(ph),
-  y = sqrt(r^2+a^2) sin(th) sin(ph), z = r cos(th) (REFERENCES.md Sec. 6.3);
+  y = sqrt(r^2+a^2) sin(th) sin(ph), z = r cos(th) (Boyer & Lindquist 1967; LP19 Sec. 2);
 - ``kerrschild``: ingoing Kerr-Schild, t_KS = t + int 2Mr/Delta dr, phi_KS = phi + int a/Delta dr,
   x = sin(th)(r cos(phi_KS) - a sin(phi_KS)), y = sin(th)(r sin(phi_KS) + a cos(phi_KS)),
   z = r cos(th), with both integration constants chosen zero at the point itself.

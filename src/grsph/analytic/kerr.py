@@ -3,7 +3,7 @@
 Formulas: Bardeen, Press & Teukolsky (1972, ApJ 178, 347) for radii and circular orbits;
 Okazaki, Kato & Fukue (1987, PASJ 39, 457) for the epicyclic frequencies; Carter's first
 integrals in Mino time (Mino 2003; Fujita & Hikida 2009, CQG 26, 135002) for eccentric
-equatorial and spherical orbits (REFERENCES.md Sec. 3). ``a`` is the dimensionless spin
+equatorial and spherical orbits (Bardeen, Press & Teukolsky 1972; Okazaki, Kato & Fukue 1987; docs/theory.md). ``a`` is the dimensionless spin
 a/M; ``prograde`` selects the orbit sense relative to the spin.
 """
 

@@ -2,7 +2,7 @@
 Newtonian (the limit the SR code must reproduce).
 
 SR solver (Marti & Mueller 1994, J. Fluid Mech. 258, 317; 2003, Living Rev. Relativ. 6, 7;
-recipe of REFERENCES.md Sec. 2.2): for a trial pressure p each wave maps the state ahead of it
+recipe of Marti & Mueller 1994, JFM 258, 317 and 2003, Sec. 9): for a trial pressure p each wave maps the state ahead of it
 to a velocity behind it, v_L(p) for the left wave and v_R(p) for the right one; p* solves
 v_L(p) = v_R(p) (monotone, Brent). Rarefactions use the closed-form Riemann invariant of an
 ideal gas, shocks the Taub adiabat. c = 1; states are (rho, v, p) with rho the rest-mass

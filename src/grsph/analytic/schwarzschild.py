@@ -1,6 +1,6 @@
 """Closed-form test-particle results in Schwarzschild (BL radius and time, mass ``m``).
 
-REFERENCES.md Sec. 3.5 (apsidal precession; Cutler, Kennefick & Poisson 1994) and Sec. 3.6
+the apsidal precession of Cutler, Kennefick & Poisson (1994) and the radial infall of MTW Sec. 31.4 (docs/theory.md)
 (radial infall from rest; MTW Sec. 31.4).
 """
 

@@ -1,4 +1,4 @@
-"""The Fishbone & Moncrief (1976, ApJ 207, 962) torus around a Kerr hole (REFERENCES.md Sec. 5.1).
+"""The Fishbone & Moncrief (1976, ApJ 207, 962) torus around a Kerr hole.
 
 A barotropic torus (P = kappa rho^gamma) of constant l = u^t u_phi in Boyer-Lindquist coordinates
 (mass ``m``, spin parameter a = spin * m), with its inner edge at r_in and its pressure maximum at

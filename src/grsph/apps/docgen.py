@@ -1,4 +1,4 @@
-"""Generate docs/parameters.md from the schemas (``python -m grsph.docgen``); a test keeps it current."""
+"""Generate docs/parameters.md from the schemas (``python -m grsph.apps.docgen``); a test keeps it current."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from grsph import params, setups
 
 HEADER = """# Parameters
 
-Generated from the schemas by `python -m grsph.docgen > docs/parameters.md`; do not edit by hand
+Generated from the schemas by `python -m grsph.apps.docgen > docs/parameters.md`; do not edit by hand
 (tests/test_docs.py checks that this file is current). Both files are Fortran namelists; keys are
 case-insensitive, and every file grsph writes lists every key with a comment.
 """

@@ -1,11 +1,11 @@
 !> Kerr spacetime in Cartesian Boyer-Lindquist coordinates, as used by Liptai & Price (2019)
 !! and Tejeda et al. (2017): x = sqrt(r^2+a^2) sin(th) cos(ph), y = sqrt(r^2+a^2) sin(th) sin(ph),
-!! z = r cos(th), with (t, r, th, ph) the Boyer-Lindquist coordinates (REFERENCES.md Sec. 6.3).
+!! z = r cos(th), with (t, r, th, ph) the Boyer-Lindquist coordinates (Boyer & Lindquist 1967; LP19 Sec. 2).
 !!
 !! With s = r^2 + a^2, rho^2 = r^2 + a^2 z^2/r^2, Delta = r^2 - 2Mr + a^2, and the two
 !! spatial vectors q = (r x/sqrt(s), r y/sqrt(s), sqrt(s) z/r) and m = (y, -x, 0), the metric
 !! in these coordinates is (derived from the BL line element; equal to the component form
-!! of REFERENCES.md Sec. 6.3, checked against it in tests/test_metrics.py):
+!! of docs/theory.md (Metrics), checked against it in tests/test_metrics.py):
 !!
 !!   g_tt = -1 + 2Mr/rho^2,     g_ti = (2Mar / (rho^2 s)) m_i,
 !!   g_ij = delta_ij + (2Mr / (Delta rho^2)) q_i q_j + (2Mr a^2 / (rho^2 s^2)) m_i m_j,

@@ -21,13 +21,28 @@ module metric
 
  integer, parameter, public :: imet_minkowski = 1, imet_schwarzschild = 2, imet_kerr = 3, &
                                imet_kerrschild = 4
+ integer, parameter, public :: metric_ids(4) = [imet_minkowski, imet_schwarzschild, imet_kerr, imet_kerrschild]
  integer,  public, protected :: imetric = imet_minkowski
  real(dp), public, protected :: mass1 = 1._dp   !< black-hole mass M (code units)
  real(dp), public, protected :: spin = 0._dp    !< dimensionless spin a/M, |a/M| <= 1
 
- public :: set_metric, get_metric, get_metric_derivs, metric_radius, horizon_radius, has_gravity
+ public :: set_metric, metric_properties, get_metric, get_metric_derivs, metric_radius, horizon_radius, has_gravity
 
 contains
+
+!> What the rest of the code must know of metric imet: whether it takes a spin, whether its
+!! horizon is a coordinate singularity (particles must be accreted outside it), and whether it
+!! is curved at all. ierr_bad_metric for an unknown selector.
+pure subroutine metric_properties(imet, rotating, singular_horizon, curved, ierr)
+ integer, intent(in)  :: imet
+ logical, intent(out) :: rotating, singular_horizon, curved
+ integer, intent(out) :: ierr
+ ierr = ierr_ok
+ rotating = (imet == imet_kerr .or. imet == imet_kerrschild)
+ singular_horizon = (imet == imet_schwarzschild .or. imet == imet_kerr)
+ curved = (imet /= imet_minkowski)
+ if (.not. any(metric_ids == imet)) ierr = ierr_bad_metric
+end subroutine metric_properties
 
 !> Choose the spacetime. Errors: unknown selector, M <= 0, |a/M| > 1, or spin /= 0 in a
 !! non-rotating metric.
@@ -35,14 +50,15 @@ subroutine set_metric(imet, mass, a, ierr)
  integer,  intent(in)  :: imet
  real(dp), intent(in)  :: mass, a
  integer,  intent(out) :: ierr
- ierr = ierr_ok
- if (imet < imet_minkowski .or. imet > imet_kerrschild) then
-    ierr = ierr_bad_metric
+ logical :: rotating, singular_horizon, curved
+ call metric_properties(imet, rotating, singular_horizon, curved, ierr)
+ if (ierr /= ierr_ok) then
+    return
  elseif (.not. (mass > 0._dp)) then
     ierr = ierr_bad_mass
  elseif (.not. (abs(a) <= 1._dp)) then
     ierr = ierr_bad_spin
- elseif (a /= 0._dp .and. (imet == imet_minkowski .or. imet == imet_schwarzschild)) then
+ elseif (a /= 0._dp .and. .not. rotating) then
     ierr = ierr_bad_spin
  endif
  if (ierr /= ierr_ok) return

@@ -110,8 +110,8 @@ def plot_main(argv: list[str] | None = None) -> int:
         help="draw the accreted mass, the accretion rate and the energy drift from the run's .ev file",
     )
     args = ap.parse_args(argv)
+    from grsph.apps.plot import accretion_figure, orbit_figure, profile_figure
     from grsph.dump import latest_dump, read_dump
-    from grsph.plot import accretion_figure, orbit_figure, profile_figure
 
     try:
         dump = Path(args.dump) if Path(args.dump).is_file() else latest_dump(args.dump)
@@ -137,7 +137,7 @@ def bench_main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("-o", "--output", default="docs/benchmarks.md")
     args = ap.parse_args(argv)
-    from grsph.bench import main
+    from grsph.apps.bench import main
 
     main(Path(args.output))
     return 0

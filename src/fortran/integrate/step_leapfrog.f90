@@ -1,4 +1,4 @@
-!> The modified (generalised) leapfrog of Liptai & Price (2019, Sec. 6; REFERENCES.md Sec. 1.6)
+!> The modified (generalised) leapfrog of Liptai & Price (2019, Sec. 6; docs/theory.md)
 !! for the metric force, one particle at a time, and its 4th-order composition.
 !!
 !! For H(x, p) = -p_0(x, p_i), dx^i/dt = v^i = dH/dp_i and dp_i/dt = f_i = -dH/dx^i, one step

@@ -2,7 +2,7 @@
 !!
 !! r is the root of (x^2 + y^2)/(r^2 + a^2) + z^2/r^2 = 1 (oblate spheroids):
 !!   r^2 = b + sqrt(b^2 + a^2 z^2),  b = (R^2 - a^2)/2,  R^2 = x^2 + y^2 + z^2
-!! (REFERENCES.md Sec. 6.2; note Sec. 1.9: PHANTOM's Kerr-Schild r^2 has a misplaced bracket).
+!! (docs/theory.md, Metrics; PHANTOM's Kerr-Schild r^2 has a misplaced bracket, see there).
 !! For b < 0 the equivalent form r^2 = a^2 z^2 / (sqrt(b^2 + a^2 z^2) - b) avoids cancellation.
 !! Gradient from implicit differentiation, with rho^2 = r^2 + a^2 z^2 / r^2:
 !!   dr/dx = x r / rho^2,  dr/dy = y r / rho^2,  dr/dz = z (r^2 + a^2) / (r rho^2).

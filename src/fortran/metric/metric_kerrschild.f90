@@ -4,7 +4,7 @@
 !!   f = 2 M r^3 / (r^4 + a^2 z^2) = 2 M r / rho^2,
 !!   l_mu = (1, (r x + a y)/(r^2 + a^2), (r y - a x)/(r^2 + a^2), z/r),   l^mu = (-1, l_x, l_y, l_z),
 !!   sqrt(-g) = 1,
-!! with r(x,y,z) the Kerr radius (kerr_radius; REFERENCES.md Sec. 6.2, avoiding the r^2 slip of
+!! with r(x,y,z) the Kerr radius (kerr_radius; docs/theory.md, Metrics, avoiding the r^2 slip of
 !! Sec. 1.9). The hole spins in the +phi sense, as in metric_kerr. Derivatives (analytic):
 !!   d_k g_{mu nu} = (d_k f) l_mu l_nu + f (d_k l_mu l_nu + l_mu d_k l_nu).
 !! Valid everywhere except the ring singularity (r = 0); particles are normally accreted well

@@ -1,4 +1,4 @@
-!> Floating-point traps for the debug build (BUILD.md, "Debug build" items 2-6).
+!> Floating-point traps for the debug build (docs/building.md, debug build).
 !! -ffpe-trap does nothing in a shared library loaded by Python, and traps are per thread, so
 !! glibc's feenableexcept is called inside an OpenMP parallel region (every thread of the pool).
 !! Python switches the traps on around each core call and off before numpy runs again

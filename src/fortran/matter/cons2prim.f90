@@ -1,9 +1,9 @@
 !> Conversions between primitive and conserved (canonical) variables on a fixed metric.
 !!
-!! Canonical specific momentum (Liptai & Price 2019; REFERENCES.md Sec. 1.1):
+!! Canonical specific momentum (Liptai & Price 2019, Sec. 2; docs/theory.md):
 !!   p_i = w U^0 (g_{i0} + g_{ij} v^j),
-!! and its inverse for a known specific enthalpy w, via the 3+1 split (REFERENCES.md Sec. 1.5,
-!! step 7):  Gamma = sqrt(1 + gamma^{ij} p_i p_j / w^2),  v^i = alpha gamma^{ij} p_j/(w Gamma) - beta^i.
+!! and its inverse for a known specific enthalpy w, via the 3+1 split (LP19 Sec. 7;
+!! docs/theory.md, cons2prim):  Gamma = sqrt(1 + gamma^{ij} p_i p_j / w^2),  v^i = alpha gamma^{ij} p_j/(w Gamma) - beta^i.
 !! For test particles (pressureless dust) w = 1 and the inversion is exact and explicit.
 !!
 !! For a fluid (ideal gas, eos.f90) the evolved variables are rho* = sqrt(-g) rho U^0, p_i and
@@ -13,7 +13,7 @@
 !!   entropy:  P = K rho^gamma,                       f' = -1 + gamma P p^2/(rho Gamma^2 w^3)
 !!   energy:   P = (rho*/sqrt(-g)) (w Gamma alpha - e - p_i beta^i),
 !!             f' = -1 + gamma/(gamma-1) [1 - p^2 P/(rho Gamma^2 w^3)]
-!! (REFERENCES.md Sec. 1.5), to |dw|/w < tol_c2p, safeguarded by bisection inside a bracket
+!! (LP19 Sec. 7, derived for grsph in docs/theory.md), to |dw|/w < tol_c2p, safeguarded by bisection inside a bracket
 !! (entropy: [1, 1 + gamma/(gamma-1) K rho_max^(gamma-1)], where f changes sign; energy: the
 !! sign change of f found by a geometric scan), so that it converges for every physical state.
 module cons2prim
@@ -25,6 +25,7 @@ module cons2prim
  implicit none
  private
  integer,  parameter, public :: ien_entropy = 1, ien_energy = 2
+ integer,  parameter, public :: energy_ids(2) = [ien_entropy, ien_energy]
  real(dp), parameter, public :: tol_c2p = 1.e-12_dp   !< relative tolerance on w (PHANTOM's)
  integer,  parameter :: itsmax_c2p = 100
  public :: velocity_from_momentum, momentum_from_velocity

@@ -1,5 +1,5 @@
 !> Kind parameters for grsph: every real in the core is real(dp) (IEEE double).
-!! f2py maps `dp` to C double and `i8` to int64 through the committed `.f2py_f2cmap`; see BUILD.md (pitfall 1).
+!! f2py maps `dp` to C double and `i8` to int64 through the committed `.f2py_f2cmap`; see docs/building.md (f2py traps).
 module grsph_kinds
  implicit none
  private

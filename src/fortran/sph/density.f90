@@ -1,4 +1,4 @@
-!> SPH density summation with variable smoothing length (LP19 Sec. 3; REFERENCES.md Sec. 1.3):
+!> SPH density summation with variable smoothing length (LP19 Sec. 3; Price & Monaghan 2007):
 !!
 !!   rho*_a = sum_b m W(|x_a - x_b|, h_a),   h_a = hfact (m/rho*_a)^(1/d),
 !!   Omega_a = 1 - (dh_a/drho*_a) sum_b m dW_ab(h_a)/dh_a = 1 + h_a/(d rho*_a) sum_b m dW_ab/dh_a,

@@ -1,6 +1,6 @@
 !> Schwarzschild spacetime in Cartesian Boyer-Lindquist ("Schwarzschild-Cartesian")
 !! coordinates, x = r sin(theta) cos(phi), y = r sin(theta) sin(phi), z = r cos(theta),
-!! as in Liptai & Price (2019, MNRAS 485, 819, Sec. 2; REFERENCES.md Sec. 4.1):
+!! as in Liptai & Price (2019, MNRAS 485, 819, Sec. 2):
 !!
 !!   g_tt = -(1 - 2M/r),  g_ti = 0,  g_ij = delta_ij + F(r) x_i x_j,  F = 2M / (r^2 (r - 2M)),
 !!   g^tt = -1/(1 - 2M/r),           g^ij = delta_ij - (2M/r) x_i x_j / r^2,   sqrt(-g) = 1.

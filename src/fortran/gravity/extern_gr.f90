@@ -1,11 +1,11 @@
 !> The metric ("gravitational") source term of the momentum equation and its timestep.
 !!
-!! Force per unit rho* (Liptai & Price 2019; REFERENCES.md Sec. 1.2):
+!! Force per unit rho* (Liptai & Price 2019, Sec. 2-3):
 !!   f_i = (1/2) [ w U^0 v^mu v^nu + (P/rho) g^{mu nu} / U^0 ] d_i g_{mu nu},   v^0 = 1.
 !! For a test particle (P = 0, w = 1) this is the geodesic equation dp_i/dt = (1/2) U^0 d_i g_{mu nu} v^mu v^nu,
 !! i.e. dp_i/dt = -dH/dx^i for H = -p_0(x, p_i) (the Hamiltonian of coordinate-time geodesics).
 !!
-!! Timestep (REFERENCES.md Sec. 1.7): dt_ext = C_force * 2 pi r^(3/2) / (100 sqrt(M)), so that a
+!! Timestep (PHANTOM's dt_ext; docs/theory.md): dt_ext = C_force * 2 pi r^(3/2) / (100 sqrt(M)), so that a
 !! local Keplerian orbit takes at least 100/C_force steps (400 for the default C_force = 0.25).
 module extern_gr
  use grsph_kinds, only: dp

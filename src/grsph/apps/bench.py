@@ -1,6 +1,6 @@
 """``make bench``: speed against error, written to docs/benchmarks.md. Never part of the tests.
 
-1. The precession orbit of REFERENCES.md Sec. 3.5 (Schwarzschild, r_apo = 90, r_peri = 10):
+1. The precession orbit of docs/theory.md (reference values) (Schwarzschild, r_apo = 90, r_peri = 10):
    error in the apsidal advance per radial period against wall time, for the 2nd-order
    leapfrog and the 4th-order (Yoshida) step at four fixed step sizes.
 2. Throughput: N test particles on circular orbits in Kerr (a = 0.9), particle-steps per
@@ -325,8 +325,7 @@ def main(out: Path) -> None:
     lines += [
         "",
         "Open: on this machine the 2-thread rate of the test-particle loop varies from run to run between "
-        "about 1.3e6 and 1.87e6 particle-steps/s (speed-up 1.4-2.0; 1 thread steady at 9.3e5); the build of "
-        "commit cc1d5e0 gave 1.66-1.73e6. Calling the metric force directly, without a wrapper taking the "
+        "about 1.3e6 and 1.87e6 particle-steps/s (speed-up 1.4-2.0; 1 thread steady at 9.3e5). Calling the metric force directly, without a wrapper taking the "
         "particle state, brought back the fast runs; the slow ones are not explained yet.",
         "",
         "## 3. 1D shock tubes (quintic kernel, entropy form, t = 0.4)",
@@ -387,7 +386,7 @@ def main(out: Path) -> None:
         )
     lines += [
         "",
-        "Target of issue 3: >= 1.0e5 particle-steps/s for the ~9e4-particle MM1 slab on 2 threads and >= 1.9x "
+        "Target: >= 1.0e5 particle-steps/s for the ~9e4-particle MM1 slab on 2 threads and >= 1.9x "
         "from 1 to 2 threads (PHANTOM's GR build: 4.8e4 at 1.9x). The whole MM1 run to t = 0.4 on 2 threads "
         "measured 1.37e5 particle-steps/s (314 s, L1(rho) = 0.219) when this table was first made; the first "
         "steps are the slowest (the predictor-corrector iterates while the shock forms).",
@@ -432,7 +431,7 @@ def main(out: Path) -> None:
         )
     lines += [
         "",
-        "Target of issue 4: Bondi at 1e5 particles (quintic) >= 9e4 particle-steps/s on 2 threads (the nfreq = 25 "
+        "Target: Bondi at 1e5 particles (quintic) >= 9e4 particle-steps/s on 2 threads (the nfreq = 25 "
         "row; PHANTOM's GR build: 4.4e4 on this kind of machine).",
         "",
         "## 8. Fishbone-Moncrief torus (Kerr BL, r_in = 6, r_max = 12, global steps)",
@@ -465,7 +464,7 @@ def main(out: Path) -> None:
         )
     lines += [
         "",
-        "Target of issue 4: a 1e5-particle Kerr (a = 0.9) torus, cubic kernel, global steps, >= 1.4e5 "
+        "Target: a 1e5-particle Kerr (a = 0.9) torus, cubic kernel, global steps, >= 1.4e5 "
         "particle-steps/s on 2 threads (the cubic standard row at 1e5; PHANTOM's GR build: 6.8e4 on this kind "
         "of machine).",
         "",

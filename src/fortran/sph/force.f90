@@ -1,4 +1,4 @@
-!> SPH forces of relativistic hydrodynamics (LP19 Sec. 3-4; REFERENCES.md Sec. 1.3-1.4): pressure,
+!> SPH forces of relativistic hydrodynamics (LP19 Sec. 3-4): pressure,
 !! artificial viscosity and artificial conductivity, and the rate of change of the energy
 !! variable (entropy K or canonical energy e). Written for any metric (sqrt(-g), lapse, shift);
 !! the metric source term is added separately (extern_gr).
@@ -50,6 +50,7 @@ module force
  real(dp), public, protected :: beta_av = 1._dp    !< factor on v_ab in the signal speed
  real(dp), public, protected :: c_cour = 0.3_dp    !< Courant factor
  integer,  public, parameter :: ivisc_standard = 0, ivisc_reconstructed = 1
+ integer,  public, parameter :: viscosity_ids(2) = [ivisc_standard, ivisc_reconstructed]
  integer,  public, protected :: ivisc = ivisc_standard   !< which velocity jump the viscosity sees
  ! What the pair sums need of each particle, packed in one column per particle so that a
  ! neighbour costs two cache lines, not one per array.
@@ -79,7 +80,7 @@ subroutine set_force_params(alpha_in, alphau_in, beta_in, c_cour_in, ivisc_in, i
  ierr = ierr_ok
  if (.not.(alpha_in >= 0._dp .and. alphau_in >= 0._dp .and. beta_in >= 0._dp) .or. &
      .not.(c_cour_in > 0._dp .and. c_cour_in <= 1._dp) .or. &
-     (ivisc_in /= ivisc_standard .and. ivisc_in /= ivisc_reconstructed)) then
+     .not. any(viscosity_ids == ivisc_in)) then
     ierr = ierr_bad_param
     return
  endif

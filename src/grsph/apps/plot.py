@@ -22,7 +22,7 @@ import numpy as np
 
 from grsph.dump import dump_name, read_dump, split_dump_name
 from grsph.evfile import read_ev
-from grsph.metrics import horizon_radius
+from grsph.variants import metric
 
 
 def _save(fig, out: str | Path) -> Path:
@@ -57,10 +57,8 @@ def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
     prefix, _ = split_dump_name(last_dump)
     ev_path = prefix.with_suffix(".ev")
     fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
-    rh = horizon_radius(
-        str(header.get("metric", "minkowski")),
-        float(header.get("spin", 0.0)),
-        float(header.get("mass1", 1.0)),
+    rh = metric(str(header.get("metric", "minkowski"))).horizon(
+        float(header.get("spin", 0.0)), float(header.get("mass1", 1.0))
     )
     planar = np.nanmax(np.abs(xyz[..., 2])) <= 1e-3 * np.nanmax(np.abs(xyz))
     for ax, (i, j, label) in zip(axes[:2], ((0, 1, "y"), (0, 2, "z")), strict=True):
@@ -182,7 +180,7 @@ def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) 
     cut = np.abs(x[:, 1]) < 1.0
     sc = ax.scatter(x[cut, 0], x[cut, 2], c=rho[cut], s=3, cmap="inferno")
     fig.colorbar(sc, ax=ax, label=r"$\rho$")
-    rh = horizon_radius(str(d.header["metric"]), float(d.header["spin"]), float(d.header["mass1"]))
+    rh = metric(str(d.header["metric"])).horizon(float(d.header["spin"]), float(d.header["mass1"]))
     ax.add_patch(plt.Circle((0, 0), rh, color="k"))
     ax.set_aspect("equal")
     ax.set_xlabel("x [GM/c$^2$]")

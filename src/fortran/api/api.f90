@@ -1,4 +1,4 @@
-!> The only file f2py reads: a thin layer between Python and the core (BUILD.md, thin-API rule).
+!> The only file f2py reads: a thin layer between Python and the core (docs/building.md, the thin-API rule).
 !! Subroutines only, explicit-shape float64 arrays (Fortran order; Python passes (n,3) C-ordered
 !! arrays as their (3,n) transposes, so nothing is copied), `ierr` out, never `stop`.
 !! `ibad` is the 1-based index of the first failing particle (0 if none). Every routine here
@@ -37,15 +37,62 @@ subroutine api_set_fpe_traps(ion)
  call set_fpe_traps(ion /= 0)
 end subroutine api_set_fpe_traps
 
-!> The metric selectors of the core (mirrored by grsph.metrics.METRICS, checked by a test).
-subroutine api_metric_ids(iminkowski, ischwarzschild, ikerr, ikerrschild)
- use metric, only: imet_minkowski, imet_schwarzschild, imet_kerr, imet_kerrschild
- integer, intent(out) :: iminkowski, ischwarzschild, ikerr, ikerrschild
- iminkowski = imet_minkowski
- ischwarzschild = imet_schwarzschild
- ikerr = imet_kerr
- ikerrschild = imet_kerrschild
-end subroutine api_metric_ids
+!> The selectors of variant family ifamily (1 metrics, 2 kernels, 3 viscosities, 4 energy
+!! variables, 5 equations of state) in ids(1:nids); grsph.variants names them and a test checks
+!! that the two lists agree.
+subroutine api_variant_ids(ifamily, ids, nids, ierr)
+ use metric,    only: metric_ids
+ use kernel,    only: kernel_ids
+ use force,     only: viscosity_ids
+ use cons2prim, only: energy_ids
+ use eos,       only: eos_ids
+ use errors,    only: ierr_ok, ierr_bad_param
+ integer, intent(in)  :: ifamily
+ integer, intent(out) :: ids(32), nids, ierr
+ ids = 0
+ nids = 0
+ ierr = ierr_ok
+ select case(ifamily)
+ case(1)
+    nids = size(metric_ids)
+    ids(1:nids) = metric_ids
+ case(2)
+    nids = size(kernel_ids)
+    ids(1:nids) = kernel_ids
+ case(3)
+    nids = size(viscosity_ids)
+    ids(1:nids) = viscosity_ids
+ case(4)
+    nids = size(energy_ids)
+    ids(1:nids) = energy_ids
+ case(5)
+    nids = size(eos_ids)
+    ids(1:nids) = eos_ids
+ case default
+    ierr = ierr_bad_param
+ end select
+end subroutine api_variant_ids
+
+!> Properties of metric imet (1 = yes): takes a spin, horizon is a coordinate singularity, curved.
+subroutine api_metric_properties(imet, irotating, isingular, icurved, ierr)
+ use metric, only: metric_properties
+ integer, intent(in)  :: imet
+ integer, intent(out) :: irotating, isingular, icurved, ierr
+ logical :: rotating, singular, curved
+ call metric_properties(imet, rotating, singular, curved, ierr)
+ irotating = merge(1, 0, rotating)
+ isingular = merge(1, 0, singular)
+ icurved = merge(1, 0, curved)
+end subroutine api_metric_properties
+
+!> Support radius (units of h) and default hfact of kernel ikern.
+subroutine api_kernel_properties(ikern, radkern_out, hfact_out, ierr)
+ use kernel, only: kernel_properties
+ integer,  intent(in)  :: ikern
+ real(dp), intent(out) :: radkern_out, hfact_out
+ integer,  intent(out) :: ierr
+ call kernel_properties(ikern, radkern_out, hfact_out, ierr)
+end subroutine api_kernel_properties
 
 !> Choose the spacetime: selector, mass M (> 0) and spin a/M (|a/M| <= 1).
 subroutine api_set_metric(imet, mass, spin, ierr)

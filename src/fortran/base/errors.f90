@@ -1,6 +1,6 @@
 !> Named error codes returned through every `ierr` argument of the core.
 !! Library code never prints and never stops (a Fortran `stop` would end the Python process
-!! with exit code 0, BUILD.md pitfall 13); the Python layer (grsph.core) turns each code into
+!! with exit code 0: docs/building.md); the Python layer (grsph.core) turns each code into
 !! an exception that names the particle and its state. Keep this list in step with
 !! grsph/core.py:ERROR_MESSAGES (checked by tests/test_build.py).
 module errors

@@ -1,7 +1,7 @@
 !> Equations of state, chosen at run time (PHANTOM's ieos numbers where they exist).
 !!
 !!   ieos = 2  : adiabatic ideal gas, P = (gamma - 1) rho u, w = 1 + u + P/rho,
-!!               relativistic sound speed c_s^2 = gamma P/(rho w)   (REFERENCES.md Sec. 1.1)
+!!               relativistic sound speed c_s^2 = gamma P/(rho w)   (Anile 1989; LP19 Sec. 2)
 !!   ieos = 11 : zero pressure (test particles, dust)
 !! rho is the rest-mass density in the fluid frame, u the specific internal energy, w the
 !! specific enthalpy (c = 1).
@@ -11,6 +11,7 @@ module eos
  implicit none
  private
  integer, parameter, public :: ieos_adiabatic = 2, ieos_dust = 11
+ integer, parameter, public :: eos_ids(2) = [ieos_adiabatic, ieos_dust]
  integer,  public, protected :: ieos = ieos_adiabatic
  real(dp), public, protected :: gamma = 5._dp/3._dp   !< adiabatic index
  public :: set_eos, equation_of_state
@@ -23,7 +24,7 @@ subroutine set_eos(ieos_in, gamma_in, ierr)
  real(dp), intent(in)  :: gamma_in
  integer,  intent(out) :: ierr
  ierr = ierr_ok
- if ((ieos_in /= ieos_adiabatic .and. ieos_in /= ieos_dust) .or. .not.(gamma_in > 1._dp .and. gamma_in <= 3._dp)) then
+ if (.not. any(eos_ids == ieos_in) .or. .not.(gamma_in > 1._dp .and. gamma_in <= 3._dp)) then
     ierr = ierr_bad_param
     return
  endif

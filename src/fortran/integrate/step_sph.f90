@@ -1,6 +1,6 @@
 !> One global timestep of SPH hydrodynamics (PHANTOM's kick-drift-kick leapfrog with a
 !! predictor-corrector for the velocity-dependent forces, and the metric force in sub-steps;
-!! LP19 Sec. 6, REFERENCES.md Sec. 1.6-1.7):
+!! LP19 Sec. 6; docs/theory.md):
 !!
 !!   p^{n+1/2} = p^n + dt/2 f^n,  en^{n+1/2} = en^n + dt/2 den^n            (SPH half kick)
 !!   x, p under the metric force alone over dt, in nsub_a equal sub-steps of the generalised

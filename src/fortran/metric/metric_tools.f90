@@ -1,6 +1,6 @@
 !> 3+1 quantities from the 4-metric, and U^0 from the coordinate velocity.
 !!
-!! From the inverse metric (Liptai & Price 2019, Sec. 2; REFERENCES.md Sec. 1.1):
+!! From the inverse metric (Liptai & Price 2019, Sec. 2; Alcubierre 2008, Ch. 2):
 !!   alpha = (-g^tt)^(-1/2),  beta^i = -g^ti / g^tt,  gamma^ij = g^ij - g^ti g^tj / g^tt,
 !! and U^0 = [-g_{mu nu} v^mu v^nu]^(-1/2) with v^0 = 1.
 module metric_tools

@@ -63,7 +63,7 @@ pure real(dp) function time_after(t, dt, tout) result(tnew)
 end function time_after
 
 !> Metric-force sub-step of an SPH particle at metric radius r, smoothing length h, under a
-!! metric force of magnitude fmag = |f_i| (REFERENCES.md Sec. 1.7, PHANTOM's dt_ext):
+!! metric force of magnitude fmag = |f_i| (PHANTOM's dt_ext; docs/theory.md):
 !! C_force min(sqrt(h/|f|), 2 pi r^(3/2)/(100 sqrt M)).
 pure real(dp) function dt_metric_substep(r, h, fmag) result(dt)
  real(dp), intent(in) :: r, h, fmag

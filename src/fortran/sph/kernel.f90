@@ -19,42 +19,62 @@ module kernel
  implicit none
  private
  integer, parameter, public :: ikern_cubic = 1, ikern_quintic = 2, ikern_wendlandc4 = 3
+ integer, parameter, public :: kernel_ids(3) = [ikern_cubic, ikern_quintic, ikern_wendlandc4]
  integer,  public, protected :: ikernel = ikern_cubic
  integer,  public, protected :: ndim = 3
  real(dp), public, protected :: radkern = 2._dp       !< support radius in units of h
  real(dp), public, protected :: radkern2 = 4._dp
  real(dp), public, protected :: cnormk = 1._dp/pi     !< C_d
  real(dp), public, protected :: hfact_default = 1.2_dp
- public :: set_kernel, get_kernel
+ public :: set_kernel, get_kernel, kernel_properties
 
 contains
+
+!> Support radius (in units of h) and default hfact of kernel ikern; ierr_bad_param if unknown.
+pure subroutine kernel_properties(ikern, radkern_out, hfact_out, ierr)
+ integer,  intent(in)  :: ikern
+ real(dp), intent(out) :: radkern_out, hfact_out
+ integer,  intent(out) :: ierr
+ ierr = ierr_ok
+ select case(ikern)
+ case(ikern_cubic)
+    radkern_out = 2._dp
+    hfact_out = 1.2_dp
+ case(ikern_quintic)
+    radkern_out = 3._dp
+    hfact_out = 1.0_dp
+ case(ikern_wendlandc4)
+    radkern_out = 2._dp
+    hfact_out = 1.5_dp
+ case default
+    radkern_out = 0._dp
+    hfact_out = 0._dp
+    ierr = ierr_bad_param
+ end select
+end subroutine kernel_properties
 
 !> Choose the kernel (ikern_*) and the number of dimensions (1, 2, 3).
 subroutine set_kernel(ikern, nd, ierr)
  integer, intent(in)  :: ikern, nd
  integer, intent(out) :: ierr
- real(dp) :: c(3)
- ierr = ierr_ok
- if (nd < 1 .or. nd > 3 .or. ikern < ikern_cubic .or. ikern > ikern_wendlandc4) then
+ real(dp) :: c(3), rk, hf
+ call kernel_properties(ikern, rk, hf, ierr)
+ if (ierr /= ierr_ok .or. nd < 1 .or. nd > 3) then
     ierr = ierr_bad_param
     return
  endif
  select case(ikern)
  case(ikern_quintic)
-    radkern = 3._dp
-    hfact_default = 1.0_dp
     c = [1._dp/120._dp, 7._dp/(478._dp*pi), 1._dp/(120._dp*pi)]
  case(ikern_wendlandc4)
-    radkern = 2._dp
-    hfact_default = 1.5_dp
     c = [0.75_dp, 9._dp/(4._dp*pi), 495._dp/(256._dp*pi)]
  case default
-    radkern = 2._dp
-    hfact_default = 1.2_dp
     c = [2._dp/3._dp, 10._dp/(7._dp*pi), 1._dp/pi]
  end select
  ikernel = ikern
  ndim = nd
+ radkern = rk
+ hfact_default = hf
  radkern2 = radkern*radkern
  cnormk = c(nd)
 end subroutine set_kernel
