@@ -43,6 +43,7 @@ core_sources = files(
   'src/fortran/base/errors.f90',
   'src/fortran/base/omp_info.f90',
   'src/fortran/base/fpe_traps.f90',
+  'src/fortran/base/fluid_state.f90',
   # metric: every spacetime behind one interface, and the 3+1 tools
   'src/fortran/metric/kerr_radius.f90',
   'src/fortran/metric/metric_minkowski.f90',
@@ -51,6 +52,7 @@ core_sources = files(
   'src/fortran/metric/metric_kerrschild.f90',
   'src/fortran/metric/metric.f90',
   'src/fortran/metric/metric_tools.f90',
+  'src/fortran/metric/metric_cache.f90',
   # matter: equation of state, primitive <-> conserved variables
   'src/fortran/matter/eos.f90',
   'src/fortran/matter/cons2prim.f90',
@@ -58,6 +60,8 @@ core_sources = files(
   'src/fortran/sph/kernel.f90',
   'src/fortran/sph/boundary.f90',
   'src/fortran/sph/linklist.f90',
+  'src/fortran/sph/neighbours.f90',
+  'src/fortran/sph/viscosity.f90',
   'src/fortran/sph/density.f90',
   'src/fortran/sph/force.f90',
   # gravity: the metric source term (later: self-gravity, approximate gravity models)

@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from grsph import _core
+from grsph.particles import FLUID
 from grsph.variants import ENERGY_VARIABLES, VISCOSITIES, kernel, metric
 
 api = _core.api
@@ -305,25 +306,12 @@ def set_hydro_params(
     check(ierr, 0, "set_hydro_params")
 
 
-def _fluid_args(p, ien_type: str):
+def _fluid_args(p, ien_type: str) -> tuple:
+    """The arguments of api_hydro after its scalars: xyz, pxyz, vxyz, h, ifixed, then the fluid
+    arrays in the core's order (particles.FLUID, read from the core)."""
     f = p.fluid
-    return (
-        ENERGY_VARIABLES[ien_type].id,
-        _f(p.xyz),
-        _f(p.pxyz),
-        f["en"],
-        p.h,
-        f["rhostar"],
-        f["omega"],
-        _f(p.vxyz),
-        f["dens"],
-        f["u"],
-        f["pr"],
-        f["w"],
-        p.ifixed,
-        _f(f["fxyz"]),
-        f["den"],
-    )
+    fluid = tuple(_f(f[name]) if ncomp == 3 else f[name] for name, ncomp in FLUID.items())
+    return (_f(p.xyz), _f(p.pxyz), _f(p.vxyz), p.h, p.ifixed, *fluid)
 
 
 def _fluid_describer(p, ien_type):
@@ -332,12 +320,22 @@ def _fluid_describer(p, ien_type):
     )
 
 
+def _hydro(task: int, p, clock: np.ndarray, tout: float, pmass: float, ien_type: str):
+    for name, arr in (("h", p.h), *p.fluid.items()):
+        if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+            raise TypeError(f"fluid array {name} must be a contiguous float64 array")
+    with fortran_call():
+        return api.api_hydro(
+            task, clock, tout, pmass, ENERGY_VARIABLES[ien_type].id, *_fluid_args(p, ien_type)
+        )
+
+
 def derivs_hydro(p, pmass: float, ien_type: str) -> float:
     """Density, primitives and forces of the current state in place; returns the next Courant step."""
-    with fortran_call():
-        dtc, ierr, ibad = api.api_derivs_hydro(pmass, *_fluid_args(p, ien_type))
+    clock = np.zeros(2)
+    *_, ierr, ibad = _hydro(1, p, clock, 0.0, pmass, ien_type)
     check(ierr, ibad, "derivs", _fluid_describer(p, ien_type))
-    return float(dtc)
+    return float(clock[1])
 
 
 def evolve_hydro(
@@ -346,9 +344,7 @@ def evolve_hydro(
     """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates,
     particle-sub-steps of the metric force)."""
     clock = np.array([t, dtnext])
-    args = _fluid_args(p, ien_type)
-    with fortran_call():
-        nsteps, nupdates, nsub, ierr, ibad = api.api_evolve_hydro(clock, tout, pmass, *args)
+    nsteps, nupdates, nsub, ierr, ibad = _hydro(2, p, clock, tout, pmass, ien_type)
     check(
         ierr,
         ibad,

@@ -11,13 +11,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grsph import _core
+
 NTYPES = 8  #: PHANTOM's maxtypes in a dust-free build
 ITYPE_GAS = 1  #: PHANTOM's gas type; test particles are gas with ieos = 11 (zero pressure)
 ITYPE_BOUNDARY = 3  #: PHANTOM's boundary type: fixed wall particles (shock-tube ends)
 VECTORS = ("xyz", "vxyz", "pxyz")
 SCALARS = ("h",)
-#: fluid arrays (None for test particles): name -> number of components (1 or 3)
-FLUID = {"u": 1, "dens": 1, "pr": 1, "rhostar": 1, "omega": 1, "en": 1, "w": 1, "fxyz": 3, "den": 1}
+
+
+def _core_fields() -> dict[str, int]:
+    """The fluid fields of the core's record (fluid_state.f90), in its order: name -> components."""
+    names = _core.api.api_fluid_fields().decode().split()
+    return {n.split(":")[0]: int(n.split(":")[1]) if ":" in n else 1 for n in names}
+
+
+#: fluid arrays (None for test particles): name -> number of components (1 or 3), as the core
+#: names them (en = entropy K or energy e, rhostar = rho*, omega = Omega, dens = rho, u, pr = P,
+#: w = enthalpy, fxyz = dp/dt, den = d(en)/dt)
+FLUID: dict[str, int] = _core_fields()
 
 
 @dataclass
@@ -31,7 +43,7 @@ class Particles:
     h: np.ndarray
     itype: np.ndarray
     massoftype: np.ndarray = field(default_factory=lambda: np.zeros(NTYPES))
-    #: fluid state (u, dens = rho, pr, rhostar = rho*, omega, en = entropy K or energy e, w, fxyz, den)
+    #: fluid state, the arrays of FLUID by name
     fluid: dict[str, np.ndarray] | None = None
 
     def __post_init__(self) -> None:

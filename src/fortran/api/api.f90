@@ -43,7 +43,7 @@ end subroutine api_set_fpe_traps
 subroutine api_variant_ids(ifamily, ids, nids, ierr)
  use metric,    only: metric_ids
  use kernel,    only: kernel_ids
- use force,     only: viscosity_ids
+ use viscosity, only: viscosity_ids
  use cons2prim, only: energy_ids
  use eos,       only: eos_ids
  use errors,    only: ierr_ok, ierr_bad_param
@@ -244,16 +244,22 @@ end subroutine api_prim2cons
 
 !> Primitive variables of fluid particles, in place; w holds the enthalpy guesses and results.
 subroutine api_cons2prim(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierr, ibad)
- use cons2prim, only: cons2prim_fluid
- use errors,    only: first_error
+ use cons2prim,    only: cons2prim_fluid
+ use metric_cache, only: metric_cache_t, allocate_metric_cache, fill_metric_cache
+ use errors,       only: first_error, ierr_ok
  integer,  intent(in)    :: n, ien_type
  real(dp), intent(in)    :: xyz(3,n), rhostar(n), pxyz(3,n), en(n)
  real(dp), intent(inout) :: w(n), vxyz(3,n), dens(n), u(n), pr(n)
  integer,  intent(out)   :: ierr, ibad
  integer  :: ierrs(n)
  real(dp) :: hall(n)
+ type(metric_cache_t) :: mc
  hall = 1._dp
- call cons2prim_fluid(n, xyz, hall, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+ call allocate_metric_cache(mc, n)
+ call fill_metric_cache(mc, n, xyz, hall, ierrs)
+ call first_error(ierrs, ierr, ibad)
+ if (ierr /= ierr_ok) return
+ call cons2prim_fluid(n, mc, hall, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
  call first_error(ierrs, ierr, ibad)
 end subroutine api_cons2prim
 
@@ -268,7 +274,7 @@ end subroutine api_set_boundaries
 
 !> Build the neighbour tree and count each particle's neighbours (isym = 1: symmetric search).
 subroutine api_neighbour_count(n, xyz, h, isym, nneigh, ierr)
- use linklist, only: build_tree, count_neighbours
+ use neighbours, only: build_tree, count_neighbours
  !f2py threadsafe
  integer,  intent(in)  :: n, isym
  real(dp), intent(in)  :: xyz(3,n), h(n)
@@ -296,51 +302,78 @@ subroutine api_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  call get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
 end subroutine api_density
 
-!> SPH parameters: hfact, tolh, alpha, alphau, beta, C_cour, tolv, and ivisc (0 standard, 1
-!! reconstructed viscosity).
+!> SPH parameters: hfact, tolh, alpha, alphau, beta, C_cour, tolv, and the viscosity variant.
 subroutine api_set_hydro_params(hfact, tolh, alpha, alphau, beta, c_cour, tolv, ivisc, ierr)
- use density,  only: set_density_params
- use force,    only: set_force_params
- use step_sph, only: set_step_params
+ use density,   only: set_density_params
+ use viscosity, only: set_viscosity_params
+ use timestep,  only: set_courant
+ use step_sph,  only: set_step_params
  real(dp), intent(in)  :: hfact, tolh, alpha, alphau, beta, c_cour, tolv
  integer,  intent(in)  :: ivisc
  integer,  intent(out) :: ierr
  call set_density_params(hfact, tolh, ierr)
- if (ierr == 0) call set_force_params(alpha, alphau, beta, c_cour, ivisc, ierr)
+ if (ierr == 0) call set_viscosity_params(alpha, alphau, beta, ivisc, ierr)
+ if (ierr == 0) call set_courant(c_cour, ierr)
  if (ierr == 0) call set_step_params(tolv, ierr)
 end subroutine api_set_hydro_params
 
-!> Density, primitives and forces of the current fluid state (before the first step).
-subroutine api_derivs_hydro(n, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, ifixed, &
-                            fxyz, den, dtcourant, ierr, ibad)
- use step_sph, only: derivs_hydro
- !f2py threadsafe
- integer,     intent(in)    :: n, ien_type
- real(dp),    intent(in)    :: pmass, xyz(3,n), pxyz(3,n), en(n)
- real(dp),    intent(inout) :: h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n), pr(n), w(n)
- integer(i1), intent(in)    :: ifixed(n)
- real(dp),    intent(inout) :: fxyz(3,n), den(n)
- real(dp),    intent(out)   :: dtcourant
- integer,     intent(out)   :: ierr, ibad
- call derivs_hydro(n, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, ifixed, &
-                   fxyz, den, dtcourant, ierr, ibad)
-end subroutine api_derivs_hydro
+!> The fluid arrays api_hydro takes after xyz, pxyz, vxyz, h and ifixed, in order, separated by
+!! spaces (":3" marks a vector): grsph.particles builds its fluid record from this list.
+subroutine api_fluid_fields(names)
+ use fluid_state, only: fluid_fields
+ character(len=256), intent(out) :: names
+ names = fluid_fields
+end subroutine api_fluid_fields
 
-!> Evolve an SPH fluid from clock(1) to tout in place (clock(2): Courant step in and out).
-subroutine api_evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, &
-                            w, ifixed, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
- use evolve, only: evolve_hydro
+!> The one entry point that sees an SPH fluid's arrays, bound here into the core's record
+!! (fluid_state): task 1 computes the density, primitives and forces of the current state (the
+!! Courant step they allow in clock(2)); task 2 evolves the fluid from clock(1) to tout (clock(2):
+!! the Courant step in and out), nsteps, nupdates and nsubsteps counting steps, particle-updates
+!! and particle-sub-steps of the metric force.
+subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, ifixed, &
+                     en, rhostar, omega, dens, u, pr, w, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
+ use fluid_state, only: fluid_t
+ use evolve,      only: evolve_hydro, derivs_fluid
+ use errors,      only: ierr_bad_param
  !f2py threadsafe
- integer,     intent(in)    :: n, ien_type
- real(dp),    intent(inout) :: clock(2)
- real(dp),    intent(in)    :: tout, pmass
- real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), en(n), h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n)
- real(dp),    intent(inout) :: pr(n), w(n), fxyz(3,n), den(n)
- integer(i1), intent(in)    :: ifixed(n)
- integer(i8), intent(out)   :: nsteps, nupdates, nsubsteps
- integer,     intent(out)   :: ierr, ibad
- call evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
-                   ifixed, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
-end subroutine api_evolve_hydro
+ integer,     intent(in)            :: task, n, ien_type
+ real(dp),    intent(inout)         :: clock(2)
+ real(dp),    intent(in)            :: tout, pmass
+ real(dp),    intent(inout), target :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
+ integer(i1), intent(inout), target :: ifixed(n)
+ real(dp),    intent(inout), target :: en(n), rhostar(n), omega(n), dens(n), u(n), pr(n), w(n), fxyz(3,n), den(n)
+ integer(i8), intent(out)           :: nsteps, nupdates, nsubsteps
+ integer,     intent(out)           :: ierr, ibad
+ type(fluid_t) :: fl
+ nsteps = 0
+ nupdates = 0
+ nsubsteps = 0
+ ibad = 0
+ fl%n = n
+ fl%pmass = pmass
+ fl%ien_type = ien_type
+ fl%xyz => xyz
+ fl%pxyz => pxyz
+ fl%vxyz => vxyz
+ fl%h => h
+ fl%ifixed => ifixed
+ fl%en => en
+ fl%rhostar => rhostar
+ fl%omega => omega
+ fl%dens => dens
+ fl%u => u
+ fl%pr => pr
+ fl%w => w
+ fl%fxyz => fxyz
+ fl%den => den
+ select case(task)
+ case(1)
+    call derivs_fluid(fl, clock(2), ierr, ibad)
+ case(2)
+    call evolve_hydro(fl, clock, tout, nsteps, nupdates, nsubsteps, ierr, ibad)
+ case default
+    ierr = ierr_bad_param
+ end select
+end subroutine api_hydro
 
 end module api

@@ -12,12 +12,13 @@ module evolve
  use metric,        only: metric_radius
  use timestep,      only: get_dt_geodesic, land_on_output, time_after
  use step_leapfrog, only: geo_state, init_geo_state, step_geodesic
- use step_sph,      only: step_hydro
- use grsph_kinds,   only: i1
+ use step_sph,      only: step_hydro, derivs_hydro
+ use fluid_state,   only: fluid_t
+ use metric_cache,  only: metric_cache_t, allocate_metric_cache, fill_metric_cache
  implicit none
  private
  real(dp), public, protected :: accradius1 = 0._dp  !< accretion radius (metric r, code units)
- public :: set_accretion_params, evolve_testparticles, evolve_hydro
+ public :: set_accretion_params, evolve_testparticles, evolve_hydro, derivs_fluid
 
 contains
 
@@ -102,20 +103,19 @@ subroutine evolve_one(t, tout, x, p, v, h, nstep, ierr)
  v = vl
 end subroutine evolve_one
 
-!> Advance an SPH fluid from clock(1) = t to tout with global steps; clock(2) holds the
+!> Advance the SPH fluid fl from clock(1) = t to tout with global steps; clock(2) holds the
 !! Courant step of the last force evaluation (in: for the first step, out: for the next call).
 !! nsteps counts the steps taken, nupdates the particle-updates, nsubsteps the particle-sub-steps
-!! of the metric force (step_sph). Particles inside accradius1 are accreted (step_sph).
-subroutine evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
-                        ifixed, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
- integer,     intent(in)    :: n, ien_type
- real(dp),    intent(inout) :: clock(2)
- real(dp),    intent(in)    :: tout, pmass
- real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), en(n), h(n), rhostar(n), omega(n), vxyz(3,n), dens(n), u(n)
- real(dp),    intent(inout) :: pr(n), w(n), fxyz(3,n), den(n)
- integer(i1), intent(in)    :: ifixed(n)
- integer(i8), intent(out)   :: nsteps, nupdates, nsubsteps
- integer,     intent(out)   :: ierr, ibad
+!! of the metric force (step_sph). Particles inside accradius1 are accreted (step_sph). The metric
+!! cache is filled here, once per call (Python may have moved particles between calls: the
+!! boundary shells of an inflow), and kept up to date by the steps.
+subroutine evolve_hydro(fl, clock, tout, nsteps, nupdates, nsubsteps, ierr, ibad)
+ type(fluid_t), intent(inout) :: fl
+ real(dp),      intent(inout) :: clock(2)
+ real(dp),      intent(in)    :: tout
+ integer(i8),   intent(out)   :: nsteps, nupdates, nsubsteps
+ integer,       intent(out)   :: ierr, ibad
+ type(metric_cache_t) :: mc
  real(dp) :: t, dt, dtnext
  integer  :: nsub
  nsteps = 0
@@ -129,17 +129,42 @@ subroutine evolve_hydro(n, clock, tout, pmass, ien_type, xyz, pxyz, en, h, rhost
     ierr = ierr_bad_param
     return
  endif
+ call cached_metric(fl, mc, ierr, ibad)
+ if (ierr /= ierr_ok) return
  do while (t < tout)
     dt = land_on_output(dtnext, t, tout)
-    call step_hydro(n, dt, pmass, ien_type, accradius1, xyz, pxyz, en, h, rhostar, omega, vxyz, dens, u, pr, w, &
-                    ifixed, fxyz, den, dtnext, nsub, ierr, ibad)
+    call step_hydro(fl, mc, dt, accradius1, dtnext, nsub, ierr, ibad)
     nsubsteps = nsubsteps + nsub
     if (ierr /= ierr_ok) exit
     t = time_after(t, dt, tout)
     nsteps = nsteps + 1
-    nupdates = nupdates + count(h > 0._dp)
+    nupdates = nupdates + count(fl%h > 0._dp)
  enddo
  clock = [t, dtnext]
 end subroutine evolve_hydro
+
+!> Density, primitives and forces of the current state of fl (before the first step); dtcourant
+!! is the Courant step they allow.
+subroutine derivs_fluid(fl, dtcourant, ierr, ibad)
+ type(fluid_t), intent(inout) :: fl
+ real(dp),      intent(out)   :: dtcourant
+ integer,       intent(out)   :: ierr, ibad
+ type(metric_cache_t) :: mc
+ dtcourant = 0._dp
+ call cached_metric(fl, mc, ierr, ibad)
+ if (ierr == ierr_ok) call derivs_hydro(fl, mc, dtcourant, ierr, ibad)
+end subroutine derivs_fluid
+
+!> The metric cache of the live particles of fl; ierr, ibad name a particle where it is singular.
+subroutine cached_metric(fl, mc, ierr, ibad)
+ type(fluid_t),        intent(in)  :: fl
+ type(metric_cache_t), intent(out) :: mc
+ integer,              intent(out) :: ierr, ibad
+ integer, allocatable :: ierrs(:)
+ allocate(ierrs(fl%n))
+ call allocate_metric_cache(mc, fl%n)
+ call fill_metric_cache(mc, fl%n, fl%xyz, fl%h, ierrs)
+ call first_error(ierrs, ierr, ibad)
+end subroutine cached_metric
 
 end module evolve

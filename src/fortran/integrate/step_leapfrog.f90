@@ -87,10 +87,12 @@ pure subroutine init_geo_state(x, p, s, ierr)
  call set_position(x, p, s, ierr)
 end subroutine init_geo_state
 
-!> Fill a geo_state for an SPH particle with conserved rho*, p_i and en (of kind ien_type);
-!! w is the enthalpy guess for cons2prim.
-pure subroutine init_fluid_state(x, p, rhostar, en, ien_type, w, s, ierr)
- real(dp), intent(in)         :: x(3), p(3), rhostar, en, w
+!> Fill a geo_state for an SPH particle with conserved rho*, p_i and en (of kind ien_type) and
+!! the enthalpy guess w for cons2prim, with the metric, sqrt(-g) and the metric derivatives at x
+!! given (from the metric cache), so that nothing is evaluated again.
+pure subroutine init_fluid_state(x, p, rhostar, en, ien_type, w, gcov, gcon, sqrtg, dgcov, s, ierr)
+ real(dp), intent(in)         :: x(3), p(3), rhostar, en, w, gcov(0:3,0:3), gcon(0:3,0:3), sqrtg
+ real(dp), intent(in)         :: dgcov(0:3,0:3,3)
  integer,  intent(in)         :: ien_type
  type(geo_state), intent(out) :: s
  integer, intent(out)         :: ierr
@@ -102,7 +104,13 @@ pure subroutine init_fluid_state(x, p, rhostar, en, ien_type, w, s, ierr)
  s%rhostar = rhostar
  s%en = en
  s%w = w
- call set_position(x, p, s, ierr)
+ s%x = x
+ s%p = p
+ s%gcov = gcov
+ s%gcon = gcon
+ s%sqrtg = sqrtg
+ s%dgcov = dgcov
+ call state_velocity(s, p, s%v, s%lorentz, s%u0, ierr)
 end subroutine init_fluid_state
 
 !> Metric, derivatives and velocity of s at x, p.

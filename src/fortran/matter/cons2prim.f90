@@ -21,7 +21,9 @@ module cons2prim
  use errors,       only: ierr_ok, ierr_c2p_noconv, ierr_bad_param
  use metric,       only: get_metric
  use metric_tools, only: unpack_metric, get_u0
- use eos,          only: gamma, ieos, ieos_dust, equation_of_state
+ use eos,          only: gamma, ieos, ieos_dust, equation_of_state, enthalpy, pressure_from_entropy, &
+                         entropy_from_pressure
+ use metric_cache, only: metric_cache_t
  implicit none
  private
  integer,  parameter, public :: ien_entropy = 1, ien_energy = 2
@@ -114,7 +116,7 @@ pure subroutine primitive_to_conservative(gcov, sqrtg, v, dens, u, ien_type, rho
  call momentum_from_velocity(gcov, w, v, pmom, u0, ierr)
  rhostar = sqrtg*dens*u0
  if (ien_type == ien_entropy) then
-    en = pr/dens**gamma
+    en = entropy_from_pressure(pr, dens)
  else
     en = dot_product(pmom, v) + (1._dp + u)/u0
  endif
@@ -264,13 +266,13 @@ contains
   gam = sqrt(1._dp + p2/(wtry*wtry))
   rho = rhostar*alpha/(sqrtg*gam)
   if (ien_type == ien_entropy) then
-     p = en*rho**gamma
+     p = pressure_from_entropy(en, rho)
      dfw = -1._dp + gamma*p*p2/(rho*gam*gam*wtry**3)
   else
      p = rhostar/sqrtg*(wtry*gam*alpha - en - pbeta)
      dfw = -1._dp + gfac*(1._dp - p2*p/(wtry**3*gam*gam*rho))
   endif
-  fw = 1._dp + gfac*p/rho - wtry
+  fw = enthalpy(p, rho) - wtry
  end subroutine residual
 
 end subroutine conservative_to_primitive
@@ -294,23 +296,23 @@ subroutine prim2cons_fluid(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, i
  !$omp end parallel do
 end subroutine prim2cons_fluid
 
-!> Array driver: primitive variables of the live fluid particles (h > 0); w holds the guesses
-!! on entry. Dead (accreted) particles are skipped, so their frozen state stays as it was.
-subroutine cons2prim_fluid(n, xyz, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+!> Array driver: primitive variables of the live fluid particles (h > 0) from the metric held in
+!! the cache mc; w holds the guesses on entry. Dead (accreted) particles are skipped, so their
+!! frozen state stays as it was.
+subroutine cons2prim_fluid(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
  integer,  intent(in)    :: n, ien_type
- real(dp), intent(in)    :: xyz(3,n), h(n), rhostar(n), pxyz(3,n), en(n)
+ type(metric_cache_t), intent(in) :: mc
+ real(dp), intent(in)    :: h(n), rhostar(n), pxyz(3,n), en(n)
  real(dp), intent(inout) :: w(n), vxyz(3,n), dens(n), u(n), pr(n)
  integer,  intent(out)   :: ierrs(n)
- real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), sqrtg
  integer  :: i
- !$omp parallel do default(none) shared(n, xyz, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs) &
- !$omp private(i, gcov, gcon, sqrtg)
+ !$omp parallel do default(none) shared(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs) &
+ !$omp private(i)
  do i = 1, n
     ierrs(i) = ierr_ok
     if (h(i) <= 0._dp) cycle
-    call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
-    if (ierrs(i) == ierr_ok) call conservative_to_primitive(gcon, sqrtg, rhostar(i), pxyz(:,i), en(i), ien_type, &
-                                                            w(i), vxyz(:,i), dens(i), u(i), pr(i), ierrs(i))
+    call conservative_to_primitive(mc%gcon(:,:,i), mc%sqrtg(i), rhostar(i), pxyz(:,i), en(i), ien_type, &
+                                   w(i), vxyz(:,i), dens(i), u(i), pr(i), ierrs(i))
  enddo
  !$omp end parallel do
 end subroutine cons2prim_fluid

@@ -14,7 +14,8 @@ module eos
  integer, parameter, public :: eos_ids(2) = [ieos_adiabatic, ieos_dust]
  integer,  public, protected :: ieos = ieos_adiabatic
  real(dp), public, protected :: gamma = 5._dp/3._dp   !< adiabatic index
- public :: set_eos, equation_of_state
+ public :: set_eos, equation_of_state, sound_speed, enthalpy, pressure_from_entropy, entropy_from_pressure
+ public :: entropy_factor
 
 contains
 
@@ -47,5 +48,35 @@ pure subroutine equation_of_state(rho, u, pr, w, cs)
     cs = sqrt(gamma*pr/(rho*w))
  end select
 end subroutine equation_of_state
+
+!> Relativistic sound speed c_s = sqrt(gamma P/(rho w)) from P, rho and w.
+pure real(dp) function sound_speed(pr, rho, w)
+ real(dp), intent(in) :: pr, rho, w
+ sound_speed = sqrt(gamma*pr/(rho*w))
+end function sound_speed
+
+!> Specific enthalpy w = 1 + gamma/(gamma - 1) P/rho of the ideal gas.
+pure real(dp) function enthalpy(pr, rho)
+ real(dp), intent(in) :: pr, rho
+ enthalpy = 1._dp + gamma/(gamma - 1._dp)*pr/rho
+end function enthalpy
+
+!> P = K rho^gamma: the pressure of entropy variable K at density rho.
+pure real(dp) function pressure_from_entropy(k, rho)
+ real(dp), intent(in) :: k, rho
+ pressure_from_entropy = k*rho**gamma
+end function pressure_from_entropy
+
+!> K = P/rho^gamma: the entropy variable of pressure P at density rho.
+pure real(dp) function entropy_from_pressure(pr, rho)
+ real(dp), intent(in) :: pr, rho
+ entropy_from_pressure = pr/rho**gamma
+end function entropy_from_pressure
+
+!> dK/du at fixed rho, (gamma - 1) rho^(1 - gamma): turns the heating rate du/dtau into dK/dtau.
+pure real(dp) function entropy_factor(rho)
+ real(dp), intent(in) :: rho
+ entropy_factor = (gamma - 1._dp)*rho**(1._dp - gamma)
+end function entropy_factor
 
 end module eos

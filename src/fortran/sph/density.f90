@@ -12,8 +12,7 @@ module density
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
  use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
- use boundary,    only: min_image
- use linklist,    only: build_tree, leaf_candidates, nleaves, leaf_node, node_istart, node_iend, iorder
+ use neighbours,  only: build_tree, fetch_candidates, neighbour_distances, leaf_count, leaf_range, tree_particle
  implicit none
  private
  real(dp), public, protected :: hfact = 1.2_dp    !< h = hfact (m/rho*)^(1/d)
@@ -45,9 +44,9 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  real(dp), intent(inout) :: h(n)
  real(dp), intent(inout) :: rhostar(n), omega(n)
  integer,  intent(out)   :: ierr, ibad
- integer, allocatable  :: cand(:), ierrs(:)
- real(dp), allocatable :: r2loc(:), xcand(:,:)
- integer  :: ileaf, ncand, k, i, ntry, nloc
+ integer,  allocatable :: cand(:), nbr(:), ierrs(:)
+ real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:)
+ integer  :: ileaf, ncand, k, k1, k2, i, ntry, nloc
  real(dp) :: rsearch, rcand
  logical  :: fits, exact
 
@@ -56,71 +55,39 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  if (ierr /= ierr_ok) return
  allocate(ierrs(n))
  ierrs = ierr_ok
- !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, nleaves, leaf_node, node_istart, &
- !$omp node_iend, iorder, radkern) &
- !$omp private(cand, xcand, r2loc, ileaf, ncand, k, i, rsearch, rcand, fits, exact, ntry, nloc)
- allocate(cand(2048), xcand(3,2048), r2loc(2048))
+ !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, radkern) &
+ !$omp private(cand, xcand, nbr, dxnb, r2nb, rad2cand, ileaf, ncand, k, k1, k2, i, rsearch, rcand, fits, exact, &
+ !$omp ntry, nloc)
+ allocate(cand(2048), xcand(3,2048), nbr(2048), dxnb(3,2048), r2nb(2048), rad2cand(2048))
  !$omp do schedule(dynamic, 2)
- do ileaf = 1, nleaves
+ do ileaf = 1, leaf_count()
+    call leaf_range(ileaf, k1, k2)
     rsearch = 0._dp
-    do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
-       rsearch = max(rsearch, hmargin*radkern*h(iorder(k)))
+    do k = k1, k2
+       rsearch = max(rsearch, hmargin*radkern*h(tree_particle(k)))
     enddo
-    call leaf_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact)
-    if (size(r2loc) < size(cand)) then
-       deallocate(r2loc)
-       allocate(r2loc(size(cand)))
-    endif
-    do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
-       i = iorder(k)
+    call fetch_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
+    do k = k1, k2
+       i = tree_particle(k)
        rcand = min(rsearch, hmargin*radkern*h(i))
        do ntry = 1, 30
           ! the distances that can matter, once: the h iteration then touches no other memory
-          call local_distances(xyz(:,i), xcand, ncand, exact, rcand, r2loc, nloc)
-          call solve_h(r2loc(1:nloc), pmass, rcand, h(i), rhostar(i), omega(i), fits, ierrs(i))
+          call neighbour_distances(xyz(:,i), rcand*rcand, xcand, ncand, exact, r2nb, nloc)
+          call solve_h(r2nb(1:nloc), pmass, rcand, h(i), rhostar(i), omega(i), fits, ierrs(i))
           if (fits .or. ierrs(i) /= ierr_ok) exit
           rcand = 1.5_dp*rcand                ! h outgrew the list: widen it and redo
           if (rcand > rsearch) then
              rsearch = rcand
-             call leaf_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact)
-             if (size(r2loc) < size(cand)) then
-                deallocate(r2loc)
-                allocate(r2loc(size(cand)))
-             endif
+             call fetch_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
           endif
        enddo
     enddo
  enddo
  !$omp end do
- deallocate(cand, xcand, r2loc)
+ deallocate(cand, xcand, nbr, dxnb, r2nb, rad2cand)
  !$omp end parallel
  call first_error(ierrs, ierr, ibad)
 end subroutine get_density
-
-!> Squared distances from position xi to the candidates (leaf_candidates' images) closer
-!! than rcand.
-pure subroutine local_distances(xi, xcand, ncand, exact, rcand, r2loc, nloc)
- real(dp), intent(in)  :: xi(3), xcand(:,:), rcand
- integer,  intent(in)  :: ncand
- logical,  intent(in)  :: exact
- real(dp), intent(out) :: r2loc(:)
- integer,  intent(out) :: nloc
- real(dp) :: x0(3), dx(3), r2, rc2
- integer  :: kk
- rc2 = rcand*rcand
- x0 = 0._dp
- x0(1:ndim) = xi(1:ndim)
- nloc = 0
- do kk = 1, ncand
-    dx = x0 - xcand(:,kk)
-    if (.not. exact) call min_image(dx)
-    r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-    if (r2 < rc2) then
-       nloc = nloc + 1
-       r2loc(nloc) = r2
-    endif
- enddo
-end subroutine local_distances
 
 !> h, rho* and Omega of one particle from the squared distances r2 (self included) to every
 !! particle closer than rcand. fits = .false. when the solution needs neighbours beyond rcand.

@@ -21,13 +21,15 @@ module linklist
  implicit none
  private
  integer, parameter, public :: nleafmax = 32
- integer, public, protected :: nnodes = 0, nleaves = 0, npart_tree = 0
- integer,  allocatable, public, protected :: iorder(:)     !< particles in tree (spatial) order
- integer,  allocatable, public, protected :: leaf_node(:)  !< node index of each leaf
- integer,  allocatable, public, protected :: node_istart(:), node_iend(:)  !< range in iorder
+ ! the tree (scratch of the last build_tree): read through the accessors below only
+ integer :: nnodes = 0, nleaves = 0, npart_tree = 0
+ integer,  allocatable :: iorder(:)                  !< particles in tree (spatial) order
+ integer,  allocatable :: leaf_node(:)               !< node index of each leaf
+ integer,  allocatable :: node_istart(:), node_iend(:)  !< range in iorder
  integer,  allocatable :: node_left(:), node_right(:)
  real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:), xsort(:,:)
- public :: build_tree, update_hmax, leaf_candidates, count_neighbours, leaf_hmax
+ public :: build_tree, update_hmax, leaf_candidates, leaf_hmax
+ public :: leaf_count, leaf_range, tree_particle, tree_size
 
 contains
 
@@ -134,6 +136,30 @@ pure real(dp) function leaf_hmax(ileaf)
  leaf_hmax = node_hmax(leaf_node(ileaf))
 end function leaf_hmax
 
+!> Number of leaves of the tree.
+pure integer function leaf_count()
+ leaf_count = nleaves
+end function leaf_count
+
+!> Number of live particles in the tree (tree positions run from 1 to tree_size()).
+pure integer function tree_size()
+ tree_size = npart_tree
+end function tree_size
+
+!> Tree positions k1..k2 of the particles of leaf ileaf.
+pure subroutine leaf_range(ileaf, k1, k2)
+ integer, intent(in)  :: ileaf
+ integer, intent(out) :: k1, k2
+ k1 = node_istart(leaf_node(ileaf))
+ k2 = node_iend(leaf_node(ileaf))
+end subroutine leaf_range
+
+!> The particle at tree position k.
+pure integer function tree_particle(k)
+ integer, intent(in) :: k
+ tree_particle = iorder(k)
+end function tree_particle
+
 !> Candidate neighbours of the particles of leaf number ileaf, as tree positions cand (the
 !! particles are iorder(cand)): every particle within rsearch of the leaf's box, or (symmetric)
 !! within max(rsearch, radkern*hmax(node)) for the nodes holding it, at the positions of the last
@@ -224,48 +250,6 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
     endif
  enddo
 end subroutine get_candidates
-
-!> Number of neighbours j /= i of every live particle: |r_ij| < radkern h_i (gather) or
-!! < radkern max(h_i, h_j) (symmetric), minimum image in periodic directions. Uses the tree
-!! built by build_tree; a diagnostic and the reference for the brute-force tests.
-subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
- use boundary, only: min_image
- integer,  intent(in)  :: n
- real(dp), intent(in)  :: xyz(3,n), h(n)
- logical,  intent(in)  :: symmetric
- integer,  intent(out) :: nneigh(n)
- integer, allocatable  :: cand(:)
- real(dp), allocatable :: xcand(:,:)
- integer  :: ileaf, ncand, k, kk, i, j
- real(dp) :: xi(3), dx(3), r2, hij
- logical  :: exact
- nneigh = 0
- !$omp parallel default(none) shared(n, xyz, h, symmetric, nneigh, nleaves, leaf_node, node_istart, node_iend, &
- !$omp iorder, radkern, ndim) private(cand, xcand, ileaf, ncand, k, kk, i, j, xi, dx, r2, hij, exact)
- allocate(cand(1024), xcand(3,1024))
- !$omp do schedule(dynamic, 4)
- do ileaf = 1, nleaves
-    call leaf_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, cand, xcand, ncand, exact)
-    do k = node_istart(leaf_node(ileaf)), node_iend(leaf_node(ileaf))
-       i = iorder(k)
-       xi = 0._dp
-       xi(1:ndim) = xyz(1:ndim,i)
-       do kk = 1, ncand
-          j = iorder(cand(kk))
-          if (j == i) cycle
-          dx = xi - xcand(:,kk)
-          if (.not. exact) call min_image(dx)
-          r2 = dot_product(dx, dx)
-          hij = h(i)
-          if (symmetric) hij = max(hij, h(j))
-          if (r2 < (radkern*hij)**2) nneigh(i) = nneigh(i) + 1
-       enddo
-    enddo
- enddo
- !$omp end do
- deallocate(cand, xcand)
- !$omp end parallel
-end subroutine count_neighbours
 
 !> Reorder idx so that idx(k) holds the k-th smallest key(idx(:)) (Hoare's quickselect).
 pure subroutine select_kth(idx, key, k)

@@ -1,0 +1,131 @@
+!> The building blocks of every neighbour loop (density, force, neighbour counts), on top of the
+!! k-d tree of linklist, so that no loop reads the tree's internals.
+!!
+!! A loop works leaf by leaf, as PHANTOM's do: fetch_candidates returns the particles that can lie
+!! within reach of any particle of the leaf (tree positions, with their positions already at the
+!! periodic image nearest the leaf), and select_neighbours (or neighbour_distances, for the density's
+!! h iteration) then keeps, for one particle, the candidates actually within reach, with their
+!! separations, in one cheap pass, so that the pair
+!! sums see real neighbours only. Buffers grow as needed (allocatable arguments, one set per
+!! thread).
+module neighbours
+ use grsph_kinds, only: dp
+ use kernel,      only: ndim, radkern
+ use boundary,    only: min_image
+ use linklist,    only: build_tree, update_hmax, leaf_candidates, leaf_hmax, leaf_count, leaf_range, &
+                        tree_particle, tree_size
+ implicit none
+ private
+ public :: build_tree, update_hmax, leaf_hmax, leaf_count, leaf_range, tree_particle, tree_size
+ public :: fetch_candidates, select_neighbours, neighbour_distances, count_neighbours
+
+contains
+
+!> The candidates of leaf ileaf within rsearch of its box (symmetric: also those whose own kernel
+!! reaches it), as in linklist:leaf_candidates; the per-neighbour buffers nbr, dxnb, r2nb and
+!! rad2cand are grown to the candidate buffer's size.
+subroutine fetch_candidates(ileaf, rsearch, symmetric, cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
+ integer,  intent(in)                 :: ileaf
+ real(dp), intent(in)                 :: rsearch
+ logical,  intent(in)                 :: symmetric
+ integer,  allocatable, intent(inout) :: cand(:), nbr(:)
+ real(dp), allocatable, intent(inout) :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:)
+ integer,  intent(out)                :: ncand
+ logical,  intent(out)                :: exact
+ call leaf_candidates(ileaf, rsearch, symmetric, cand, xcand, ncand, exact)
+ if (size(nbr) < size(cand)) then
+    deallocate(nbr, dxnb, r2nb, rad2cand)
+    allocate(nbr(size(cand)), dxnb(3,size(cand)), r2nb(size(cand)), rad2cand(size(cand)))
+ endif
+end subroutine fetch_candidates
+
+!> The candidates (tree positions cand, positions xcand) with 0 < |x_i - x_j|^2 < max(rad2i, rad2cand_j):
+!! nbr(1:nnb) their tree positions and dxnb = x_i - x_j, the pairs of the force sums. Candidates at
+!! zero distance (i itself among them) are left out: the pair force of two particles at one place
+!! is zero.
+pure subroutine select_neighbours(xi, rad2i, cand, xcand, rad2cand, ncand, exact, nbr, dxnb, nnb)
+ real(dp), intent(in)  :: xi(3), rad2i, xcand(:,:), rad2cand(:)
+ integer,  intent(in)  :: cand(:), ncand
+ logical,  intent(in)  :: exact
+ integer,  intent(out) :: nbr(:), nnb
+ real(dp), intent(out) :: dxnb(:,:)
+ real(dp) :: x0(3), dx(3), r2
+ integer  :: kk
+ x0 = 0._dp
+ x0(1:ndim) = xi(1:ndim)
+ nnb = 0
+ do kk = 1, ncand
+    dx = x0 - xcand(:,kk)
+    if (.not. exact) call min_image(dx)
+    r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
+    if (r2 < max(rad2i, rad2cand(kk)) .and. r2 > 0._dp) then
+       nnb = nnb + 1
+       nbr(nnb) = cand(kk)
+       dxnb(:,nnb) = dx
+    endif
+ enddo
+end subroutine select_neighbours
+
+!> The squared distances r2nb(1:nnb) < rad2 from x_i to the candidates xcand, i itself included
+!! (the self term of the density sums).
+pure subroutine neighbour_distances(xi, rad2, xcand, ncand, exact, r2nb, nnb)
+ real(dp), intent(in)  :: xi(3), rad2, xcand(:,:)
+ integer,  intent(in)  :: ncand
+ logical,  intent(in)  :: exact
+ real(dp), intent(out) :: r2nb(:)
+ integer,  intent(out) :: nnb
+ real(dp) :: x0(3), dx(3), r2
+ integer  :: kk
+ x0 = 0._dp
+ x0(1:ndim) = xi(1:ndim)
+ nnb = 0
+ do kk = 1, ncand
+    dx = x0 - xcand(:,kk)
+    if (.not. exact) call min_image(dx)
+    r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
+    if (r2 < rad2) then
+       nnb = nnb + 1
+       r2nb(nnb) = r2
+    endif
+ enddo
+end subroutine neighbour_distances
+
+!> Number of neighbours j /= i of every live particle: 0 < |r_ij| < radkern h_i (gather) or
+!! < radkern max(h_i, h_j) (symmetric), minimum image in periodic directions, from the tree of
+!! the last build_tree; a diagnostic, and the reference the brute-force tests check.
+subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n), h(n)
+ logical,  intent(in)  :: symmetric
+ integer,  intent(out) :: nneigh(n)
+ integer,  allocatable :: cand(:), nbr(:)
+ real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:)
+ integer  :: ileaf, ncand, k, k1, k2, i, nnb
+ logical  :: exact
+ nneigh = 0
+ !$omp parallel default(none) shared(n, xyz, h, symmetric, nneigh, radkern) &
+ !$omp private(cand, xcand, nbr, dxnb, r2nb, rad2cand, ileaf, ncand, k, k1, k2, i, nnb, exact)
+ allocate(cand(1024), xcand(3,1024), nbr(1024), dxnb(3,1024), r2nb(1024), rad2cand(1024))
+ !$omp do schedule(dynamic, 4)
+ do ileaf = 1, leaf_count()
+    call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), symmetric, cand, xcand, ncand, exact, nbr, dxnb, &
+                          r2nb, rad2cand)
+    rad2cand(1:ncand) = 0._dp
+    if (symmetric) then
+       do k = 1, ncand
+          rad2cand(k) = (radkern*h(tree_particle(cand(k))))**2
+       enddo
+    endif
+    call leaf_range(ileaf, k1, k2)
+    do k = k1, k2
+       i = tree_particle(k)
+       call select_neighbours(xyz(:,i), (radkern*h(i))**2, cand, xcand, rad2cand, ncand, exact, nbr, dxnb, nnb)
+       nneigh(i) = nnb
+    enddo
+ enddo
+ !$omp end do
+ deallocate(cand, xcand, nbr, dxnb, r2nb, rad2cand)
+ !$omp end parallel
+end subroutine count_neighbours
+
+end module neighbours

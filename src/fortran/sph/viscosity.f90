@@ -1,0 +1,150 @@
+!> Artificial dissipation of relativistic SPH: the viscosity's variants and the conductivity's
+!! signal speed (LP19 Sec. 4), one pair at a time, called from the force's pair loop.
+!!
+!! Viscosity, for approaching pairs only, on the projected normal-frame velocities
+!! V* = V.rhat, V^i = (v^i + beta^i)/alpha, Gamma* = (1 - V*^2)^(-1/2):
+!!   v_ab = |V*_a - V*_b|/(1 - V*_a V*_b),  v_sig,a = (beta v_ab + c_s,a)/(1 + beta v_ab c_s,a),
+!!   q_a = -1/2 rho*_a alpha_AV v_sig,a w_a (Gamma*_a V*_a - Gamma*_b V*_b).
+!! Variants (ivisc), the velocity jump the viscosity sees:
+!! - standard (LP19): the pair's, as above;
+!! - reconstructed (Frontiere et al. 2017; Rosswog 2020): V*_a and V*_b are first carried to the
+!!   pair midpoint with each particle's linear-exact velocity gradient D (velocity_gradient),
+!!   limited by van Leer's limiter of the projected slopes s = rhat.D.rhat:
+!!     V*_a -> V*_a - 1/2 phi |x_ab| s_a,  V*_b -> V*_b + 1/2 phi |x_ab| s_b,
+!!     phi = min(1, 4 s_a s_b/(s_a + s_b)^2) if s_a s_b > 0, else 0,
+!!   and v_ab in the viscosity's signal speeds is their relative speed too (the Courant step keeps
+!!   the pair's), so that a linear velocity field (a smooth shear) meets no viscosity and particle
+!!   noise and shocks do; the pair must approach in the actual velocities as well, which keeps the
+!!   heating >= 0.
+!! Conductivity of e~ = alpha u/Gamma (its pair term is in force.f90) with the signal speed
+!!   v_sig^u = min(1, sqrt(2|P_a - P_b|/(w_a rho_a + w_b rho_b))) in Minkowski (LP19 eq. 60),
+!!   v_sig^u = v_ab in curved spacetime (eq. 61).
+!! The pair's viscous terms are summed in force.f90 (force_on), which asks this module for the
+!! signal speeds and, for the reconstructed variant, the midpoint velocities; a viscosity switch
+!! (a per-particle alpha) would replace alpha_av there by alpha_a, alpha_b.
+module viscosity
+ use grsph_kinds, only: dp
+ use errors,      only: ierr_ok, ierr_bad_param
+ use kernel,      only: ndim, radkern, get_kernel
+ implicit none
+ private
+ integer,  public, parameter :: ivisc_standard = 0, ivisc_reconstructed = 1
+ integer,  public, parameter :: viscosity_ids(2) = [ivisc_standard, ivisc_reconstructed]
+ real(dp), public, protected :: alpha_av = 1._dp   !< viscosity parameter (PHANTOM's alpha)
+ real(dp), public, protected :: alphau = 0.1_dp    !< conductivity parameter
+ real(dp), public, protected :: beta_av = 1._dp    !< factor on v_ab in the signal speed
+ integer,  public, protected :: ivisc = ivisc_standard   !< which velocity jump the viscosity sees
+ public :: set_viscosity_params, reconstructing, signal_speed, reconstruct_to_midpoint, conduction_speed
+ public :: velocity_gradient
+
+contains
+
+!> alpha, alphau, beta >= 0 and the variant (viscosity_ids).
+subroutine set_viscosity_params(alpha_in, alphau_in, beta_in, ivisc_in, ierr)
+ real(dp), intent(in)  :: alpha_in, alphau_in, beta_in
+ integer,  intent(in)  :: ivisc_in
+ integer,  intent(out) :: ierr
+ ierr = ierr_ok
+ if (.not.(alpha_in >= 0._dp .and. alphau_in >= 0._dp .and. beta_in >= 0._dp) .or. &
+     .not. any(viscosity_ids == ivisc_in)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ alpha_av = alpha_in
+ alphau = alphau_in
+ beta_av = beta_in
+ ivisc = ivisc_in
+end subroutine set_viscosity_params
+
+!> True when the viscosity sees a reconstructed velocity jump: the force then needs the velocity
+!! gradients of a first neighbour pass, and reconstruct_to_midpoint for each approaching pair.
+pure logical function reconstructing()
+ reconstructing = (ivisc == ivisc_reconstructed)
+end function reconstructing
+
+!> LP19's signal speed (beta v + c_s)/(1 + beta v c_s) for a relative speed v and sound speed cs.
+pure real(dp) function signal_speed(v, cs)
+ real(dp), intent(in) :: v, cs
+ signal_speed = (beta_av*v + cs)/(1._dp + beta_av*v*cs)
+end function signal_speed
+
+!> The reconstructed variant's velocities at the pair midpoint (module header): vra, vrb from
+!! vstara, vstarb with the limited projected slopes of the gradients at tree positions ia, ib, and
+!! their relative speed vvis.
+pure subroutine reconstruct_to_midpoint(vstara, vstarb, r, rhat, nd, dvn, ia, ib, vra, vrb, vvis)
+ real(dp), intent(in)  :: vstara, vstarb, r, rhat(3)
+ integer,  intent(in)  :: nd, ia, ib
+ real(dp), intent(in)  :: dvn(3,3,nd)
+ real(dp), intent(out) :: vra, vrb, vvis
+ real(dp) :: sa, sb, phi
+ sa = dot_product(rhat, matmul(dvn(:,:,ia), rhat))
+ sb = dot_product(rhat, matmul(dvn(:,:,ib), rhat))
+ phi = 0._dp
+ if (sa*sb > 0._dp) phi = min(1._dp, 4._dp*sa*sb/(sa + sb)**2)
+ vra = vstara - 0.5_dp*phi*r*sa
+ vrb = vstarb + 0.5_dp*phi*r*sb
+ ! the viscosity's signal speed from the reconstructed jump too (the step keeps the pair's): a
+ ! smooth shear must not raise it where the gas is cold, at a torus's inner edge
+ vvis = abs(vra - vrb)/(1._dp - vra*vrb)
+end subroutine reconstruct_to_midpoint
+
+!> Signal speed of the conductivity: LP19 eq. 60 in Minkowski (pra, prb: pressures, wrhoa, wrhob:
+!! w rho), eq. 61 (the relative speed vab) in curved spacetime.
+pure real(dp) function conduction_speed(curved, vab, pra, prb, wrhoa, wrhob)
+ logical,  intent(in) :: curved
+ real(dp), intent(in) :: vab, pra, prb, wrhoa, wrhob
+ if (curved) then
+    conduction_speed = vab
+ else
+    conduction_speed = min(1._dp, sqrt(2._dp*abs(pra - prb)/(wrhoa + wrhob)))
+ endif
+end function conduction_speed
+
+!> Linear-exact gradient d(i,k) = dV^i/dx^k of the normal-frame velocity at tree position i,
+!! D = S M^-1, S_ik = sum_b (V_b - V_a)^i x_ab^k F_ab(h_a)/r, M_jk = -sum_b x_ab^j x_ab^k F_ab(h_a)/r:
+!! exact for a linear field on any particle arrangement, whatever the particle volumes (they
+!! cancel, so equal masses need none). vn(:,j) is V at tree position j, h1 = 1/h_i. The unused
+!! dimensions of a 1D or 2D run get M_kk = 1, so that M stays invertible; with fewer neighbours
+!! than dimensions (M singular) the gradient is zero, the standard viscosity.
+pure subroutine velocity_gradient(i, h1, nj, ncol, pj, jvn, jnb, dxnb, d)
+ integer,  intent(in)  :: i, nj, ncol, jvn, jnb(:)
+ real(dp), intent(in)  :: h1, pj(nj,ncol), dxnb(:,:)
+ real(dp), intent(out) :: d(3,3)
+ real(dp) :: smat(3,3), mmat(3,3), cof(3,3), r, q, f, df, fr, det
+ integer  :: kk, j, k
+ smat = 0._dp
+ mmat = 0._dp
+ do kk = 1, size(jnb)
+    j = jnb(kk)
+    r = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)
+    q = r*h1
+    if (q >= radkern) cycle
+    call get_kernel(q, f, df)
+    fr = df/r
+    do k = 1, 3
+       smat(:,k) = smat(:,k) + (pj(jvn:jvn+2,j) - pj(jvn:jvn+2,i))*dxnb(k,kk)*fr
+       mmat(:,k) = mmat(:,k) - dxnb(:,kk)*dxnb(k,kk)*fr
+    enddo
+ enddo
+ do k = ndim + 1, 3
+    mmat(k,k) = 1._dp
+ enddo
+ ! M^-1 = cofactor matrix / det (M is symmetric)
+ cof(1,1) = mmat(2,2)*mmat(3,3) - mmat(2,3)*mmat(3,2)
+ cof(1,2) = mmat(1,3)*mmat(3,2) - mmat(1,2)*mmat(3,3)
+ cof(1,3) = mmat(1,2)*mmat(2,3) - mmat(1,3)*mmat(2,2)
+ cof(2,2) = mmat(1,1)*mmat(3,3) - mmat(1,3)*mmat(3,1)
+ cof(2,3) = mmat(1,3)*mmat(2,1) - mmat(1,1)*mmat(2,3)
+ cof(3,3) = mmat(1,1)*mmat(2,2) - mmat(1,2)*mmat(2,1)
+ cof(2,1) = cof(1,2)
+ cof(3,1) = cof(1,3)
+ cof(3,2) = cof(2,3)
+ det = mmat(1,1)*cof(1,1) + mmat(1,2)*cof(2,1) + mmat(1,3)*cof(3,1)
+ if (abs(det) > 1.e-12_dp*(mmat(1,1) + mmat(2,2) + mmat(3,3))**3) then
+    d = matmul(smat, cof)/det
+ else
+    d = 0._dp
+ endif
+end subroutine velocity_gradient
+
+end module viscosity
