@@ -15,7 +15,7 @@ import numpy as np
 from grsph.setups import Scene
 
 from grsph import core
-from grsph.params import Key, ParamError, Schema, Values
+from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import Particles
 from grsph.variants import KERNELS, METRICS
 from grsph.variants import metric as spacetime
@@ -101,12 +101,7 @@ def make(values: Values) -> Scene:
         "run": {"tmax": run["tmax"], "dtmax": run["tmax"] / run["ndumps"]},
         "metric": {"metric": metric, "mass1": 1.0, "spin": b["spin"]},
         "eos": {"ieos": 2, "gamma": b["gamma"]},
-        "hydro": {
-            "kernel": run["kernel"],
-            "hfact": hfact,
-            "ien_type": "entropy",
-            "alphau": run["alphau"],
-        },
+        **solver_groups(run["kernel"], hfact, "entropy", alphau=run["alphau"]),
         "accretion": {"accradius1": racc},
     }
     return Scene(p, header, run_values)

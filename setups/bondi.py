@@ -25,7 +25,7 @@ from grsph.setups import Scene
 from grsph import core
 from grsph.analytic import bondi
 from grsph.inject import MichelInflow
-from grsph.params import Key, ParamError, Schema, Values
+from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import ITYPE_GAS, Particles
 from grsph.spheres import shell_mass, stretched_shell
 from grsph.variants import KERNELS
@@ -122,7 +122,7 @@ def make(values: Values) -> Scene:
         "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
         "metric": {"metric": coords, "mass1": 1.0, "spin": 0.0},
         "eos": {"ieos": 2, "gamma": b["gamma"]},
-        "hydro": {"kernel": run["kernel"], "hfact": hfact, "ien_type": "entropy", **hydro},
+        **solver_groups(run["kernel"], hfact, "entropy", **hydro),
         "accretion": {"accradius1": accradius},
     }
     return Scene(p, header, run_values)

@@ -22,7 +22,7 @@ from grsph.setups import Scene
 
 from grsph import core
 from grsph.analytic.riemann import State, solve_newtonian, solve_sr
-from grsph.params import Key, ParamError, Schema, Values
+from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import ITYPE_BOUNDARY, Particles
 from grsph.variants import ENERGY_VARIABLES, KERNELS
 
@@ -180,7 +180,7 @@ def make(values: Values) -> Scene:
         "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
         "metric": {"metric": "minkowski", "mass1": 1.0, "spin": 0.0},
         "eos": {"ieos": 2, "gamma": gamma},
-        "hydro": {"kernel": kernel, "hfact": hfact, "ien_type": ien},
+        **solver_groups(kernel, hfact, ien),
         "accretion": {"accradius1": 0.0},
     }
     return Scene(p, header, run_values)

@@ -15,7 +15,7 @@ from grsph.setups import Scene
 from scipy.optimize import brentq
 
 from grsph import core
-from grsph.params import Key, Schema, Values
+from grsph.params import Key, Schema, Values, solver_groups
 from grsph.particles import Particles
 from grsph.variants import ENERGY_VARIABLES, KERNELS
 
@@ -105,13 +105,9 @@ def make(values: Values) -> Scene:
         "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
         "metric": {"metric": "minkowski", "mass1": 1.0, "spin": 0.0},
         "eos": {"ieos": 2, "gamma": wv["gamma"]},
-        "hydro": {
-            "kernel": run["kernel"],
-            "hfact": hfact,
-            "ien_type": run["ien_type"],
-            "alpha": run["alpha"],
-            "alphau": run["alphau"],
-        },
+        **solver_groups(
+            run["kernel"], hfact, run["ien_type"], alpha=run["alpha"], alphau=run["alphau"]
+        ),
         "accretion": {"accradius1": 0.0},
     }
     return Scene(p, header, run_values)

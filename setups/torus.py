@@ -35,7 +35,7 @@ from grsph.setups import Scene
 
 from grsph import core
 from grsph.analytic import torus
-from grsph.params import Key, ParamError, Schema, Values
+from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import ITYPE_GAS, Particles
 from grsph.relax import relax
 from grsph.variants import KERNELS, VISCOSITIES
@@ -159,14 +159,14 @@ def make(values: Values) -> Scene:
         "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
         "metric": {"metric": metric, "mass1": 1.0, "spin": spin},
         "eos": {"ieos": 2, "gamma": gamma},
-        "hydro": {
-            "kernel": run["kernel"],
-            "hfact": hfact,
-            "ien_type": "entropy",
-            "alpha": run["alpha"],
-            "viscosity": run["viscosity"],
-            "alphau": run["alphau"],
-        },
+        **solver_groups(
+            run["kernel"],
+            hfact,
+            "entropy",
+            alpha=run["alpha"],
+            viscosity=run["viscosity"],
+            alphau=run["alphau"],
+        ),
         "accretion": {"accradius1": spacetime(metric).default_accradius(spin)},
     }
     return Scene(p, header, run_values)

@@ -14,7 +14,8 @@ from grsph import core
 
 @pytest.fixture(autouse=True)
 def reset_core():
-    """Every test starts from Minkowski with default integrator settings."""
-    core.set_metric("minkowski")
-    core.set_integrator()
-    yield
+    """Every test starts from the core's start-up settings (Minkowski, default integrator and SPH
+    solver), and leaves none of its own behind."""
+    core.reset_settings()
+    with core.saved_settings():
+        yield

@@ -6,7 +6,7 @@ import h5py
 import numpy as np
 import pytest
 
-from grsph import params
+from grsph import core, params
 from grsph.dump import Dump, DumpError, read_dump, split_dump_name, write_dump
 from grsph.evfile import COLUMNS, EvFile, read_ev
 from grsph.params import ParamError
@@ -34,20 +34,28 @@ def test_written_in_file_reads_back(tmp_path):
     ("text", "match"),
     [
         (
+            "&timestep\n C_forc = 0.3\n/\n",
+            r"(?i)x\.in: unknown key 'C_forc' in &timestep.*did you mean 'C_force'",
+        ),
+        ("&timstep\n C_force = 0.3\n/\n", r"unknown group &timstep.*did you mean 'timestep'"),
+        (
+            "&timestep\n C_force = 'fast'\n/\n",
+            r"&timestep C_force: expected real, 0 < x <= 10, got 'fast'",
+        ),
+        (
+            "&timestep\n C_force = -1.0\n/\n",
+            r"&timestep C_force: expected real, 0 < x <= 10, got -1.0",
+        ),
+        ("&leapfrog\n iorder = 3\n/\n", r"&leapfrog iorder: expected one of 2 \| 4, got 3"),
+        ("&leapfrog\n itsmax = 2.5\n/\n", r"&leapfrog itsmax: expected integer"),
+        (
             "&accuracy\n C_forc = 0.3\n/\n",
-            r"(?i)x\.in: unknown key 'C_forc' in &accuracy.*did you mean 'C_force'",
-        ),
-        ("&acuracy\n C_force = 0.3\n/\n", r"unknown group &acuracy.*did you mean 'accuracy'"),
-        (
-            "&accuracy\n C_force = 'fast'\n/\n",
-            r"&accuracy C_force: expected real, 0 < x <= 10, got 'fast'",
+            r"(?i)unknown key 'C_forc' in &accuracy \(an earlier group.*did you mean 'C_force'",
         ),
         (
-            "&accuracy\n C_force = -1.0\n/\n",
-            r"&accuracy C_force: expected real, 0 < x <= 10, got -1.0",
+            "&accuracy\n C_force = 0.3\n/\n&timestep\n C_force = 0.2\n/\n",
+            r"C_force is set in both &accuracy and &timestep",
         ),
-        ("&accuracy\n iorder = 3\n/\n", r"&accuracy iorder: expected one of 2 \| 4, got 3"),
-        ("&accuracy\n itsmax = 2.5\n/\n", r"&accuracy itsmax: expected integer"),
         (
             "&metric\n metric = 'ker'\n/\n",
             r"&metric metric: expected one of .* got 'ker'; did you mean 'kerr'",
@@ -63,14 +71,50 @@ def test_bad_input_names_file_group_key(tmp_path, text, match):
         params.read(_write(tmp_path, text), params.RUN_SCHEMA)
 
 
+def test_earlier_in_layout_still_reads_with_a_note(tmp_path):
+    """An .in file of the earlier layout (&hydro, &accuracy) reads into the groups that own its keys
+    now, with a note naming each move."""
+    path = _write(
+        tmp_path,
+        "&hydro\n alpha = 0.5\n kernel = 'cubic'\n/\n&accuracy\n tolh = 1e-5\n iorder = 4\n/\n",
+    )
+    notes: list[str] = []
+    values = params.read(path, params.RUN_SCHEMA, notes)
+    assert values["viscosity"]["alpha"] == 0.5 and values["kernel"]["kernel"] == "cubic"
+    assert values["density"]["tolh"] == 1e-5 and values["leapfrog"]["iorder"] == 4
+    assert len(notes) == 2 and "&hydro alpha -> &viscosity" in notes[0]
+    assert "&accuracy iorder -> &leapfrog" in notes[1]
+
+
+def test_every_in_group_has_an_owner():
+    """Each group of the .in schema names the core module (or the driver) that owns it."""
+    assert set(params.RUN_SCHEMA) == set(params.GROUP_DOCS)
+    for group, doc in params.GROUP_DOCS.items():
+        assert group == "run" or ".f90" in doc, group
+
+
+def test_saved_settings_restore_the_core():
+    """core.saved_settings() puts every core setting back, even when the block raises."""
+    core.set_metric("kerr", 1.0, 0.5)
+    core.set_kernel("quintic", 2)
+    before = core.current_settings()
+    with pytest.raises(RuntimeError), core.saved_settings():
+        core.set_metric("schwarzschild")
+        core.set_kernel("wendlandc4", 3)
+        core.set_viscosity(alpha=3.0, viscosity="reconstructed")
+        raise RuntimeError("inside")
+    assert core.current_settings() == before
+    assert core.metric_radius(np.array([[5.0, 0, 0]]))[1] == pytest.approx(1 + np.sqrt(0.75))
+
+
 def test_command_line_settings():
     """--set key=value finds the key's group, parses numbers and bare words, and validates."""
     base = params.defaults(params.RUN_SCHEMA)
     values = params.parse_settings(
-        ["spin=0.5", "metric=kerr", "accuracy.iorder=4"], params.RUN_SCHEMA, base
+        ["spin=0.5", "metric=kerr", "leapfrog.iorder=4"], params.RUN_SCHEMA, base
     )
     assert values["metric"] == {"metric": "kerr", "mass1": 1.0, "spin": 0.5}
-    assert values["accuracy"]["iorder"] == 4
+    assert values["leapfrog"]["iorder"] == 4
     with pytest.raises(ParamError, match="did you mean 'spin'"):
         params.parse_settings(["spn=0.5"], params.RUN_SCHEMA, base)
     with pytest.raises(ParamError, match="expected key=value"):

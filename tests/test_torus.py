@@ -101,7 +101,7 @@ def test_torus_setup_places_the_fm_torus(tmp_path):
     for k in np.flatnonzero(count > 1)[::7]:
         gaps = np.diff(np.sort(phi[ring == k]))
         assert np.allclose(gaps, 2 * np.pi / count[k], rtol=1e-9)
-    core.set_kernel(params.read(files.infile, params.RUN_SCHEMA)["hydro"]["kernel"], 3)
+    core.set_kernel(params.read(files.infile, params.RUN_SCHEMA)["kernel"]["kernel"], 3)
     core.set_density_params(h["hfact"], 1e-4)
     core.set_boundaries(np.zeros(3, dtype=bool), h["xmin"], h["xmax"])
     hh, sph, om = p.h.copy(), np.zeros(p.n), np.zeros(p.n)

@@ -105,13 +105,60 @@ def set_num_threads(n: int) -> None:
     api.api_set_num_threads(int(n))
 
 
+# --- the core's settings ------------------------------------------------------------------
+# Each set_* below sends the parameters of one core module and records them here, so that
+# saved_settings() can put them back: the core's settings are global to the process.
+
+_settings: dict[str, dict] = {}
+
+
+def _record(setter: str, **values) -> None:
+    _settings[setter] = values
+
+
 def set_metric(name: str, mass: float = 1.0, spin: float = 0.0) -> None:
-    """Choose the spacetime for every following call."""
+    """Choose the spacetime for every following call (metric/metric.f90)."""
     ident = metric(name).id
     _require_finite("set_metric", mass=mass, spin=spin)
     with fortran_call():
         ierr = api.api_set_metric(ident, float(mass), float(spin))
     check(ierr, 0, f"set_metric({name!r}, mass={mass}, spin={spin})")
+    _record("metric", name=name, mass=mass, spin=spin)
+
+
+def set_timestep(
+    c_cour: float = 0.3, c_force: float = 0.25, dtfixed: float = 0.0, tolv: float = 1e-2
+) -> None:
+    """Courant and force factors, fixed step (0 = off) and the SPH predictor tolerance
+    (integrate/timestep.f90)."""
+    _require_finite("set_timestep", c_cour=c_cour, c_force=c_force, dtfixed=dtfixed, tolv=tolv)
+    with fortran_call():
+        ierr = api.api_set_timestep(c_cour, c_force, dtfixed, tolv)
+    check(
+        ierr, 0, f"set_timestep(C_cour={c_cour}, C_force={c_force}, dtfixed={dtfixed}, tolv={tolv})"
+    )
+    _record("timestep", c_cour=c_cour, c_force=c_force, dtfixed=dtfixed, tolv=tolv)
+
+
+def set_leapfrog(
+    ptol: float = 1e-13, xtol: float = 1e-13, itsmax: int = 50, iorder: int = 2
+) -> None:
+    """Tolerances, iteration cap and order (2 or 4) of the implicit leapfrog
+    (integrate/step_leapfrog.f90)."""
+    _require_finite("set_leapfrog", ptol=ptol, xtol=xtol)
+    with fortran_call():
+        ierr = api.api_set_leapfrog(ptol, xtol, int(itsmax), int(iorder))
+    check(ierr, 0, f"set_leapfrog(ptol={ptol}, xtol={xtol}, itsmax={itsmax}, iorder={iorder})")
+    _record("leapfrog", ptol=ptol, xtol=xtol, itsmax=itsmax, iorder=iorder)
+
+
+def set_accretion(accradius1: float = 0.0) -> None:
+    """Accretion radius in the metric's r (0 = none; integrate/evolve.f90)."""
+    _require_finite("set_accretion", accradius1=accradius1)
+    with fortran_call():
+        ierr = api.api_set_accretion(accradius1)
+    check(ierr, 0, f"set_accretion(accradius1={accradius1})")
+    _record("accretion", accradius1=accradius1)
 
 
 def set_integrator(
@@ -123,18 +170,11 @@ def set_integrator(
     iorder: int = 2,
     accradius1: float = 0.0,
 ) -> None:
-    """Set the timestep, implicit-iteration and accretion parameters."""
-    _require_finite(
-        "set_integrator",
-        c_force=c_force,
-        dtfixed=dtfixed,
-        ptol=ptol,
-        xtol=xtol,
-        accradius1=accradius1,
-    )
-    with fortran_call():
-        ierr = api.api_set_integrator(c_force, dtfixed, ptol, xtol, itsmax, iorder, accradius1)
-    check(ierr, 0, "set_integrator")
+    """The test-particle integrator in one call (scripts, tests): C_force and dtfixed (the SPH
+    factors at their defaults), the leapfrog and the accretion radius."""
+    set_timestep(c_force=c_force, dtfixed=dtfixed)
+    set_leapfrog(ptol, xtol, itsmax, iorder)
+    set_accretion(accradius1)
 
 
 def metric_at(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -195,8 +235,9 @@ def evolve_dust(
 
 
 def set_kernel(name: str, ndim: int) -> None:
-    """Choose the SPH kernel and the number of dimensions."""
+    """Choose the SPH kernel and the number of dimensions (sph/kernel.f90)."""
     check(api.api_set_kernel(kernel(name).id, int(ndim)), 0, f"set_kernel({name!r}, ndim={ndim})")
+    _record("kernel", name=name, ndim=ndim)
 
 
 def kernel_values(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float, float]:
@@ -210,6 +251,7 @@ def set_eos(ieos: int, gamma: float) -> None:
     """Choose the equation of state (2: ideal gas, 11: zero pressure) and the adiabatic index."""
     _require_finite("set_eos", gamma=gamma)
     check(api.api_set_eos(int(ieos), float(gamma)), 0, f"set_eos(ieos={ieos}, gamma={gamma})")
+    _record("eos", ieos=ieos, gamma=gamma)
 
 
 def prim2cons(xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en) -> None:
@@ -245,6 +287,7 @@ def set_boundaries(
         np.asarray(xmax, dtype=float),
     )
     check(ierr, 0, f"set_boundaries(periodic={periodic}, xmin={xmin}, xmax={xmax})")
+    _record("boundaries", periodic=periodic, xmin=xmin, xmax=xmax)
 
 
 def neighbour_count(xyz: np.ndarray, h: np.ndarray, symmetric: bool = False) -> np.ndarray:
@@ -263,6 +306,7 @@ def set_density_params(hfact: float, tolh: float = 1e-4) -> None:
         0,
         f"set_density_params({hfact}, {tolh})",
     )
+    _record("density", hfact=hfact, tolh=tolh)
 
 
 def density(
@@ -272,6 +316,21 @@ def density(
     with fortran_call():
         ierr, ibad = api.api_density(_f(xyz), float(pmass), h, rhostar, omega)
     check(ierr, ibad, "density", _state_describer(xyz=xyz, h=h))
+
+
+def set_viscosity(
+    alpha: float = 1.0, alphau: float = 0.1, beta: float = 1.0, viscosity: str = "standard"
+) -> None:
+    """Artificial viscosity and conductivity (sph/viscosity.f90); ``viscosity`` is the velocity
+    jump the viscosity sees (grsph.variants.VISCOSITIES)."""
+    if viscosity not in VISCOSITIES:
+        raise ValueError(
+            f"set_viscosity: viscosity {viscosity!r} is not one of {tuple(VISCOSITIES)}"
+        )
+    _require_finite("set_viscosity", alpha=alpha, alphau=alphau, beta=beta)
+    ierr = api.api_set_viscosity(alpha, alphau, beta, VISCOSITIES[viscosity].id)
+    check(ierr, 0, f"set_viscosity(alpha={alpha}, alphau={alphau}, beta={beta}, {viscosity!r})")
+    _record("viscosity", alpha=alpha, alphau=alphau, beta=beta, viscosity=viscosity)
 
 
 def set_hydro_params(
@@ -284,26 +343,64 @@ def set_hydro_params(
     tolv: float,
     viscosity: str = "standard",
 ) -> None:
-    """Density, dissipation, Courant and predictor-corrector parameters of the SPH solver;
-    ``viscosity`` is the velocity jump the artificial viscosity sees (force.f90 header)."""
-    if viscosity not in VISCOSITIES:
-        raise ValueError(
-            f"set_hydro_params: viscosity {viscosity!r} is not one of {tuple(VISCOSITIES)}"
-        )
-    _require_finite(
-        "set_hydro_params",
-        hfact=hfact,
-        tolh=tolh,
-        alpha=alpha,
-        alphau=alphau,
-        beta=beta,
-        c_cour=c_cour,
-        tolv=tolv,
-    )
-    ierr = api.api_set_hydro_params(
-        hfact, tolh, alpha, alphau, beta, c_cour, tolv, VISCOSITIES[viscosity].id
-    )
-    check(ierr, 0, "set_hydro_params")
+    """The SPH solver in one call (scripts, tests): density, dissipation, and the Courant factor
+    and predictor tolerance (the other timestep settings kept)."""
+    set_density_params(hfact, tolh)
+    set_viscosity(alpha, alphau, beta, viscosity)
+    step = {**_DEFAULTS["timestep"], **_settings.get("timestep", {})}
+    set_timestep(c_cour, step["c_force"], step["dtfixed"], tolv)
+
+
+#: the core's settings at start-up (the initial values of the Fortran modules)
+_DEFAULTS: dict[str, dict] = {
+    "metric": {"name": "minkowski", "mass": 1.0, "spin": 0.0},
+    "timestep": {"c_cour": 0.3, "c_force": 0.25, "dtfixed": 0.0, "tolv": 1e-2},
+    "leapfrog": {"ptol": 1e-13, "xtol": 1e-13, "itsmax": 50, "iorder": 2},
+    "accretion": {"accradius1": 0.0},
+    "eos": {"ieos": 2, "gamma": 5.0 / 3.0},
+    "kernel": {"name": "cubic", "ndim": 3},
+    "boundaries": {"periodic": (False, False, False), "xmin": (0.0,) * 3, "xmax": (1.0,) * 3},
+    "density": {"hfact": 1.2, "tolh": 1e-4},
+    "viscosity": {"alpha": 1.0, "alphau": 0.1, "beta": 1.0, "viscosity": "standard"},
+}
+_SETTERS: dict[str, Callable[..., None]] = {
+    "metric": set_metric,
+    "timestep": set_timestep,
+    "leapfrog": set_leapfrog,
+    "accretion": set_accretion,
+    "eos": set_eos,
+    "kernel": set_kernel,
+    "boundaries": set_boundaries,
+    "density": set_density_params,
+    "viscosity": set_viscosity,
+}
+
+
+def current_settings() -> dict[str, dict]:
+    """Every setting of the core as last sent (the start-up values where none was)."""
+    return {name: dict(_settings.get(name, default)) for name, default in _DEFAULTS.items()}
+
+
+def apply_settings(settings: dict[str, dict]) -> None:
+    """Send the settings of ``current_settings()``'s form to the core."""
+    for name, values in settings.items():
+        _SETTERS[name](**values)
+
+
+def reset_settings() -> None:
+    """Every core module back to its start-up settings."""
+    apply_settings(_DEFAULTS)
+
+
+@contextlib.contextmanager
+def saved_settings() -> Iterator[dict[str, dict]]:
+    """Run a block that changes the core's settings (a relaxation, an injection, a test) and
+    restore them after it, whatever happens inside."""
+    before = current_settings()
+    try:
+        yield before
+    finally:
+        apply_settings(before)
 
 
 def _fluid_args(p, ien_type: str) -> tuple:

@@ -166,7 +166,10 @@ class MichelInflow:
         vxyz = np.ascontiguousarray(units * flow.drdt[:, None])
         dens, u = np.ascontiguousarray(flow.rho), np.ascontiguousarray(flow.u)
         rhostar, pxyz, en = np.zeros(len(idx)), np.zeros((len(idx), 3)), np.zeros(len(idx))
-        core.prim2cons(xyz, vxyz, dens, u, "entropy", rhostar, pxyz, en)
+        with core.saved_settings():  # the flow's own metric and gas, whatever the core holds
+            core.set_metric(self.coords)
+            core.set_eos(2, self.gamma)
+            core.prim2cons(xyz, vxyz, dens, u, "entropy", rhostar, pxyz, en)
         p.xyz[idx], p.vxyz[idx], p.pxyz[idx] = xyz, vxyz, pxyz
         f["en"][idx], f["dens"][idx], f["u"][idx] = en, dens, u
         f["pr"][idx] = (self.gamma - 1) * dens * u

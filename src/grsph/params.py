@@ -89,8 +89,10 @@ RUN_SCHEMA: Schema = {
         ),
         "gamma": Key(5.0 / 3.0, "adiabatic index (ieos = 2)", "", lo=1.0, hi=3.0, lo_open=True),
     },
-    "hydro": {
+    "kernel": {
         "kernel": Key("quintic", "SPH kernel", choices=tuple(KERNELS)),
+    },
+    "density": {
         "hfact": Key(
             1.0,
             "h = hfact (m/rho*)^(1/d): "
@@ -98,34 +100,6 @@ RUN_SCHEMA: Schema = {
             "",
             lo=0.5,
             hi=3.0,
-        ),
-        "ien_type": Key("entropy", "evolved energy variable", choices=tuple(ENERGY_VARIABLES)),
-        "alpha": Key(1.0, "artificial viscosity", "", lo=0.0, hi=10.0),
-        "viscosity": Key(
-            "standard",
-            "velocity jump the viscosity sees: "
-            + "; ".join(f"{v.name}: {v.doc}" for v in VISCOSITIES.values())
-            + " (one more neighbour pass per force: docs/benchmarks.md gives the cost)",
-            choices=tuple(VISCOSITIES),
-        ),
-        "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
-        "beta": Key(
-            1.0,
-            "factor on the approach speed in the signal speed (1 = Liptai & Price 2019)",
-            "",
-            lo=0.0,
-            hi=10.0,
-        ),
-    },
-    "accuracy": {
-        "C_cour": Key(0.3, "Courant factor", "", lo=0.0, hi=1.0, lo_open=True),
-        "C_force": Key(
-            0.25,
-            "force timestep factor; metric force: >= 100/C_force steps per local orbit",
-            "",
-            lo=0.0,
-            hi=10.0,
-            lo_open=True,
         ),
         "tolh": Key(
             1e-4,
@@ -135,6 +109,39 @@ RUN_SCHEMA: Schema = {
             hi=0.1,
             lo_open=True,
         ),
+    },
+    "cons2prim": {
+        "ien_type": Key("entropy", "evolved energy variable", choices=tuple(ENERGY_VARIABLES)),
+    },
+    "viscosity": {
+        "viscosity": Key(
+            "standard",
+            "velocity jump the viscosity sees: "
+            + "; ".join(f"{v.name}: {v.doc}" for v in VISCOSITIES.values())
+            + " (one more neighbour pass per force: docs/benchmarks.md gives the cost)",
+            choices=tuple(VISCOSITIES),
+        ),
+        "alpha": Key(1.0, "artificial viscosity", "", lo=0.0, hi=10.0),
+        "alphau": Key(0.1, "artificial conductivity", "", lo=0.0, hi=10.0),
+        "beta": Key(
+            1.0,
+            "factor on the approach speed in the signal speed (1 = Liptai & Price 2019)",
+            "",
+            lo=0.0,
+            hi=10.0,
+        ),
+    },
+    "timestep": {
+        "C_cour": Key(0.3, "Courant factor", "", lo=0.0, hi=1.0, lo_open=True),
+        "C_force": Key(
+            0.25,
+            "force timestep factor; metric force: >= 100/C_force steps per local orbit",
+            "",
+            lo=0.0,
+            hi=10.0,
+            lo_open=True,
+        ),
+        "dtfixed": Key(0.0, "fixed timestep instead of C_force (0 = off)", "GM/c^3", lo=0.0),
         "tolv": Key(
             1e-2,
             "predictor-corrector of the SPH step: force again while max|p - p_pred|^2 > tolv <p^2> (PHANTOM's)",
@@ -143,7 +150,8 @@ RUN_SCHEMA: Schema = {
             hi=1.0,
             lo_open=True,
         ),
-        "dtfixed": Key(0.0, "fixed timestep instead of C_force (0 = off)", "GM/c^3", lo=0.0),
+    },
+    "leapfrog": {
         "iorder": Key(
             2, "order of the integrator: 2 = leapfrog, 4 = Yoshida triple jump", choices=(2, 4)
         ),
@@ -170,14 +178,55 @@ RUN_SCHEMA: Schema = {
     },
 }
 
+#: each group of the .in file and the core module that owns it (src/fortran/...): what
+#: grsph.run.configure_core sends where
 GROUP_DOCS: dict[str, str] = {
-    "run": "job control",
-    "metric": "the spacetime",
-    "eos": "equation of state",
-    "hydro": "hydrodynamics and artificial dissipation",
-    "accuracy": "options controlling accuracy",
-    "accretion": "accretion onto the black hole",
+    "run": "job control (grsph-run)",
+    "metric": "the spacetime (metric/metric.f90)",
+    "eos": "equation of state (matter/eos.f90)",
+    "kernel": "SPH kernel (sph/kernel.f90)",
+    "density": "density and smoothing length (sph/density.f90)",
+    "cons2prim": "evolved energy variable (matter/cons2prim.f90)",
+    "viscosity": "artificial viscosity and conductivity (sph/viscosity.f90)",
+    "timestep": "timestep control (integrate/timestep.f90)",
+    "leapfrog": "the implicit leapfrog of the metric force (integrate/step_leapfrog.f90)",
+    "accretion": "accretion onto the black hole (integrate/evolve.f90)",
 }
+
+#: keys of the earlier .in layout (&hydro, &accuracy), by old group, and the group each moved to
+LEGACY_GROUPS: dict[str, dict[str, str]] = {
+    "hydro": {
+        "kernel": "kernel",
+        "hfact": "density",
+        "ien_type": "cons2prim",
+        "alpha": "viscosity",
+        "viscosity": "viscosity",
+        "alphau": "viscosity",
+        "beta": "viscosity",
+    },
+    "accuracy": {
+        "C_cour": "timestep",
+        "C_force": "timestep",
+        "tolh": "density",
+        "tolv": "timestep",
+        "dtfixed": "timestep",
+        "iorder": "leapfrog",
+        "ptol": "leapfrog",
+        "xtol": "leapfrog",
+        "itsmax": "leapfrog",
+    },
+}
+
+
+def solver_groups(kernel: str, hfact: float, ien_type: str = "entropy", **viscosity: Any) -> Values:
+    """The .in groups of a scene's SPH solver: its kernel, hfact, energy variable and the
+    &viscosity keys given (alpha, alphau, beta, viscosity)."""
+    return {
+        "kernel": {"kernel": kernel},
+        "density": {"hfact": hfact},
+        "cons2prim": {"ien_type": ien_type},
+        "viscosity": dict(viscosity),
+    }
 
 
 # --- validation -----------------------------------------------------------------------------
@@ -259,8 +308,39 @@ def validate(
     return values
 
 
-def read(path: str | Path, schema: Schema) -> Values:
-    """Read and validate a namelist file; missing keys take their defaults."""
+def _move_legacy_groups(
+    raw: dict[str, dict[str, Any]], schema: Schema, source: str, notes: list[str] | None
+) -> dict[str, dict[str, Any]]:
+    """Keys of the earlier .in layout (LEGACY_GROUPS) moved to the groups that own them now, with
+    a note naming the new group of each; a key set in both places is an error."""
+    out = {g: dict(k) for g, k in raw.items()}
+    for old, moves in LEGACY_GROUPS.items():
+        match = next((g for g in out if g.lower() == old), None)
+        if match is None or old in schema:
+            continue
+        keys = out.pop(match)
+        moved = []
+        for key, value in keys.items():
+            new = next((g for k, g in moves.items() if k.lower() == key.lower()), None)
+            if new is None:
+                raise ParamError(
+                    f"{source}: unknown key '{key}' in &{old} (an earlier group; its keys are now in "
+                    f"{', '.join(sorted({'&' + g for g in moves.values()}))}){_did_you_mean(key, list(moves))}"
+                )
+            name = next(k for k in schema[new] if k.lower() == key.lower())
+            group = out.setdefault(new, {})
+            if any(k.lower() == key.lower() for k in group):
+                raise ParamError(f"{source}: {name} is set in both &{old} and &{new}")
+            group[name] = value
+            moved.append(f"&{old} {name} -> &{new}")
+        if notes is not None and moved:
+            notes.append(f"{source}: earlier layout, read as {'; '.join(moved)}")
+    return out
+
+
+def read(path: str | Path, schema: Schema, notes: list[str] | None = None) -> Values:
+    """Read and validate a namelist file; missing keys take their defaults. Groups of the earlier
+    .in layout are read into the groups that own their keys now, with a line in ``notes``."""
     path = Path(path)
     if not path.is_file():
         raise ParamError(f"{path}: no such parameter file")
@@ -275,6 +355,8 @@ def read(path: str | Path, schema: Schema) -> Values:
         raw[group] = dict(keys)
     if not raw and path.stat().st_size > 0:
         raise ParamError(f"{path}: no namelist groups found (expected '&group ... /' blocks)")
+    if schema is RUN_SCHEMA:
+        raw = _move_legacy_groups(raw, schema, str(path), notes)
     return validate(raw, schema, str(path))
 
 

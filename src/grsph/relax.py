@@ -59,18 +59,20 @@ def relax(
 ) -> RelaxResult:
     """Move the particles of p (fluid, equal mass) so that their SPH density approaches
     target(x) (module header); positions, h and rhostar are changed in place, the other fields
-    are not. The target is evaluated in ``metric`` = (name, mass, spin), the core's metric on
-    return; the SPH forces of the relaxation in Minkowski, in ndim dimensions (ndim = 2: points
-    (x, y, 0) of a plane, the kernel and the density two-dimensional). The core's kernel, equation
-    of state, boundaries and SPH parameters are left as the relaxation set them: a run sets its own."""
+    are not. The target is evaluated in ``metric`` = (name, mass, spin); the SPH forces of the relaxation in Minkowski, in ndim dimensions (ndim = 2: points
+    (x, y, 0) of a plane, the kernel and the density two-dimensional). The core's settings are
+    restored when it returns."""
+    with core.saved_settings():
+        return _relax(p, target, kernel, hfact, gamma, niter, courant, metric, ndim)
+
+
+def _relax(p, target, kernel, hfact, gamma, niter, courant, metric, ndim) -> RelaxResult:
     n = p.n
 
     def rho_target(x: np.ndarray) -> np.ndarray:
-        core.set_metric(*metric)
-        try:
+        with core.saved_settings():
+            core.set_metric(*metric)
             return target(x)
-        finally:
-            core.set_metric("minkowski")
 
     pmass = float(p.massoftype[0])
     f = p.fluid
@@ -78,7 +80,8 @@ def relax(
     core.set_eos(2, gamma)
     core.set_kernel(kernel, ndim)
     core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
-    core.set_hydro_params(hfact, 1e-4, 0.0, 0.0, 1.0, 0.3, 0.01)
+    core.set_density_params(hfact, 1e-4)
+    core.set_viscosity(alpha=0.0, alphau=0.0)
     state = Particles(
         p.xyz.copy(), np.zeros((n, 3)), np.zeros((n, 3)), p.h.copy(), p.itype, p.massoftype
     )
@@ -105,5 +108,4 @@ def relax(
     p.xyz[:] = state.xyz
     p.h[:] = state.h
     f["rhostar"][:] = state.fluid["rhostar"]
-    core.set_metric(*metric)
     return RelaxResult(before, after, niter)

@@ -56,19 +56,22 @@ def check_run_values(values: params.Values, source: str) -> None:
         )
 
 
-def configure_core(values: params.Values) -> None:
-    """Send the run parameters to the core."""
-    m, acc = values["metric"], values["accuracy"]
+def configure_core(values: params.Values, header: dict | None = None) -> None:
+    """Send every group of the .in values to the core module that owns it (params.GROUP_DOCS);
+    the dump's header gives what the run cannot change: the number of dimensions and the box."""
+    header = header or {}
+    m, ts, lf = values["metric"], values["timestep"], values["leapfrog"]
     core.set_metric(m["metric"], m["mass1"], m["spin"])
-    core.set_integrator(
-        acc["C_force"],
-        acc["dtfixed"],
-        acc["ptol"],
-        acc["xtol"],
-        acc["itsmax"],
-        acc["iorder"],
-        values["accretion"]["accradius1"],
-    )
+    core.set_timestep(ts["C_cour"], ts["C_force"], ts["dtfixed"], ts["tolv"])
+    core.set_leapfrog(lf["ptol"], lf["xtol"], lf["itsmax"], lf["iorder"])
+    core.set_accretion(values["accretion"]["accradius1"])
+    core.set_eos(values["eos"]["ieos"], values["eos"]["gamma"])
+    if "ndim" in header:  # an SPH scene
+        core.set_kernel(values["kernel"]["kernel"], int(header["ndim"]))
+        core.set_boundaries(np.asarray(header["periodic"]) != 0, header["xmin"], header["xmax"])
+        core.set_density_params(values["density"]["hfact"], values["density"]["tolh"])
+        v = values["viscosity"]
+        core.set_viscosity(v["alpha"], v["alphau"], v["beta"], v["viscosity"])
 
 
 class DustStepper:
@@ -90,38 +93,20 @@ class HydroStepper:
     """Advances an SPH fluid (ieos = 2) with global steps (step_sph.f90)."""
 
     def __init__(self, dump: Dump, values: params.Values):
-        p, hdr, hyd, acc, eos = (
-            dump.particles,
-            dump.header,
-            values["hydro"],
-            values["accuracy"],
-            values["eos"],
-        )
+        p, hdr, eos = dump.particles, dump.header, values["eos"]
+        ien_type = values["cons2prim"]["ien_type"]
         if not p.is_fluid:
             raise params.ParamError(
                 f"&eos ieos = {eos['ieos']}: the dump holds test particles, not a fluid "
                 "(use ieos = 11, or set up an SPH scene)"
             )
-        if hdr.get("ien_type") != hyd["ien_type"]:
+        if hdr.get("ien_type") != ien_type:
             raise params.ParamError(
-                f"&hydro ien_type = '{hyd['ien_type']}': the dump's energy variable is "
+                f"&cons2prim ien_type = '{ien_type}': the dump's energy variable is "
                 f"'{hdr.get('ien_type')}'; it cannot change during a run"
             )
-        self.p, self.ien = p, hyd["ien_type"]
+        self.p, self.ien = p, ien_type
         self.pmass = float(p.massoftype[0])
-        core.set_eos(eos["ieos"], eos["gamma"])
-        core.set_kernel(hyd["kernel"], int(hdr["ndim"]))
-        core.set_boundaries(np.asarray(hdr["periodic"]) != 0, hdr["xmin"], hdr["xmax"])
-        core.set_hydro_params(
-            hyd["hfact"],
-            acc["tolh"],
-            hyd["alpha"],
-            hyd["alphau"],
-            hyd["beta"],
-            acc["C_cour"],
-            acc["tolv"],
-            hyd["viscosity"],
-        )
         self.nsubsteps = 0
         self.inflow = MichelInflow.from_header(hdr) if hdr.get("inject") == "michel" else None
         self.dtnext = float(hdr.get("dtnext", 0.0))
@@ -188,7 +173,10 @@ def run(
 ) -> RunResult:
     """Run the .in file ``infile``; ``restart_from`` overrides its dumpfile."""
     infile = Path(infile)
-    values = params.read(infile, params.RUN_SCHEMA)
+    notes: list[str] = []
+    values = params.read(infile, params.RUN_SCHEMA, notes)
+    for note in notes:
+        print(f"grsph-run: note: {note} (grsph-setup writes the new layout)", file=sys.stderr)
     check_run_values(values, str(infile))
     start = Path(restart_from) if restart_from else infile.parent / values["run"]["dumpfile"]
     if not start.is_file():
@@ -205,7 +193,7 @@ def run(
             f"{values['metric']['spin']} from {infile}",
             file=sys.stderr,
         )
-    configure_core(values)
+    configure_core(values, dump.header)
     stepper = (DustStepper if values["eos"]["ieos"] == 11 else HydroStepper)(dump, values)
 
     p, t = dump.particles, dump.time

@@ -103,18 +103,30 @@ subroutine api_set_metric(imet, mass, spin, ierr)
  call set_metric(imet, mass, spin, ierr)
 end subroutine api_set_metric
 
-!> Integrator and accretion parameters (see timestep, step_leapfrog, evolve).
-subroutine api_set_integrator(c_force, dtfixed, ptol, xtol, itsmax, iorder, accradius1, ierr)
- use timestep,      only: set_timestep_params
+!> Timestep control (timestep.f90): C_cour, C_force, dtfixed and the SPH predictor tolerance tolv.
+subroutine api_set_timestep(c_cour, c_force, dtfixed, tolv, ierr)
+ use timestep, only: set_timestep_params
+ real(dp), intent(in)  :: c_cour, c_force, dtfixed, tolv
+ integer,  intent(out) :: ierr
+ call set_timestep_params(c_cour, c_force, dtfixed, tolv, ierr)
+end subroutine api_set_timestep
+
+!> The implicit leapfrog (step_leapfrog.f90): tolerances, iteration cap and order.
+subroutine api_set_leapfrog(ptol, xtol, itsmax, iorder, ierr)
  use step_leapfrog, only: set_leapfrog_params
- use evolve,        only: set_accretion_params
- real(dp), intent(in)  :: c_force, dtfixed, ptol, xtol, accradius1
+ real(dp), intent(in)  :: ptol, xtol
  integer,  intent(in)  :: itsmax, iorder
  integer,  intent(out) :: ierr
- call set_timestep_params(c_force, dtfixed, ierr)
- if (ierr == 0) call set_leapfrog_params(ptol, xtol, itsmax, iorder, ierr)
- if (ierr == 0) call set_accretion_params(accradius1, ierr)
-end subroutine api_set_integrator
+ call set_leapfrog_params(ptol, xtol, itsmax, iorder, ierr)
+end subroutine api_set_leapfrog
+
+!> The accretion radius (evolve.f90; 0 = none).
+subroutine api_set_accretion(accradius1, ierr)
+ use evolve, only: set_accretion_params
+ real(dp), intent(in)  :: accradius1
+ integer,  intent(out) :: ierr
+ call set_accretion_params(accradius1, ierr)
+end subroutine api_set_accretion
 
 !> g_{mu nu}, g^{mu nu} and sqrt(-g) at n points.
 subroutine api_metric(n, xyz, gcov, gcon, sqrtg, ierr, ibad)
@@ -302,20 +314,14 @@ subroutine api_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  call get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
 end subroutine api_density
 
-!> SPH parameters: hfact, tolh, alpha, alphau, beta, C_cour, tolv, and the viscosity variant.
-subroutine api_set_hydro_params(hfact, tolh, alpha, alphau, beta, c_cour, tolv, ivisc, ierr)
- use density,   only: set_density_params
+!> Artificial dissipation (viscosity.f90): alpha, alphau, beta and the viscosity variant.
+subroutine api_set_viscosity(alpha, alphau, beta, ivisc, ierr)
  use viscosity, only: set_viscosity_params
- use timestep,  only: set_courant
- use step_sph,  only: set_step_params
- real(dp), intent(in)  :: hfact, tolh, alpha, alphau, beta, c_cour, tolv
+ real(dp), intent(in)  :: alpha, alphau, beta
  integer,  intent(in)  :: ivisc
  integer,  intent(out) :: ierr
- call set_density_params(hfact, tolh, ierr)
- if (ierr == 0) call set_viscosity_params(alpha, alphau, beta, ivisc, ierr)
- if (ierr == 0) call set_courant(c_cour, ierr)
- if (ierr == 0) call set_step_params(tolv, ierr)
-end subroutine api_set_hydro_params
+ call set_viscosity_params(alpha, alphau, beta, ivisc, ierr)
+end subroutine api_set_viscosity
 
 !> The fluid arrays api_hydro takes after xyz, pxyz, vxyz, h and ifixed, in order, separated by
 !! spaces (":3" marks a vector): grsph.particles builds its fluid record from this list.

@@ -35,28 +35,14 @@ module step_sph
  use force,        only: get_force
  use fluid_state,  only: fluid_t
  use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
- use timestep,     only: dt_metric_substep, c_cour, c_force
+ use timestep,     only: dt_metric_substep, c_cour, c_force, tolv
  use extern_gr,    only: get_grforce
  implicit none
  private
- real(dp), public, protected :: tolv = 1.e-2_dp   !< predictor tolerance (PHANTOM's tolv)
- integer,  parameter :: itsmax_corr = 10
- public :: set_step_params, derivs_hydro, step_hydro
+ integer, parameter :: itsmax_corr = 10
+ public :: derivs_hydro, step_hydro
 
 contains
-
-!> Predictor-corrector tolerance (0 < tolv < 1).
-subroutine set_step_params(tolv_in, ierr)
- use errors, only: ierr_bad_param
- real(dp), intent(in)  :: tolv_in
- integer,  intent(out) :: ierr
- ierr = ierr_ok
- if (.not.(tolv_in > 0._dp .and. tolv_in < 1._dp)) then
-    ierr = ierr_bad_param
-    return
- endif
- tolv = tolv_in
-end subroutine set_step_params
 
 !> Density, primitives and forces for the current state of fl: what a step needs to start (the
 !! metric cache mc holds the metric at the particles).

@@ -1,6 +1,6 @@
 !> Timestep control: the factors of the SPH step's Courant and force conditions (C_cour, C_force;
-!! the conditions themselves are evaluated with the forces, force.f90), and the steps of
-!! particles moving under the metric force.
+!! the conditions themselves are evaluated with the forces, force.f90), the tolerance of its
+!! predictor-corrector (tolv, step_sph.f90), and the steps of particles moving under the metric force.
 !!
 !! dt = dtfixed if dtfixed > 0 (a fixed step, for symplectic long-term integration and for
 !! convergence studies); otherwise dt = dt_grforce(C_force, M, r) (extern_gr: at least
@@ -17,35 +17,28 @@ module timestep
  real(dp), public, protected :: c_cour = 0.3_dp    !< Courant factor (PHANTOM's C_cour)
  real(dp), public, protected :: c_force = 0.25_dp  !< force timestep factor (PHANTOM's C_force)
  real(dp), public, protected :: dtfixed = 0._dp    !< fixed timestep (code units); 0 = use C_force
+ real(dp), public, protected :: tolv = 1.e-2_dp    !< predictor-corrector tolerance of the SPH step (PHANTOM's tolv)
  real(dp), parameter :: dt_snap = 1.e-6_dp         !< relative slack for landing on an output time
- public :: set_timestep_params, set_courant, get_dt_geodesic, dt_metric_substep, land_on_output, time_after
+ public :: set_timestep_params, get_dt_geodesic, dt_metric_substep, land_on_output, time_after
 
 contains
 
-!> Set C_force (0 < C_force <= 10) and dtfixed (>= 0).
-subroutine set_timestep_params(c_force_in, dtfixed_in, ierr)
- real(dp), intent(in)  :: c_force_in, dtfixed_in
+!> Set the Courant factor of the SPH step (0 < C_cour <= 1), C_force (0 < C_force <= 10),
+!! dtfixed (>= 0) and the predictor-corrector tolerance of the SPH step (0 < tolv < 1).
+subroutine set_timestep_params(c_cour_in, c_force_in, dtfixed_in, tolv_in, ierr)
+ real(dp), intent(in)  :: c_cour_in, c_force_in, dtfixed_in, tolv_in
  integer,  intent(out) :: ierr
  ierr = ierr_ok
- if (.not.(c_force_in > 0._dp .and. c_force_in <= 10._dp) .or. .not.(dtfixed_in >= 0._dp)) then
-    ierr = ierr_bad_param
-    return
- endif
- c_force = c_force_in
- dtfixed = dtfixed_in
-end subroutine set_timestep_params
-
-!> Set the Courant factor of the SPH step (0 < C_cour <= 1).
-subroutine set_courant(c_cour_in, ierr)
- real(dp), intent(in)  :: c_cour_in
- integer,  intent(out) :: ierr
- ierr = ierr_ok
- if (.not.(c_cour_in > 0._dp .and. c_cour_in <= 1._dp)) then
+ if (.not.(c_cour_in > 0._dp .and. c_cour_in <= 1._dp) .or. .not.(c_force_in > 0._dp .and. c_force_in <= 10._dp) &
+     .or. .not.(dtfixed_in >= 0._dp) .or. .not.(tolv_in > 0._dp .and. tolv_in < 1._dp)) then
     ierr = ierr_bad_param
     return
  endif
  c_cour = c_cour_in
-end subroutine set_courant
+ c_force = c_force_in
+ dtfixed = dtfixed_in
+ tolv = tolv_in
+end subroutine set_timestep_params
 
 !> Next step for a particle at metric radius r and time t, given the output time tout.
 pure real(dp) function get_dt_geodesic(r, t, tout) result(dt)

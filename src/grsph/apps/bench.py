@@ -137,7 +137,7 @@ def hydro_throughput(npartx: int, threads: int, nsteps: int = 3) -> tuple[int, f
         files = setup("blastwave", [f"npartx={npartx}"], tmp)
         values = params.read(files.infile, params.RUN_SCHEMA)
         d = read_dump(files.dumpfile)
-    run.configure_core(values)
+    run.configure_core(values, d.header)
     core.set_num_threads(threads)
     stepper = run.HydroStepper(d, values)
     t, updates = 0.0, 0
@@ -161,19 +161,19 @@ def step_split(d, values) -> tuple[float, float, float, float]:
 
     def one_step(c_force: float) -> tuple[float, int, int]:
         vals = {g: dict(k) for g, k in values.items()}
-        vals["accuracy"]["C_force"] = c_force
-        run.configure_core(vals)
+        vals["timestep"]["C_force"] = c_force
+        run.configure_core(vals, d.header)
         stepper = run.HydroStepper(copy_dump(d), vals)
         t0 = time.perf_counter()
         nupdates = stepper.advance(d.time, d.time + 0.999 * stepper.dtnext)
         return time.perf_counter() - t0, stepper.nsubsteps, nupdates
 
-    run.configure_core(values)
+    run.configure_core(values, d.header)
     stepper = run.HydroStepper(copy_dump(d), values)
     t0 = time.perf_counter()
     core.derivs_hydro(stepper.p, stepper.pmass, stepper.ien)
     t_derivs = time.perf_counter() - t0
-    c_force = values["accuracy"]["C_force"]
+    c_force = values["timestep"]["C_force"]
     t_step, nsub, nupd = min(one_step(c_force) for _ in range(2))
     t_many, nsub_many, _ = min(one_step(0.1 * c_force) for _ in range(2))
     t_one, nsub1, _ = min(one_step(10.0) for _ in range(2))
