@@ -7,7 +7,8 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 DEBUG_VENV := .venv-debug
-DEPS := meson-python meson ninja numpy scipy h5py f90nml matplotlib tqdm pytest ruff
+DEPS := meson-python meson ninja numpy scipy h5py f90nml matplotlib tqdm pytest ruff fortitude-lint==0.10.0 findent==4.3.6
+FORTRAN := $(shell find src/fortran -name '*.f90')
 export OMP_NUM_THREADS ?= 2
 
 .PHONY: all install test test-all demo debug bench lint format clean gfortran
@@ -19,7 +20,7 @@ gfortran:
 	    echo "installing gfortran (apt-get)"; apt-get update -qq && apt-get install -y -qq gfortran >/dev/null; \
 	  else echo "gfortran is missing; install it with: sudo apt-get install gfortran" >&2; exit 1; fi; }
 
-%/.deps-ok: pyproject.toml
+%/.deps-ok: pyproject.toml Makefile
 	$(PYTHON) -m venv $*
 	$*/bin/python -m pip install -q --upgrade pip
 	$*/bin/python -m pip install -q $(DEPS)
@@ -52,11 +53,15 @@ debug: gfortran $(DEBUG_VENV)/.deps-ok
 bench: install
 	PATH=$(abspath $(VENV))/bin:$$PATH grsph-bench -o docs/benchmarks.md
 
+# Python: ruff; Fortran: fortitude (rules in fortitude.toml) and findent's layout (docs/building.md)
 lint: $(VENV)/.deps-ok
 	$(VENV)/bin/ruff check src setups tests && $(VENV)/bin/ruff format --check src setups tests
+	$(VENV)/bin/fortitude check src/fortran
+	@scripts/findent-layout $(FORTRAN)
 
 format: $(VENV)/.deps-ok
 	$(VENV)/bin/ruff format src setups tests && $(VENV)/bin/ruff check --fix src setups tests
+	scripts/findent-layout --fix $(FORTRAN)
 
 clean:
 	rm -rf build build-debug demo .pytest_cache

@@ -22,6 +22,8 @@ from grsph.variants import metric as spacetime
 
 SUMMARY = "3D spherical relativistic blast wave (P = 100 inside r = 0.125) in a periodic box"
 
+FIGURE = "profile"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
+
 SCHEMA: Schema = {
     "blast": {
         "pin": Key(100.0, "pressure inside the blast radius", "", lo=0.0, lo_open=True),

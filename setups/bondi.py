@@ -34,6 +34,8 @@ SUMMARY = (
     "spherical accretion onto a Schwarzschild hole: geodesic shell, or Michel flow with injection"
 )
 
+FIGURE = "radial"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
+
 SCHEMA: Schema = {
     "bondi": {
         "solution": Key(

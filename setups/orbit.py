@@ -32,6 +32,8 @@ SUMMARY = (
 
 ORBITS = ("circular", "eccentric", "infall", "inclined", "perturbed_radial", "perturbed_vertical")
 
+FIGURE = "orbit"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
+
 SCHEMA: Schema = {
     "metric": {
         "metric": Key("kerr", METRIC_GROUP["metric"].doc, choices=METRIC_GROUP["metric"].choices),

@@ -38,6 +38,8 @@ PRESETS = {
     "sod_nr": dict(rhol=1.0, pl=1e-4, vxl=0.0, rhor=0.125, pr=1e-5, vxr=0.0, gamma=1.4, tmax=20.0),
 }
 
+FIGURE = "profile"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
+
 SCHEMA: Schema = {
     "shocktube": {
         "preset": Key(

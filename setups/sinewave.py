@@ -21,6 +21,8 @@ from grsph.variants import ENERGY_VARIABLES, KERNELS
 
 SUMMARY = "small-amplitude relativistic sound wave in a periodic 1D box (convergence, conservation)"
 
+FIGURE = "profile"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
+
 SCHEMA: Schema = {
     "wave": {
         "rho0": Key(1.0, "background rest-mass density", "", lo=0.0, lo_open=True),

@@ -43,6 +43,8 @@ from grsph.variants import metric as spacetime
 
 SUMMARY = "Fishbone-Moncrief torus in equilibrium around a spinning hole (a = 0.9375)"
 
+FIGURE = "torus"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
+
 SCHEMA: Schema = {
     "torus": {
         "metric": Key(

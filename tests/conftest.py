@@ -19,3 +19,14 @@ def reset_core():
     core.reset_settings()
     with core.saved_settings():
         yield
+
+
+def pytest_collection_modifyitems(config, items):
+    """The two tiers: fast tests run in `make test`; slow ones (`make test-all`) are marked
+    @pytest.mark.slow(reason=...) and say there why they are slow and how long they take."""
+    for item in items:
+        slow = item.get_closest_marker("slow")
+        if slow is not None and not slow.kwargs.get("reason"):
+            raise pytest.UsageError(
+                f"{item.nodeid}: a slow test says why: @pytest.mark.slow(reason=...)"
+            )

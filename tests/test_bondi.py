@@ -1,4 +1,4 @@
-"""Tier 3: SPH gas on the Schwarzschild metric (metric source term, sub-steps, accretion) against the
+"""SPH gas on the Schwarzschild metric (metric source term, sub-steps, accretion) against the
 exact geodesic (pressureless, E = 1) Bondi inflow of grsph.analytic.bondi."""
 
 from __future__ import annotations

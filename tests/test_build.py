@@ -89,10 +89,13 @@ def test_error_messages_match_fortran_codes():
 
 
 def test_scene_registry():
-    """Each registered scene has a summary, a schema and a make function."""
+    """Each registered scene has a summary, a schema, a make function and a figure grsph-plot knows."""
+    from grsph.apps.plot import FIGURES
+
     for name in setups.SCENES:
         module = setups.get(name)
         assert module.SUMMARY and module.SCHEMA and callable(module.make)
+        assert module.FIGURE in FIGURES
     with pytest.raises(ValueError, match="available"):
         setups.get("nonexistent")
 

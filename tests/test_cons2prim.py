@@ -1,4 +1,4 @@
-"""Tier 1: conservative <-> primitive recovery for an ideal gas, in every metric, both energy variables."""
+"""Conservative <-> primitive recovery for an ideal gas, in every metric, both energy variables."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tier 1: the SPH kernels (normalisation, gradient, compact support) in 1, 2 and 3 dimensions."""
+"""The SPH kernels (normalisation, gradient, compact support) in 1, 2 and 3 dimensions."""
 
 from __future__ import annotations
 

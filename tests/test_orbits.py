@@ -1,4 +1,4 @@
-"""Tiers 2 and 3: test-particle dynamics against exact GR results, and the integrator's order.
+"""Test-particle dynamics against exact GR results, and the integrator's order.
 
 Error scales used in the tolerances: the default step takes 400 steps per local orbit
 (C_force = 0.25), so the leapfrog's phase error per orbit is of order (2 pi/400)^2 = 2.5e-4

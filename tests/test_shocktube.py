@@ -1,4 +1,4 @@
-"""Tier 2/3: 1D special-relativistic shock tubes against the exact Riemann solution.
+"""1D special-relativistic shock tubes against the exact Riemann solution.
 
 Errors are L1 norms over -0.4 < x < 0.4 (away from the walls), weighted by particle volume
 m/rho*. SPH with artificial viscosity smears each discontinuity over a few h, so L1 errors
@@ -63,7 +63,7 @@ def test_mm2_energy_form_fails_loudly(tmp_path):
     assert energy < np.sqrt(1 + pmom**2)
 
 
-@pytest.mark.slow
+@pytest.mark.slow(reason="MM2 at nx = 400 and 800 to t = 0.4: about a minute on 2 cores")
 def test_mm2_converges(tmp_path):
     """MM2 at nx = 400 and 800 (about a minute): errors fall at first order once the shell is resolved."""
     errs = {nx: _l1(tmp_path / str(nx), "preset=mm2", f"nx={nx}") for nx in (400, 800)}

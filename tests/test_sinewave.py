@@ -1,4 +1,4 @@
-"""Tier 3 and conservation: the linear relativistic sound wave in a periodic box."""
+"""The linear relativistic sound wave in a periodic box."""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""Tier 1: the Fishbone-Moncrief torus of grsph.analytic.torus against the reference numbers of docs/theory.md and Kerr orbits."""
+"""The Fishbone-Moncrief torus: the exact solution (grsph.analytic.torus) against the reference numbers
+of docs/theory.md and Kerr orbits, the torus scene's set-up, and the SPH torus's equilibrium over
+orbits (two orbits at 1e4 particles here; three at 8e4 in the slow tier)."""
 
 from __future__ import annotations
 
@@ -208,7 +210,7 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     assert de < 2e-3
 
 
-@pytest.mark.slow
+@pytest.mark.slow(reason="8e4 particles over three orbits at r_max: 21 minutes on 2 cores")
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
     """The equilibrium: at every dump over three orbits at r_max (8e4 particles, Wendland C4 kernel,
     reconstructed viscosity at alpha = 6) the density maximum and the equatorial density profile differ by less than

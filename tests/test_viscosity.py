@@ -1,4 +1,4 @@
-"""Tier 1-2: the reconstructed artificial viscosity (force.f90 header; viscosity = 'reconstructed').
+"""The reconstructed artificial viscosity (force.f90 header; viscosity = 'reconstructed').
 
 It sees the velocity jump left after each particle's velocity is carried linearly to the pair
 midpoint, so on any linear velocity field (a smooth shear, a uniform compression) it is zero to

@@ -27,4 +27,5 @@ py.install_sources(
   'apps/plot.py',
   'apps/bench.py',
   'apps/docgen.py',
+  'apps/benchmarks_template.md',
   subdir: 'grsph/apps')

@@ -6,6 +6,7 @@
 module api
  use grsph_kinds, only: dp, i8, i1
  implicit none
+ public   ! every routine here is for f2py to wrap
 
 contains
 

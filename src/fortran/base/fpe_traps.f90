@@ -4,24 +4,27 @@
 !! Python switches the traps on around each core call and off before numpy runs again
 !! (grsph.core.fortran_call), because numpy relies on quiet FP flags.
 module fpe_traps
- use iso_c_binding, only: c_int
+ use, intrinsic :: iso_c_binding, only: c_int
  implicit none
  private
  integer(c_int), parameter :: fe_invalid_divbyzero_overflow = 1 + 4 + 8  !< x86-64 glibc values
  integer(c_int), parameter :: fe_all_except = 61
  interface
-    integer(c_int) function feenableexcept(excepts) bind(C, name='feenableexcept')
-       import :: c_int
-       integer(c_int), value :: excepts
-    end function feenableexcept
-    integer(c_int) function fedisableexcept(excepts) bind(C, name='fedisableexcept')
-       import :: c_int
-       integer(c_int), value :: excepts
-    end function fedisableexcept
-    integer(c_int) function feclearexcept(excepts) bind(C, name='feclearexcept')
-       import :: c_int
-       integer(c_int), value :: excepts
-    end function feclearexcept
+  integer(c_int) function feenableexcept(excepts) bind(C, name='feenableexcept')
+   import :: c_int
+   implicit none
+   integer(c_int), value :: excepts
+  end function feenableexcept
+  integer(c_int) function fedisableexcept(excepts) bind(C, name='fedisableexcept')
+   import :: c_int
+   implicit none
+   integer(c_int), value :: excepts
+  end function fedisableexcept
+  integer(c_int) function feclearexcept(excepts) bind(C, name='feclearexcept')
+   import :: c_int
+   implicit none
+   integer(c_int), value :: excepts
+  end function feclearexcept
  end interface
  public :: set_fpe_traps
 

@@ -153,45 +153,45 @@ contains
 
  !> pto = pfrom + dt/2 fxyz, ento = enfrom + dt/2 den for the moving particles (a copy for the
  !! others): the half kicks of the step with the forces currently in fl%fxyz, fl%den.
- subroutine half_kick(pfrom, enfrom, pto, ento)
-  real(dp), intent(in)  :: pfrom(3,n), enfrom(n)
-  real(dp), intent(out) :: pto(3,n), ento(n)
-  integer :: k
-  !$omp parallel do default(none) shared(n, dt, moving, pfrom, enfrom, fl, pto, ento) private(k)
-  do k = 1, n
-     pto(:,k) = pfrom(:,k)
-     ento(k) = enfrom(k)
-     if (moving(k)) then
-        pto(:,k) = pfrom(:,k) + 0.5_dp*dt*fl%fxyz(:,k)
-        ento(k) = enfrom(k) + 0.5_dp*dt*fl%den(k)
-     endif
-  enddo
-  !$omp end parallel do
- end subroutine half_kick
+subroutine half_kick(pfrom, enfrom, pto, ento)
+ real(dp), intent(in)  :: pfrom(3,n), enfrom(n)
+ real(dp), intent(out) :: pto(3,n), ento(n)
+ integer :: k
+ !$omp parallel do default(none) shared(n, dt, moving, pfrom, enfrom, fl, pto, ento) private(k)
+ do k = 1, n
+    pto(:,k) = pfrom(:,k)
+    ento(k) = enfrom(k)
+    if (moving(k)) then
+       pto(:,k) = pfrom(:,k) + 0.5_dp*dt*fl%fxyz(:,k)
+       ento(k) = enfrom(k) + 0.5_dp*dt*fl%den(k)
+    endif
+ enddo
+ !$omp end parallel do
+end subroutine half_kick
 
  !> The run stops at a cons2prim failure: leave the conserved state that failed in the arrays
  !! of particle ibad, so that the error message shows it (the dumps on disk are untouched).
- subroutine show_failure(pfail, enfail)
-  real(dp), intent(in) :: pfail(3), enfail
-  fl%pxyz(:,ibad) = pfail
-  fl%en(ibad) = enfail
- end subroutine show_failure
+subroutine show_failure(pfail, enfail)
+ real(dp), intent(in) :: pfail(3), enfail
+ fl%pxyz(:,ibad) = pfail
+ fl%en(ibad) = enfail
+end subroutine show_failure
 
  !> Remove particle k: h < 0, and its state (x^{n+1}, p and en after the metric drift, the
  !! primitives of that state, from the metric the sub-steps left in the cache) frozen, so that
  !! what it carried in stays in the totals.
- subroutine accrete(k)
-  integer, intent(in) :: k
-  integer :: ierrk
-  fl%pxyz(:,k) = phalf(:,k)
-  fl%en(k) = enhalf(k)
-  call conservative_to_primitive(mc%gcon(:,:,k), mc%sqrtg(k), fl%rhostar(k), fl%pxyz(:,k), fl%en(k), fl%ien_type, &
+subroutine accrete(k)
+ integer, intent(in) :: k
+ integer :: ierrk
+ fl%pxyz(:,k) = phalf(:,k)
+ fl%en(k) = enhalf(k)
+ call conservative_to_primitive(mc%gcon(:,:,k), mc%sqrtg(k), fl%rhostar(k), fl%pxyz(:,k), fl%en(k), fl%ien_type, &
                                  fl%w(k), fl%vxyz(:,k), fl%dens(k), fl%u(k), fl%pr(k), ierrk)
-  fl%h(k) = -abs(fl%h(k))
-  moving(k) = .false.
-  fl%fxyz(:,k) = 0._dp
-  fl%den(k) = 0._dp
- end subroutine accrete
+ fl%h(k) = -abs(fl%h(k))
+ moving(k) = .false.
+ fl%fxyz(:,k) = 0._dp
+ fl%den(k) = 0._dp
+end subroutine accrete
 
 end subroutine step_hydro
 
@@ -251,12 +251,12 @@ subroutine metric_substeps(fl, mc, dt, moving, en, pxyz, nsub, ierrs)
 contains
 
  !> Evaluate the cache entry of particle j at its (wrapped) position.
- subroutine refresh(j)
-  use metric, only: get_metric, get_metric_derivs
-  integer, intent(in) :: j
-  call get_metric(fl%xyz(:,j), mc%gcov(:,:,j), mc%gcon(:,:,j), mc%sqrtg(j), ierrs(j))
-  if (ierrs(j) == ierr_ok) call get_metric_derivs(fl%xyz(:,j), mc%dgcov(:,:,:,j), ierrs(j))
- end subroutine refresh
+subroutine refresh(j)
+ use metric, only: get_metric, get_metric_derivs
+ integer, intent(in) :: j
+ call get_metric(fl%xyz(:,j), mc%gcov(:,:,j), mc%gcon(:,:,j), mc%sqrtg(j), ierrs(j))
+ if (ierrs(j) == ierr_ok) call get_metric_derivs(fl%xyz(:,j), mc%dgcov(:,:,:,j), ierrs(j))
+end subroutine refresh
 
 end subroutine metric_substeps
 

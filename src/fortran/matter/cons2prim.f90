@@ -189,91 +189,91 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
 contains
 
  !> Newton-Raphson from the guess w, kept at w >= 1; converged when |dw| < tol_c2p w.
- pure subroutine plain_newton(w, ok)
-  real(dp), intent(inout) :: w
-  logical,  intent(out)   :: ok
-  real(dp) :: wnew, fw, dfw
-  integer  :: its
-  ok = .false.
-  w = max(w, 1._dp)
-  do its = 1, itsmax_c2p
-     call residual(w, fw, dfw)
-     if (.not.(dfw > 0._dp)) return       ! off the physical branch: the bracketed solver decides
-     wnew = max(w - fw/dfw, 0.5_dp*(1._dp + w))
-     if (abs(wnew - w) < tol_c2p*wnew) then
-        w = wnew
-        ok = .true.
-        return
-     endif
-     w = wnew
-  enddo
- end subroutine plain_newton
+pure subroutine plain_newton(w, ok)
+ real(dp), intent(inout) :: w
+ logical,  intent(out)   :: ok
+ real(dp) :: wnew, fw, dfw
+ integer  :: its
+ ok = .false.
+ w = max(w, 1._dp)
+ do its = 1, itsmax_c2p
+    call residual(w, fw, dfw)
+    if (.not.(dfw > 0._dp)) return       ! off the physical branch: the bracketed solver decides
+    wnew = max(w - fw/dfw, 0.5_dp*(1._dp + w))
+    if (abs(wnew - w) < tol_c2p*wnew) then
+       w = wnew
+       ok = .true.
+       return
+    endif
+    w = wnew
+ enddo
+end subroutine plain_newton
 
  !> Newton-Raphson kept inside [a, b], where f changes sign, falling back to bisection;
  !! known_signs: f(a) > 0 > f(b) is known, and f is not evaluated there.
- pure subroutine safe_newton(a, b, w, ok, known_signs)
-  real(dp), intent(in)    :: a, b
-  real(dp), intent(inout) :: w
-  logical,  intent(out)   :: ok
-  logical,  intent(in)    :: known_signs
-  real(dp) :: wl, wh, fl, fh, fw, dfw, wnew
-  integer  :: its
-  ok = .false.
-  wl = a
-  wh = b
-  if (known_signs) then
-     fl = 1._dp
-  else
-     call residual(wl, fl, dfw)
-     call residual(wh, fh, dfw)
-     if (fl == 0._dp .or. fh == 0._dp) then
-        w = merge(wl, wh, fl == 0._dp)
-        ok = .true.
-        return
-     elseif (fl*fh > 0._dp) then
-        return
-     endif
-  endif
-  if (.not.(w > wl .and. w < wh)) w = 0.5_dp*(wl + wh)
-  do its = 1, 4*itsmax_c2p
-     call residual(w, fw, dfw)
-     if (fw == 0._dp) then
-        ok = .true.
-        return
-     endif
-     if ((fw > 0._dp) .eqv. (fl > 0._dp)) then
-        wl = w
-        fl = fw
-     else
-        wh = w
-     endif
-     wnew = w - fw/dfw
-     if (.not.(wnew > wl .and. wnew < wh)) wnew = 0.5_dp*(wl + wh)   ! Newton left the bracket
-     if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl) then
-        w = wnew
-        ok = .true.
-        return
-     endif
-     w = wnew
-  enddo
- end subroutine safe_newton
+pure subroutine safe_newton(a, b, w, ok, known_signs)
+ real(dp), intent(in)    :: a, b
+ real(dp), intent(inout) :: w
+ logical,  intent(out)   :: ok
+ logical,  intent(in)    :: known_signs
+ real(dp) :: wl, wh, fl, fh, fw, dfw, wnew
+ integer  :: its
+ ok = .false.
+ wl = a
+ wh = b
+ if (known_signs) then
+    fl = 1._dp
+ else
+    call residual(wl, fl, dfw)
+    call residual(wh, fh, dfw)
+    if (fl == 0._dp .or. fh == 0._dp) then
+       w = merge(wl, wh, fl == 0._dp)
+       ok = .true.
+       return
+    elseif (fl*fh > 0._dp) then
+       return
+    endif
+ endif
+ if (.not.(w > wl .and. w < wh)) w = 0.5_dp*(wl + wh)
+ do its = 1, 4*itsmax_c2p
+    call residual(w, fw, dfw)
+    if (fw == 0._dp) then
+       ok = .true.
+       return
+    endif
+    if ((fw > 0._dp) .eqv. (fl > 0._dp)) then
+       wl = w
+       fl = fw
+    else
+       wh = w
+    endif
+    wnew = w - fw/dfw
+    if (.not.(wnew > wl .and. wnew < wh)) wnew = 0.5_dp*(wl + wh)   ! Newton left the bracket
+    if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl) then
+       w = wnew
+       ok = .true.
+       return
+    endif
+    w = wnew
+ enddo
+end subroutine safe_newton
 
  !> f(w) and f'(w) of the module header for the current conserved state.
- pure subroutine residual(wtry, fw, dfw)
-  real(dp), intent(in)  :: wtry
-  real(dp), intent(out) :: fw, dfw
-  real(dp) :: gam, rho, p
-  gam = sqrt(1._dp + p2/(wtry*wtry))
-  rho = rhostar*alpha/(sqrtg*gam)
-  if (ien_type == ien_entropy) then
-     p = pressure_from_entropy(en, rho)
-     dfw = -1._dp + gamma*p*p2/(rho*gam*gam*wtry**3)
-  else
-     p = rhostar/sqrtg*(wtry*gam*alpha - en - pbeta)
-     dfw = -1._dp + gfac*(1._dp - p2*p/(wtry**3*gam*gam*rho))
-  endif
-  fw = enthalpy(p, rho) - wtry
- end subroutine residual
+pure subroutine residual(wtry, fw, dfw)
+ real(dp), intent(in)  :: wtry
+ real(dp), intent(out) :: fw, dfw
+ real(dp) :: gam, rho, p
+ gam = sqrt(1._dp + p2/(wtry*wtry))
+ rho = rhostar*alpha/(sqrtg*gam)
+ if (ien_type == ien_entropy) then
+    p = pressure_from_entropy(en, rho)
+    dfw = -1._dp + gamma*p*p2/(rho*gam*gam*wtry**3)
+ else
+    p = rhostar/sqrtg*(wtry*gam*alpha - en - pbeta)
+    dfw = -1._dp + gfac*(1._dp - p2*p/(wtry**3*gam*gam*rho))
+ endif
+ fw = enthalpy(p, rho) - wtry
+end subroutine residual
 
 end subroutine conservative_to_primitive
 

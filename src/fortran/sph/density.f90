@@ -37,7 +37,8 @@ subroutine set_density_params(hfact_in, tolh_in, ierr)
 end subroutine set_density_params
 
 !> rho*, Omega and h of every live particle (h > 0) of mass pmass; h holds the guesses on
-!! entry. Dead particles (h <= 0, accreted) keep their values. Builds the neighbour tree. ierr names the first failing particle in ibad.
+!! entry. Dead particles (h <= 0, accreted) keep their values. Builds the neighbour tree. ierr
+!! names the first failing particle in ibad.
 subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
  integer,  intent(in)    :: n
  real(dp), intent(in)    :: xyz(3,n), pmass
@@ -169,12 +170,12 @@ pure subroutine solve_h(r2, pmass, rcand, h, rhostar, omega, fits, ierr)
 
 contains
 
- pure real(dp) function residual(hh)
-  real(dp), intent(in) :: hh
-  real(dp) :: rr, dr
-  call density_sums(r2, pmass, hh, rr, dr)
-  residual = rr - pmass*(hfact/hh)**ndim
- end function residual
+pure real(dp) function residual(hh)
+ real(dp), intent(in) :: hh
+ real(dp) :: rr, dr
+ call density_sums(r2, pmass, hh, rr, dr)
+ residual = rr - pmass*(hfact/hh)**ndim
+end function residual
 
 end subroutine solve_h
 

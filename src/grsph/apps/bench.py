@@ -21,9 +21,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -281,97 +283,80 @@ def density_cost(n: int, kind: str) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
-def main(out: Path) -> None:
-    """Run the benchmarks and write the Markdown report to ``out``."""
-    lines = [
-        "# grsph benchmarks",
-        "",
-        f"Written by `make bench` on {time.strftime('%Y-%m-%d')}, {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} cores, OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}. "
-        "Wall times are the best of three; the machine may be shared, so read them as upper bounds.",
-        "",
-        "## 1. Apsidal precession, Schwarzschild r_apo = 90, r_peri = 10 (exact 82.3925 deg per radial period)",
-        "",
-        "Integrated over 1.25 radial periods (T_r = 2389.998 M) with a fixed step dt = T_r/N.",
-        "",
-        "| order | N steps per T_r | error [deg] | wall [ms] | steps/s | error x wall |",
-        "|---|---|---|---|---|---|",
-    ]
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    """A Markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def precession_section() -> str:
+    """Section 1: apsidal-precession error against wall time, both orders."""
+    rows = []
     for iorder, ns in ((2, (1000, 2000, 4000, 8000)), (4, (250, 500, 1000, 2000))):
         for n in ns:
             err, wall, steps = precession_error(n, iorder)
-            lines.append(
-                f"| {iorder} | {n} | {err:.3e} | {1e3 * wall:.3f} | {steps / wall:.3e} | {err * wall:.2e} |"
+            rows.append(
+                [
+                    str(iorder),
+                    str(n),
+                    f"{err:.3e}",
+                    f"{1e3 * wall:.3f}",
+                    f"{steps / wall:.3e}",
+                    f"{err * wall:.2e}",
+                ]
             )
-    lines += [
-        "",
-        "The 4th-order step costs three leapfrog steps; it wins once the error wanted is below "
-        "about 1e-2 deg (compare equal-error rows).",
-        "",
-        "## 2. Throughput: test particles on circular Kerr (a = 0.9) orbits, r in [6, 30] M",
-        "",
-        "Default step (C_force = 0.25, >= 400 steps per local orbit), evolved to t = 200 M.",
-        "",
-        "| particles | threads | particle-steps/s | speed-up |",
-        "|---|---|---|---|",
-    ]
-    maxthreads = core.omp_max_threads()
+    return _table(
+        ["order", "N steps per T_r", "error [deg]", "wall [ms]", "steps/s", "error x wall"], rows
+    )
+
+
+def throughput_section() -> str:
+    """Section 2: test-particle throughput on 1 and all threads."""
+    rows, maxthreads = [], core.omp_max_threads()
     for n in (10_000, 100_000):
         one = throughput(n, 1)
-        lines.append(f"| {n} | 1 | {one:.3e} | 1.00 |")
+        rows.append([str(n), "1", f"{one:.3e}", "1.00"])
         if maxthreads > 1:
             many = throughput(n, maxthreads)
-            lines.append(f"| {n} | {maxthreads} | {many:.3e} | {many / one:.2f} |")
-    lines += [
-        "",
-        "Open: on this machine the 2-thread rate of the test-particle loop varies from run to run between "
-        "about 1.3e6 and 1.87e6 particle-steps/s (speed-up 1.4-2.0; 1 thread steady at 9.3e5). Calling the metric force directly, without a wrapper taking the "
-        "particle state, brought back the fast runs; the slow ones are not explained yet.",
-        "",
-        "## 3. 1D shock tubes (quintic kernel, entropy form, t = 0.4)",
-        "",
-        "L1 errors over -0.4 < x < 0.4; nx particles in the left half.",
-        "",
-        "| problem | nx | L1(rho) | L1(v) | L1(P) | wall [s] | particle-updates/s |",
-        "|---|---|---|---|---|---|---|",
-    ]
+            rows.append([str(n), str(maxthreads), f"{many:.3e}", f"{many / one:.2f}"])
+    return _table(["particles", "threads", "particle-steps/s", "speed-up"], rows)
+
+
+def shocktube_section() -> str:
+    """Section 3: 1D MM1 and MM2 errors against wall time."""
+    rows = []
     for preset, nxs in (("mm1", (100, 200, 400, 800)), ("mm2", (100, 200, 400))):
         for nx in nxs:
             err, wall, nup = shocktube_row(preset, nx)
-            lines.append(
-                f"| {preset} | {nx} | {err['rho']:.3e} | {err['v']:.3e} | {err['p']:.3e} | {wall:.2f} | {nup / wall:.3e} |"
+            rows.append(
+                [
+                    preset,
+                    str(nx),
+                    f"{err['rho']:.3e}",
+                    f"{err['v']:.3e}",
+                    f"{err['p']:.3e}",
+                    f"{wall:.2f}",
+                    f"{nup / wall:.3e}",
+                ]
             )
-    lines += [
-        "",
-        "MM2 takes many more steps than MM1: the force condition C_force sqrt(h/|dp/dt|) limits the step "
-        "while the contact is accelerated to Lorentz factor 3.6.",
-        "",
-        "## 4. Density cost per particle (3D, cubic kernel, periodic box)",
-        "",
-        "One density call from h 30 % too large: tree build, candidates, Newton-Raphson on h. The stream is "
-        "1e-2 wide: with 1e4 particles it is only two smoothing lengths across, nearly one-dimensional, so a "
-        "leaf's candidate list is shorter per neighbour (51 at every N) than in 3D; by 1e6 it is resolved in 3D "
-        "and costs what uniform gas does.",
-        "",
-        "| particles | uniform [us/particle] | clustered stream [us/particle] |",
-        "|---|---|---|",
+    return _table(
+        ["problem", "nx", "L1(rho)", "L1(v)", "L1(P)", "wall [s]", "particle-updates/s"], rows
+    )
+
+
+def density_section() -> str:
+    """Section 4: density cost per particle, uniform and clustered."""
+    rows = [
+        [str(n), f"{density_cost(n, 'uniform'):.2f}", f"{density_cost(n, 'clustered'):.2f}"]
+        for n in (10_000, 100_000, 1_000_000)
     ]
-    for n in (10_000, 100_000, 1_000_000):
-        lines.append(
-            f"| {n} | {density_cost(n, 'uniform'):.2f} | {density_cost(n, 'clustered'):.2f} |"
-        )
-    lines += [
-        "",
-        "## 5. 3D shock-tube slabs (quintic kernel, periodic in y and z, entropy form)",
-        "",
-        "MM1 at LP19's size (nx = 256 left-state spacings, 8 right-state spacings across: 8.3e4 particles) "
-        "to t = 0.1, and MM2 at nx = 50 to t = 0.4. L1(rho) over -0.4 < x < 0.4 against the exact solution "
-        "at that time.",
-        "",
-        "| problem | nx | particles | t | threads | wall [s] | particle-updates/s | speed-up | L1(rho) |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    one = None
+    return _table(["particles", "uniform [us/particle]", "clustered stream [us/particle]"], rows)
+
+
+def slab_section() -> str:
+    """Section 5: 3D MM1 and MM2 slabs, speed and error."""
+    rows, one, maxthreads = [], None, core.omp_max_threads()
     for preset, nx, nyz, tmax, threads in (
         ("mm1", 256, 8, 0.1, 1),
         ("mm1", 256, 8, 0.1, maxthreads),
@@ -381,42 +366,50 @@ def main(out: Path) -> None:
         if preset == "mm1" and threads == 1:
             one = rate
         speedup = f"{rate / one:.2f}" if preset == "mm1" and one else ""
-        lines.append(
-            f"| {preset} | {nx} | {npart} | {tmax} | {threads} | {wall:.1f} | {rate:.3e} | {speedup} | {l1:.3e} |"
+        rows.append(
+            [
+                preset,
+                str(nx),
+                str(npart),
+                str(tmax),
+                str(threads),
+                f"{wall:.1f}",
+                f"{rate:.3e}",
+                speedup,
+                f"{l1:.3e}",
+            ]
         )
-    lines += [
-        "",
-        "Target: >= 1.0e5 particle-steps/s for the ~9e4-particle MM1 slab on 2 threads and >= 1.9x "
-        "from 1 to 2 threads (PHANTOM's GR build: 4.8e4 at 1.9x). The whole MM1 run to t = 0.4 on 2 threads "
-        "measured 1.37e5 particle-steps/s (314 s, L1(rho) = 0.219) when this table was first made; the first "
-        "steps are the slowest (the predictor-corrector iterates while the shock forms).",
-        "",
-        "## 6. OpenMP efficiency: 3D blast wave, 3 steps (quintic kernel)",
-        "",
-        "| particles | threads | particle-updates/s | speed-up |",
-        "|---|---|---|---|",
-    ]
+    return _table(
+        [
+            "problem",
+            "nx",
+            "particles",
+            "t",
+            "threads",
+            "wall [s]",
+            "particle-updates/s",
+            "speed-up",
+            "L1(rho)",
+        ],
+        rows,
+    )
+
+
+def openmp_section() -> str:
+    """Section 6: the SPH step on 1 and all threads, 1e4 to 1e6 particles."""
+    rows, maxthreads = [], core.omp_max_threads()
     for npartx in (22, 46, 100):
         n, one = hydro_throughput(npartx, 1)
-        lines.append(f"| {n} | 1 | {one:.3e} | 1.00 |")
+        rows.append([str(n), "1", f"{one:.3e}", "1.00"])
         if maxthreads > 1:
             _, many = hydro_throughput(npartx, maxthreads)
-            lines.append(f"| {n} | {maxthreads} | {many:.3e} | {many / one:.2f} |")
-    lines += [
-        "",
-        "## 7. Bondi (Michel) accretion with injection (quintic kernel, r_c = 8M, injected at 18.1M, t = 20M)",
-        "",
-        "L1 relative errors (mean over particles) of rho, v_r and u between 3M and 15M against the exact "
-        "solution; the flow starts on it, so this is how well it is kept. Cost of one SPH step of the final "
-        "state: `sub/step` metric sub-steps per particle-step (each particle takes its own number), `us/sub` "
-        "microseconds per particle-sub-step, `us/SPH` microseconds per particle of one density + force "
-        "evaluation, `rest` the fraction of the step's time outside one density + force (metric sub-steps, "
-        "corrector, cons2prim, injection).",
-        "",
-        "| metric | nfreq | particles | wall [s] | particle-updates/s | L1(rho) | L1(v_r) | L1(u) | sub/step | "
-        "us/sub | us/SPH | rest |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+            rows.append([str(n), str(maxthreads), f"{many:.3e}", f"{many / one:.2f}"])
+    return _table(["particles", "threads", "particle-updates/s", "speed-up"], rows)
+
+
+def bondi_section() -> str:
+    """Section 7: the injected Michel flow, errors, speed and the step's cost split."""
+    rows = []
     for metric, nfreq in (
         ("schwarzschild", 7),
         ("schwarzschild", 10),
@@ -425,31 +418,46 @@ def main(out: Path) -> None:
         ("kerrschild", 10),
     ):
         n, wall, rate, errs, split = bondi_row(nfreq, metric)
-        lines.append(
-            f"| {metric} | {nfreq} | {n} | {wall:.1f} | {rate:.3e} | {errs['rho']:.3e} | {errs['v']:.3e} | "
-            f"{errs['u']:.3e} | {split[0]:.2f} | {split[1]:.2f} | {split[2]:.2f} | {split[3]:.2f} |"
+        rows.append(
+            [
+                metric,
+                str(nfreq),
+                str(n),
+                f"{wall:.1f}",
+                f"{rate:.3e}",
+                f"{errs['rho']:.3e}",
+                f"{errs['v']:.3e}",
+                f"{errs['u']:.3e}",
+                *(f"{s:.2f}" for s in split),
+            ]
         )
-    lines += [
-        "",
-        "Target: Bondi at 1e5 particles (quintic) >= 9e4 particle-steps/s on 2 threads (the nfreq = 25 "
-        "row; PHANTOM's GR build: 4.4e4 on this kind of machine).",
-        "",
-        "## 8. Fishbone-Moncrief torus (Kerr BL, r_in = 6, r_max = 12, global steps)",
-        "",
-        "Particle-updates per second of a whole run (set-up excluded), with what the torus kept: `profile` the "
-        "mean relative error of its equatorial density profile against the FM solution at the end, `d(max)` "
-        "the change of its density maximum since the first dump (docs/design-notes.md). The scene's default "
-        "solver is the Wendland C4 kernel with the reconstructed viscosity at alpha = 6; the target below was set "
-        "for the cubic kernel, run here with LP19's standard viscosity (alpha = 0.1) and with the reconstructed "
-        "one. Step cost columns as in section 7.",
-        "",
-        "| kernel | viscosity | alpha | a | particles | orbits | wall [s] | particle-updates/s | profile | d(max) "
-        "| sub/step | us/sub | us/SPH | rest |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    standard = ("cubic", "standard", 0.1)
-    reconstructed = ("cubic", "reconstructed", 6.0)
-    default = ("wendlandc4", "reconstructed", 6.0)
+    return _table(
+        [
+            "metric",
+            "nfreq",
+            "particles",
+            "wall [s]",
+            "particle-updates/s",
+            "L1(rho)",
+            "L1(v_r)",
+            "L1(u)",
+            "sub/step",
+            "us/sub",
+            "us/SPH",
+            "rest",
+        ],
+        rows,
+    )
+
+
+def torus_section() -> str:
+    """Section 8: the torus, speed and what it kept, three solvers."""
+    standard, reconstructed, default = (
+        ("cubic", "standard", 0.1),
+        ("cubic", "reconstructed", 6.0),
+        ("wendlandc4", "reconstructed", 6.0),
+    )
+    rows = []
     for npart, spin, norbits, solver in (
         (20000, 0.9375, 1.0, standard),
         (20000, 0.9375, 1.0, default),
@@ -458,22 +466,86 @@ def main(out: Path) -> None:
         (100000, 0.9, 0.2, default),
     ):
         n, wall, rate, perr, dmax, split = torus_row(npart, spin, norbits, solver)
-        lines.append(
-            f"| {solver[0]} | {solver[1]} | {solver[2]:g} | {spin} | {n} | {norbits} | {wall:.1f} | {rate:.3e} | "
-            f"{perr:.3f} | {dmax:+.3f} | {split[0]:.2f} | {split[1]:.2f} | {split[2]:.2f} | {split[3]:.2f} |"
+        rows.append(
+            [
+                solver[0],
+                solver[1],
+                f"{solver[2]:g}",
+                str(spin),
+                str(n),
+                str(norbits),
+                f"{wall:.1f}",
+                f"{rate:.3e}",
+                f"{perr:.3f}",
+                f"{dmax:+.3f}",
+                *(f"{s:.2f}" for s in split),
+            ]
         )
-    lines += [
-        "",
-        "Target: a 1e5-particle Kerr (a = 0.9) torus, cubic kernel, global steps, >= 1.4e5 "
-        "particle-steps/s on 2 threads (the cubic standard row at 1e5; PHANTOM's GR build: 6.8e4 on this kind "
-        "of machine).",
-        "",
-        "## 9. Memory",
-        "",
-        f"Peak resident memory per particle of an SPH run (3D blast wave, 40^3 particles, a few steps, "
-        f"everything allocated after the imports, the dumps' copies included): {memory_per_particle():.0f} bytes.",
-        "",
-    ]
+    return _table(
+        [
+            "kernel",
+            "viscosity",
+            "alpha",
+            "a",
+            "particles",
+            "orbits",
+            "wall [s]",
+            "particle-updates/s",
+            "profile",
+            "d(max)",
+            "sub/step",
+            "us/sub",
+            "us/SPH",
+            "rest",
+        ],
+        rows,
+    )
+
+
+def machine() -> str:
+    """Where and when the benchmarks ran: date, commit, CPU, cores, threads, load."""
+    import subprocess
+
+    cpu = platform.processor() or platform.machine()
+    with contextlib.suppress(OSError):
+        names = [
+            ln.split(":", 1)[1].strip()
+            for ln in Path("/proc/cpuinfo").read_text().splitlines()
+            if ln.startswith("model name")
+        ]
+        cpu = names[0] if names else cpu
+    commit = "unknown commit"
+    with contextlib.suppress(OSError, subprocess.CalledProcessError):
+        commit = (
+            "commit "
+            + subprocess.run(
+                ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+            ).stdout.strip()
+        )
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    return f"{time.strftime('%Y-%m-%d')}, {commit}, {cpu}, {os.cpu_count()} cores, OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, load average {load} at the start"
+
+
+SECTIONS: dict[str, Callable[[], str]] = {
+    "machine": machine,
+    "precession": precession_section,
+    "throughput": throughput_section,
+    "shocktubes": shocktube_section,
+    "density": density_section,
+    "slabs": slab_section,
+    "openmp": openmp_section,
+    "bondi": bondi_section,
+    "torus": torus_section,
+    "memory": lambda: f"{memory_per_particle():.0f}",
+}
+
+
+def main(out: Path) -> None:
+    """Run every section and write the report to ``out``: the prose is the template
+    (benchmarks_template.md beside this module), the numbers are this run's."""
+    text = (Path(__file__).with_name("benchmarks_template.md")).read_text()
+    for name, section in SECTIONS.items():
+        text = text.replace("{{" + name + "}}", section())
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
-    print("\n".join(lines))
+    out.write_text(text)
+    print(text)

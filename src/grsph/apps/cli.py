@@ -110,8 +110,8 @@ def plot_main(argv: list[str] | None = None) -> int:
         help="draw the accreted mass, the accretion rate and the energy drift from the run's .ev file",
     )
     args = ap.parse_args(argv)
-    from grsph.apps.plot import accretion_figure, orbit_figure, profile_figure
-    from grsph.dump import latest_dump, read_dump
+    from grsph.apps.plot import accretion_figure, dump_figure
+    from grsph.dump import latest_dump
 
     try:
         dump = Path(args.dump) if Path(args.dump).is_file() else latest_dump(args.dump)
@@ -120,10 +120,8 @@ def plot_main(argv: list[str] | None = None) -> int:
             out = accretion_figure(
                 dump, args.output or dump.with_name(dump.stem + "_accretion.png")
             )
-        elif read_dump(dump).particles.is_fluid:
-            out = profile_figure(dump, out, exact=args.exact)
         else:
-            out = orbit_figure(dump, out)
+            out = dump_figure(dump, out, exact=args.exact)
     except (DumpError, OSError) as exc:
         return _fail("grsph-plot", exc)
     print(f"wrote {out}")

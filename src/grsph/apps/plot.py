@@ -6,8 +6,10 @@
   (with the exact rate of the Michel flow for the bondi scene), and the drift of the conserved
   energy with the accreted gas included (without injection).
 - ``profile_figure``: rho, v_x, P and u of an SPH dump against x, with the scene's exact
-  solution drawn over them when it has one (shock tubes); radial profiles for the bondi scene
-  and a meridional slice and equatorial profile for the torus.
+  solution drawn over them when it has one (shock tubes);
+- ``radial_figure``: profiles of a spherical flow against r with the exact flow (bondi);
+- ``torus_figure``: a meridional slice and the equatorial profile against FM (torus).
+``dump_figure`` draws the figure the dump's scene declares (its ``FIGURE``, one of ``FIGURES``).
 """
 
 from __future__ import annotations
@@ -51,8 +53,9 @@ def trajectories(last_dump: str | Path) -> tuple[np.ndarray, np.ndarray, dict]:
     return np.array(times), np.array(xyz), header
 
 
-def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
-    """Draw test-particle paths and conservation errors; returns the PNG path."""
+def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False) -> Path:
+    """Draw test-particle paths and conservation errors up to last_dump (d: that dump); returns
+    the PNG path."""
     times, xyz, header = trajectories(last_dump)
     prefix, _ = split_dump_name(last_dump)
     ev_path = prefix.with_suffix(".ev")
@@ -92,15 +95,10 @@ def orbit_figure(last_dump: str | Path, out: str | Path) -> Path:
     return _save(fig, out)
 
 
-def profile_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
-    """Profiles of a fluid dump along x, and the exact solution of its scene if there is one."""
+def profile_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """Profiles of a fluid dump d along x, and the exact solution of its scene if there is one."""
     from grsph import setups
 
-    d = read_dump(dump_path)
-    if "bondi_solution" in d.header:
-        return radial_figure(d, dump_path, out, exact)
-    if "torus_rin" in d.header:
-        return torus_figure(d, dump_path, out, exact)
     f = d.particles.fluid
     x = d.xyz[:, 0]
     live = (d.h > 0) & (d.itype != 3)
@@ -201,6 +199,26 @@ def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) 
         f"t = {d.time:.4g} ({d.time / float(d.header['torus_period']):.2f} orbits), {int(live.sum())} particles"
     )
     return _save(fig, out)
+
+
+FIGURES = {
+    "orbit": orbit_figure,
+    "profile": profile_figure,
+    "radial": radial_figure,
+    "torus": torus_figure,
+}
+
+
+def dump_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """The figure the dump's scene declares (``FIGURE`` in its module; test-particle paths or
+    profiles along x for a dump of no known scene)."""
+    from grsph import setups
+
+    d = read_dump(dump_path)
+    scene = str(d.header.get("scene", ""))
+    default = "profile" if d.particles.is_fluid else "orbit"
+    name = getattr(setups.get(scene), "FIGURE", default) if scene in setups.SCENES else default
+    return FIGURES[name](d, dump_path, out, exact)
 
 
 def accretion_figure(last_dump: str | Path, out: str | Path) -> Path:
