@@ -82,8 +82,8 @@ def test_earlier_in_layout_still_reads_with_a_note(tmp_path):
     values = params.read(path, params.RUN_SCHEMA, notes)
     assert values["viscosity"]["alpha"] == 0.5 and values["kernel"]["kernel"] == "cubic"
     assert values["density"]["tolh"] == 1e-5 and values["leapfrog"]["iorder"] == 4
-    assert len(notes) == 2 and "&hydro alpha -> &viscosity" in notes[0]
-    assert "&accuracy iorder -> &leapfrog" in notes[1]
+    assert len(notes) == 2 and "&viscosity (alpha)" in notes[0] and "&kernel (kernel)" in notes[0]
+    assert "&leapfrog (iorder)" in notes[1] and "&density (tolh)" in notes[1]
 
 
 def test_every_in_group_has_an_owner():

@@ -319,7 +319,7 @@ def _move_legacy_groups(
         if match is None or old in schema:
             continue
         keys = out.pop(match)
-        moved = []
+        moved: dict[str, list[str]] = {}
         for key, value in keys.items():
             new = next((g for k, g in moves.items() if k.lower() == key.lower()), None)
             if new is None:
@@ -332,9 +332,10 @@ def _move_legacy_groups(
             if any(k.lower() == key.lower() for k in group):
                 raise ParamError(f"{source}: {name} is set in both &{old} and &{new}")
             group[name] = value
-            moved.append(f"&{old} {name} -> &{new}")
+            moved.setdefault(new, []).append(name)
         if notes is not None and moved:
-            notes.append(f"{source}: earlier layout, read as {'; '.join(moved)}")
+            where = ", ".join(f"&{g} ({', '.join(ks)})" for g, ks in moved.items())
+            notes.append(f"{source}: &{old} is an earlier group; its keys were read into {where}")
     return out
 
 
