@@ -29,7 +29,7 @@ module step_sph
  use errors,       only: ierr_ok, first_error
  use boundary,     only: wrap_position
  use metric,       only: has_gravity, metric_radius
- use metric_cache, only: metric_cache_t
+ use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: cons2prim_fluid, conservative_to_primitive
  use density,      only: get_density
  use force,        only: get_force

@@ -23,7 +23,7 @@ module cons2prim
  use metric_tools, only: unpack_metric, get_u0
  use eos,          only: gamma, ieos, ieos_dust, equation_of_state, enthalpy, pressure_from_entropy, &
                          entropy_from_pressure
- use metric_cache, only: metric_cache_t
+ use metric_cache, only: metric_cache_t, slot
  implicit none
  private
  integer,  parameter, public :: ien_entropy = 1, ien_energy = 2
@@ -311,7 +311,7 @@ subroutine cons2prim_fluid(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens,
  do i = 1, n
     ierrs(i) = ierr_ok
     if (h(i) <= 0._dp) cycle
-    call conservative_to_primitive(mc%gcon(:,:,i), mc%sqrtg(i), rhostar(i), pxyz(:,i), en(i), ien_type, &
+    call conservative_to_primitive(mc%gcon(:,:,slot(mc, i)), mc%sqrtg(slot(mc, i)), rhostar(i), pxyz(:,i), en(i), ien_type, &
                                    w(i), vxyz(:,i), dens(i), u(i), pr(i), ierrs(i))
  enddo
  !$omp end parallel do

@@ -26,7 +26,7 @@ module force
  use eos,          only: sound_speed, entropy_factor
  use metric,       only: has_gravity
  use metric_tools, only: unpack_metric
- use metric_cache, only: metric_cache_t
+ use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: ien_entropy
  use fluid_state,  only: fluid_t
  use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, reconstruct_to_midpoint, &
@@ -66,7 +66,7 @@ subroutine get_force(fl, mc, c_cour, c_force, dtcourant, ierr, ibad)
  integer,              intent(out)   :: ierr, ibad
  real(dp), allocatable :: pj(:,:), entfac(:), dvn(:,:,:)
  real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz, dtmin
- integer  :: i, k, n, ntree
+ integer  :: i, k, m, n, ntree
  logical  :: curved
 
  ierr = ierr_ok
@@ -80,15 +80,16 @@ subroutine get_force(fl, mc, c_cour, c_force, dtcourant, ierr, ibad)
  allocate(pj(nj,max(ntree, 1)), entfac(n))
  entfac = 0._dp
  !$omp parallel do default(none) shared(ntree, fl, mc, pj, entfac, ndim, cnormk) &
- !$omp private(k, i, alpha, betaup, gammaup, lorentz)
+ !$omp private(k, i, m, alpha, betaup, gammaup, lorentz)
  do k = 1, ntree
     i = tree_particle(k)
-    call unpack_metric(mc%gcon(:,:,i), alpha, betaup, gammaup)
+    m = slot(mc, i)
+    call unpack_metric(mc%gcon(:,:,m), alpha, betaup, gammaup)
     pj(jvn:jvn+2,k) = (fl%vxyz(:,i) + betaup)/alpha
     pj(jv:jv+2,k) = fl%vxyz(:,i)
-    lorentz = 1._dp/sqrt(1._dp - dot_product(pj(jvn:jvn+2,k), matmul(mc%gcov(1:3,1:3,i), pj(jvn:jvn+2,k))))
+    lorentz = 1._dp/sqrt(1._dp - dot_product(pj(jvn:jvn+2,k), matmul(mc%gcov(1:3,1:3,m), pj(jvn:jvn+2,k))))
     pj(jcs,k) = sound_speed(fl%pr(i), fl%dens(i), fl%w(i))
-    pj(jptil,k) = mc%sqrtg(i)*fl%pr(i)/(fl%omega(i)*fl%rhostar(i)**2)
+    pj(jptil,k) = mc%sqrtg(m)*fl%pr(i)/(fl%omega(i)*fl%rhostar(i)**2)
     pj(jwor,k) = fl%w(i)/(fl%omega(i)*fl%rhostar(i))
     pj(jorho,k) = 1._dp/(fl%omega(i)*fl%rhostar(i))
     pj(jwrho,k) = fl%w(i)*fl%dens(i)
