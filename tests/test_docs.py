@@ -40,20 +40,24 @@ def test_readme_features_name_existing_tests():
 
 
 def test_docs_cite_nothing_outside_the_repository():
-    """No file of the repository points to the developers' notes outside it."""
-    outside = ("REFERENCES.md", "BUILD.md", "DESIGN.md", "STYLE.md", "TDE.md", "../shared")
+    """Every Markdown file a tracked file names is a file of the repository (users have nothing else)."""
     skip = {".git", ".venv", ".venv-debug", "build", "build-debug", "__pycache__", ".ruff_cache"}
+    files = [
+        p
+        for p in ROOT.rglob("*")
+        if p.is_file()
+        and not skip & set(p.relative_to(ROOT).parts)
+        and p.suffix in (".py", ".f90", ".md", ".build", ".toml", ".in", ".yaml", "")
+    ]
+    present = {p.name for p in files if p.suffix == ".md"}
     bad = []
-    for path in ROOT.rglob("*"):
-        if path.is_dir() or skip & set(path.relative_to(ROOT).parts):
-            continue
-        if path.suffix not in (".py", ".f90", ".md", ".build", ".toml", ".in", "") or path == Path(
-            __file__
-        ):
-            continue
+    for path in files:
         try:
             text = path.read_text()
         except UnicodeDecodeError:
             continue
-        bad += [f"{path.relative_to(ROOT)}: {w}" for w in outside if w in text]
+        named = set(re.findall(r"([\w-]+\.md)\b", text))
+        bad += [f"{path.relative_to(ROOT)}: {name}" for name in sorted(named - present)]
+        if "../shared" in text and path != Path(__file__):  # this test names it to forbid it
+            bad.append(f"{path.relative_to(ROOT)}: a path outside the repository")
     assert not bad, bad
