@@ -69,10 +69,12 @@ def relax(
 def _relax(p, target, kernel, hfact, gamma, niter, courant, metric, ndim) -> RelaxResult:
     n = p.n
 
-    def rho_target(x: np.ndarray) -> np.ndarray:
-        with core.saved_settings():
-            core.set_metric(*metric)
+    def rho_target(x: np.ndarray) -> np.ndarray:  # the target's metric, then flat space again
+        core.set_metric(*metric)
+        try:
             return target(x)
+        finally:
+            core.set_metric("minkowski")
 
     pmass = float(p.massoftype[0])
     f = p.fluid
