@@ -154,7 +154,12 @@ def test_michel_run_with_injection_restarts_bitwise(tmp_path):
     assert (
         d.particles.n > read_dump(tmp_path / "bondi_00000.h5").particles.n
     )  # shells were injected
-    run(tmp_path / "bondi.in", restart_from=tmp_path / "bondi_00001.h5", progress=False)
+    run(
+        tmp_path / "bondi.in",
+        restart_from=tmp_path / "bondi_00001.h5",
+        progress=False,
+        overwrite=True,
+    )
     again = read_dump(tmp_path / "bondi_00002.h5").particles
     for name in ("xyz", "pxyz", "h", "itype"):
         np.testing.assert_array_equal(

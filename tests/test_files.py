@@ -62,7 +62,8 @@ def test_written_in_file_reads_back(tmp_path):
         ),
         ("&metric\n spin = 1.5\n/\n", r"&metric spin: expected real, -1 <= x <= 1, got 1.5"),
         ("&run\n tmax = 1.0 2.0\n/\n", r"&run tmax: expected one real, 0 <= x, got a list"),
-        ("tmax = 3\n", r"no namelist groups"),
+        ("tmax = 3\n", r"line 1: .tmax =. is outside any group"),
+        ("", r"no namelist groups"),
     ],
 )
 def test_bad_input_names_file_group_key(tmp_path, text, match):
@@ -160,7 +161,7 @@ def test_dump_round_trip_bitwise(tmp_path):
 
 
 def test_dump_write_is_atomic(tmp_path, monkeypatch):
-    """A write that fails half way leaves the previous file untouched."""
+    """A write that fails half way leaves the previous file untouched and no .tmp behind."""
     path = write_dump(tmp_path / "run_00001.h5", Dump({"time": 1.0}, _particles()))
     before = path.read_bytes()
 
@@ -168,9 +169,10 @@ def test_dump_write_is_atomic(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(h5py.Group, "create_group", boom)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(DumpError, match=r"run_00001\.h5: cannot write the dump: disk full"):
         write_dump(path, Dump({"time": 2.0}, _particles()))
     assert path.read_bytes() == before
+    assert not list(tmp_path.glob("*.tmp"))
 
 
 def test_bad_dumps_are_clear_errors(tmp_path):
@@ -186,13 +188,28 @@ def test_bad_dumps_are_clear_errors(tmp_path):
     assert split_dump_name("dir/orbit_00012.h5")[1] == 12
 
 
-def test_ev_file_header_and_restart(tmp_path):
-    """The .ev file names its columns in a # header; restart_at drops later rows."""
-    ev = EvFile(tmp_path / "a.ev")
-    ev.start()
-    for t in (0.0, 1.0, 2.0):
-        ev.append({name: t for name, _ in COLUMNS})
-    text = (tmp_path / "a.ev").read_text()
+def _row(t):
+    return {name: t for name, _ in COLUMNS}
+
+
+def test_ev_file_header_and_rebuild(tmp_path):
+    """The .ev file names its columns in a # header; a rebuild for a restart at t keeps the rows
+    before t, fills a missing earlier row, replaces the row at t, and writes nothing until the
+    next row is appended."""
+    path = tmp_path / "a.ev"
+    ev = EvFile(path)
+    ev.rebuild(0.0, _row(0.0), {})
+    for t in (1.0, 3.0, 4.0):
+        ev.append(_row(t))
+    text = path.read_text()
     assert "[01 time]" in text and "etot" in text
-    ev.restart_at(1.0)
-    np.testing.assert_array_equal(read_ev(tmp_path / "a.ev")["time"], [0.0, 1.0])
+    np.testing.assert_array_equal(read_ev(path)["time"], [0.0, 1.0, 3.0, 4.0])
+    with path.open("a") as f:
+        f.write(" 5.0 1.0")  # a row cut short by a kill
+    again = EvFile(path)
+    again.rebuild(3.0, {**_row(3.0), "etot": 7.0}, {2.0: lambda: _row(2.0), 1.0: lambda: 1 / 0})
+    assert path.read_text().endswith(" 5.0 1.0")  # untouched until the run proceeds
+    again.append(_row(4.0))
+    ev_rows = read_ev(path)
+    np.testing.assert_array_equal(ev_rows["time"], [0.0, 1.0, 2.0, 3.0, 4.0])
+    assert ev_rows["etot"][3] == 7.0

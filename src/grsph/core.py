@@ -33,7 +33,9 @@ ERROR_MESSAGES: dict[int, str] = {
     9: "metric is singular here (inside the horizon in Boyer-Lindquist coordinates, or r = 0)",
     10: "inconsistent array sizes",
     11: "smoothing-length iteration did not converge",
+    12: "interrupted on request",
 }
+IERR_INTERRUPTED = 12
 
 DEBUG_BUILD: bool = bool(api.api_debug_build())
 
@@ -45,6 +47,22 @@ class GrsphError(RuntimeError):
         super().__init__(message)
         self.code = code
         self.particle = particle
+
+
+class Interrupted(Exception):  # noqa: N818 (a request, not an error)
+    """An evolution stopped because its interrupt flag was set; ``time`` is the time reached
+    (the fluid: a step boundary, with the next Courant step ``dtnext`` and the particle-updates
+    done) or None (test particles: the arrays are partly advanced)."""
+
+    def __init__(self, time: float | None, dtnext: float = 0.0, nupdates: int = 0):
+        super().__init__("interrupted on request")
+        self.time, self.dtnext, self.nupdates = time, dtnext, nupdates
+
+
+def no_interrupt() -> np.ndarray:
+    """An interrupt flag for api_evolve_dust and api_hydro: set element 0 non-zero (from another
+    thread, while the core runs) to stop the evolution (integrate/evolve.f90)."""
+    return np.zeros(1, dtype=np.int32)
 
 
 @contextlib.contextmanager
@@ -220,14 +238,24 @@ def cons2prim_dust(
 
 
 def evolve_dust(
-    t: float, tout: float, xyz: np.ndarray, pxyz: np.ndarray, vxyz: np.ndarray, h: np.ndarray
+    t: float,
+    tout: float,
+    xyz: np.ndarray,
+    pxyz: np.ndarray,
+    vxyz: np.ndarray,
+    h: np.ndarray,
+    interrupt: np.ndarray | None = None,
 ) -> int:
-    """Advance test particles from t to tout in place; returns the particle-steps taken."""
+    """Advance test particles from t to tout in place; returns the particle-steps taken. Raises
+    Interrupted (arrays partly advanced) if ``interrupt`` (no_interrupt()) is set meanwhile."""
+    interrupt = no_interrupt() if interrupt is None else interrupt
     for name, arr in (("h", h),):
         if arr.dtype != np.float64 or not arr.flags.c_contiguous:
             raise TypeError(f"{name} must be a contiguous float64 array")
     with fortran_call():
-        nsteps, ierr, ibad = api.api_evolve_dust(t, tout, _f(xyz), _f(pxyz), _f(vxyz), h)
+        nsteps, ierr, ibad = api.api_evolve_dust(t, tout, _f(xyz), _f(pxyz), _f(vxyz), h, interrupt)
+    if ierr == IERR_INTERRUPTED:
+        raise Interrupted(None)
     check(
         ierr, ibad, f"evolve from t={t} to {tout}", _state_describer(xyz=xyz, pxyz=pxyz, vxyz=vxyz)
     )
@@ -417,13 +445,28 @@ def _fluid_describer(p, ien_type):
     )
 
 
-def _hydro(task: int, p, clock: np.ndarray, tout: float, pmass: float, ien_type: str):
+def _hydro(
+    task: int,
+    p,
+    clock: np.ndarray,
+    tout: float,
+    pmass: float,
+    ien_type: str,
+    interrupt: np.ndarray | None = None,
+):
+    interrupt = no_interrupt() if interrupt is None else interrupt
     for name, arr in (("h", p.h), *p.fluid.items()):
         if arr.dtype != np.float64 or not arr.flags.c_contiguous:
             raise TypeError(f"fluid array {name} must be a contiguous float64 array")
     with fortran_call():
         return api.api_hydro(
-            task, clock, tout, pmass, ENERGY_VARIABLES[ien_type].id, *_fluid_args(p, ien_type)
+            task,
+            clock,
+            tout,
+            pmass,
+            ENERGY_VARIABLES[ien_type].id,
+            *_fluid_args(p, ien_type),
+            interrupt,
         )
 
 
@@ -436,12 +479,21 @@ def derivs_hydro(p, pmass: float, ien_type: str) -> float:
 
 
 def evolve_hydro(
-    p, t: float, tout: float, dtnext: float, pmass: float, ien_type: str
+    p,
+    t: float,
+    tout: float,
+    dtnext: float,
+    pmass: float,
+    ien_type: str,
+    interrupt: np.ndarray | None = None,
 ) -> tuple[float, int, int, int]:
     """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates,
-    particle-sub-steps of the metric force)."""
+    particle-sub-steps of the metric force). If ``interrupt`` (no_interrupt()) is set meanwhile,
+    raises Interrupted at the next step boundary, with the time reached."""
     clock = np.array([t, dtnext])
-    nsteps, nupdates, nsub, ierr, ibad = _hydro(2, p, clock, tout, pmass, ien_type)
+    nsteps, nupdates, nsub, ierr, ibad = _hydro(2, p, clock, tout, pmass, ien_type, interrupt)
+    if ierr == IERR_INTERRUPTED:
+        raise Interrupted(float(clock[0]), float(clock[1]), int(nupdates))
     check(
         ierr,
         ibad,

@@ -1,13 +1,17 @@
 """HDF5 dumps in the PHANTOM-HDF5 layout (``header/``, ``particles/``, ``sinks/``) plus the GR
 fields and every run parameter; documented in docs/dumps.md.
 
-Files are written to ``NAME.tmp`` and renamed, so a dump on disk is always complete. Arrays
-are stored in float64 (h too, unlike PHANTOM's float32), so that a run restarted from a dump
-continues bit for bit.
+Files are written to ``NAME.tmp`` and renamed, so a dump on disk is always complete; a write
+that fails (full disk, file-size limit, read-only directory) removes its ``.tmp`` and raises
+DumpError naming the file and the reason. Arrays are stored in float64 (h too, unlike PHANTOM's
+float32), so that a run restarted from a dump continues bit for bit. A dump is checked as it is
+read: every dataset and header key a run needs, arrays of one length, finite values, positive
+masses and, for gas, positive rho* and entropy; each fault is a DumpError naming the dataset.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 from dataclasses import dataclass, field
@@ -17,7 +21,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from grsph.particles import FLUID, NTYPES, Particles
+from grsph.particles import FLUID, NTYPES, VECTORS, Particles
 
 FORMAT_VERSION = 1
 FILEIDENT = "FT:grsph:0.1.0 (gr)"
@@ -25,7 +29,24 @@ _DUMP_NAME = re.compile(r"^(?P<prefix>.+)_(?P<num>\d{5})\.h5$")
 
 
 class DumpError(ValueError):
-    """A file that is not a readable grsph dump."""
+    """A file that is not a readable grsph dump, or a dump that cannot be written."""
+
+
+def os_reason(exc: BaseException) -> str:
+    """The reason of a failed file operation in a few words: the strerror of its errno (h5py puts
+    the errno in its message, sometimes only in the exception the one raised replaced), else the
+    first line of the message."""
+    chain: BaseException | None = exc
+    while chain is not None:
+        code = getattr(chain, "errno", None)
+        if not code:
+            m = re.search(r"errno = (\d+)", str(chain))
+            code = int(m[1]) if m else None
+        if code:
+            limit = " (a file-size limit: ulimit -f)" if code == errno.EFBIG else ""
+            return os.strerror(code) + limit
+        chain = chain.__cause__ or chain.__context__
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
 def dump_name(prefix: str | Path, num: int) -> Path:
@@ -44,11 +65,10 @@ def split_dump_name(path: str | Path) -> tuple[Path, int]:
 
 def latest_dump(prefix: str | Path) -> Path:
     """The highest-numbered dump PREFIX_NNNNN.h5."""
-    prefix = Path(prefix)
-    found = sorted(prefix.parent.glob(f"{prefix.name}_[0-9][0-9][0-9][0-9][0-9].h5"))
+    found = dump_numbers(prefix)
     if not found:
         raise DumpError(f"no dumps {prefix}_NNNNN.h5 found")
-    return found[-1]
+    return found[max(found)]
 
 
 @dataclass
@@ -83,19 +103,31 @@ def units_cgs(mbh_msun: float) -> dict[str, float]:
 
 
 def write_dump(path: str | Path, dump: Dump) -> Path:
-    """Write ``dump`` atomically to ``path``."""
+    """Write ``dump`` atomically to ``path``; on failure nothing is left and DumpError says why."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
+    try:
+        _write_hdf5(tmp, dump)
+        tmp.replace(path)
+    except (OSError, RuntimeError) as exc:  # h5py raises OSError, and RuntimeError on a close
+        tmp.unlink(missing_ok=True)
+        raise DumpError(f"{path}: cannot write the dump: {os_reason(exc)}") from exc
+    return path
+
+
+def _write_hdf5(tmp: Path, dump: Dump) -> None:
     p = dump.particles
     with h5py.File(tmp, "w") as f:
         hdr = f.create_group("header")
-        standard = {
+        counts = {  # from the particles themselves, whatever a header carried over says
             "fileident": FILEIDENT,
             "grsph_format_version": FORMAT_VERSION,
             "nparttot": p.n,
             "ntypes": NTYPES,
             "npartoftype": p.npartoftype,
             "massoftype": p.massoftype,
+        }
+        standard = {
             "nptmass": 0,
             "ndustsmall": 0,
             "ndustlarge": 0,
@@ -105,7 +137,7 @@ def write_dump(path: str | Path, dump: Dump) -> Path:
             "ieos": 11,
             **units_cgs(1.0),
         }
-        for key, value in {**standard, **dump.header}.items():
+        for key, value in {**standard, **dump.header, **counts}.items():
             hdr.create_dataset(key, data=value)
         parts = f.create_group("particles")
         parts.create_dataset("xyz", data=p.xyz)
@@ -123,8 +155,6 @@ def write_dump(path: str | Path, dump: Dump) -> Path:
                 g.create_dataset(key, data=value)
         f.flush()
         os.fsync(f.id.get_vfd_handle())
-    tmp.replace(path)
-    return path
 
 
 def _value(ds: h5py.Dataset) -> Any:
@@ -138,7 +168,8 @@ def _value(ds: h5py.Dataset) -> Any:
 
 def read_dump(path: str | Path) -> Dump:
     """Read a grsph dump: ``d.header`` (with ``time``, ``udist``...), ``d.xyz`` and the other arrays,
-    ``d.params`` (the run parameters it was written with)."""
+    ``d.params`` (the run parameters it was written with). Raises DumpError naming the file and
+    the dataset for anything a run could not start from (module header)."""
     path = Path(path)
     if not path.is_file():
         raise DumpError(f"{path}: no such dump")
@@ -152,24 +183,103 @@ def read_dump(path: str | Path) -> Dump:
                 raise DumpError(
                     f"{path}: dump format version {version}, this grsph reads {FORMAT_VERSION}"
                 )
+            for key in REQUIRED_HEADER:
+                if key not in header:
+                    raise DumpError(f"{path}: header/{key} is missing")
             parts = f["particles"]
-            fluid = {name: parts[name][()] for name in FLUID if name in parts} or None
-            p = Particles(
-                parts["xyz"][()],
-                parts["vxyz"][()],
-                parts["pxyz"][()],
-                parts["h"][()],
-                parts["itype"][()],
-                header["massoftype"],
-                fluid,
-            )
+            arrays = {name: parts[name][()] for name in (*BASE_ARRAYS, *FLUID) if name in parts}
             params = {
                 g: {k: _value(v) for k, v in grp.items()} for g, grp in f.get("params", {}).items()
             }
     except OSError as exc:
-        raise DumpError(f"{path}: cannot read as HDF5 ({exc})") from exc
+        raise DumpError(f"{path}: cannot read as HDF5 ({os_reason(exc)})") from exc
+    p = _particles(path, header, arrays)
     for g in params.values():
         for k, v in g.items():
             if isinstance(v, np.ndarray):
                 g[k] = v.tolist()
     return Dump(header, p, params)
+
+
+#: header keys and particle datasets every dump must hold (the fluid's: particles.FLUID, if any)
+REQUIRED_HEADER = ("time", "nparttot", "massoftype")
+BASE_ARRAYS = (*VECTORS, "h", "itype")
+
+
+def _particles(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Particles:
+    """The particles of a dump, after checking what a run relies on (module header)."""
+    n = int(header["nparttot"])
+    if n <= 0:
+        raise DumpError(f"{path}: holds no particles (header/nparttot = {n})")
+    fluid_names = [name for name in FLUID if name in arrays]
+    needed = [*BASE_ARRAYS, *(FLUID if fluid_names else ())]
+    for name in needed:
+        if name not in arrays:
+            kind = "a fluid dump" if fluid_names else "a dump"
+            raise DumpError(
+                f"{path}: particles/{name} is missing ({kind} needs {', '.join(needed)})"
+            )
+        arr = arrays[name]
+        shape = (n, 3) if name in VECTORS or FLUID.get(name) == 3 else (n,)
+        if arr.shape != shape:
+            raise DumpError(
+                f"{path}: particles/{name} has shape {arr.shape}, expected {shape} "
+                f"(header/nparttot = {n})"
+            )
+        if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+            i = int(np.flatnonzero(~np.isfinite(arr.reshape(n, -1)).all(axis=1))[0])
+            raise DumpError(f"{path}: particles/{name} of particle {i} is {arr[i]} (not finite)")
+    itype = arrays["itype"]
+    if itype.min() < 1 or itype.max() > NTYPES:
+        i = int(np.flatnonzero((itype < 1) | (itype > NTYPES))[0])
+        raise DumpError(
+            f"{path}: particles/itype of particle {i} is {itype[i]}, expected 1..{NTYPES}"
+        )
+    massoftype = np.asarray(header["massoftype"], dtype=np.float64)
+    if massoftype.shape != (NTYPES,):
+        raise DumpError(
+            f"{path}: header/massoftype has {massoftype.size} entries, expected {NTYPES}"
+        )
+    for t in np.unique(itype):
+        if not (massoftype[t - 1] > 0 and np.isfinite(massoftype[t - 1])):
+            raise DumpError(
+                f"{path}: header/massoftype[{t - 1}] = {massoftype[t - 1]}: particles of type {t} "
+                "need a finite mass > 0"
+            )
+    h = arrays["h"]
+    if (h == 0).any():
+        i = int(np.flatnonzero(h == 0)[0])
+        raise DumpError(
+            f"{path}: particles/h of particle {i} is 0 (expected > 0, or < 0 for an accreted particle)"
+        )
+    live = h > 0
+    if fluid_names:
+        checks = [("rhostar", "rho*", "> 0", arrays["rhostar"] > 0)]
+        if header.get("ien_type") == "entropy":  # K = 0 is cold gas; K < 0 has no meaning
+            checks.append(("en", "the entropy K", ">= 0", arrays["en"] >= 0))
+        for name, what, bound, good in checks:
+            bad = live & ~good
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise DumpError(
+                    f"{path}: particles/{name} of live particle {i} is {arrays[name][i]}: {what} "
+                    f"must be {bound}"
+                )
+    fluid = {name: arrays[name] for name in FLUID} if fluid_names else None
+    return Particles(*(arrays[name] for name in BASE_ARRAYS), massoftype=massoftype, fluid=fluid)
+
+
+def dump_time(path: str | Path) -> float:
+    """The time of a dump, read from its header alone."""
+    try:
+        with h5py.File(path, "r") as f:
+            return float(f["header/time"][()])
+    except (OSError, KeyError) as exc:
+        raise DumpError(f"{path}: cannot read its time ({os_reason(exc)})") from exc
+
+
+def dump_numbers(prefix: str | Path) -> dict[int, Path]:
+    """The dumps PREFIX_NNNNN.h5 on disk, by number."""
+    prefix = Path(prefix)
+    found = prefix.parent.glob(f"{prefix.name}_[0-9][0-9][0-9][0-9][0-9].h5")
+    return dict(sorted((split_dump_name(path)[1], path) for path in found))

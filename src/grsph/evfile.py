@@ -4,15 +4,21 @@ Whitespace-separated columns under a '#' header naming each, as PHANTOM's .ev fi
 include the accreted particles, whose state is frozen at accretion, so the conserved energy
 sum_a m_a e_a and angular momentum sum_a m_a L_z,a stay constant in a stationary, axisymmetric
 metric even while particles are accreted.
+
+A restart rebuilds the file to match the dumps on disk (EvFile.rebuild): after any sequence of
+kills and restarts it holds the rows the uninterrupted run would have written.
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from grsph import core
+from grsph.dump import os_reason
 from grsph.particles import Particles
 
 COLUMNS: tuple[tuple[str, str], ...] = (
@@ -66,38 +72,86 @@ def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
 
 
 class EvFile:
-    """Append-only .ev writer; ``restart_at(t)`` drops rows after t so a restart continues cleanly."""
+    """The .ev file of a run. ``rebuild`` prepares the rows a restart continues from (kept in memory
+    until ``append`` writes the first new row, so a run that fails at once leaves the file as it
+    was); every rewrite is atomic (a .tmp renamed), every append flushed to disk."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        self._pending: list[str] | None = None
 
-    def start(self) -> None:
-        """Begin a new file with the column header."""
+    @staticmethod
+    def header() -> str:
+        """The legend and the column names."""
         names = "".join(f"{f'[{i + 1:02d} {name}]':>24}" for i, (name, _) in enumerate(COLUMNS))
         legend = "\n".join(f"# {i + 1:2d} {name}: {doc}" for i, (name, doc) in enumerate(COLUMNS))
-        self.path.write_text(f"{legend}\n#{names}\n")
+        return f"{legend}\n#{names}\n"
 
-    def restart_at(self, t: float) -> None:
-        """Keep the header and the rows with time <= t (a new file if none exists)."""
+    @staticmethod
+    def format_row(row: dict[str, float]) -> str:
+        return " " + "".join(f"{row[name]:24.16e}" for name, _ in COLUMNS)
+
+    def rows(self) -> dict[float, str]:
+        """The complete rows on disk by time (a later row for the same time replaces an earlier
+        one; a partial or unreadable line, as a kill during a write leaves, is dropped)."""
         if not self.path.is_file():
-            self.start()
-            return
-        kept = [
-            line
-            for line in self.path.read_text().splitlines()
-            if line.startswith("#") or (line.strip() and float(line.split()[0]) <= t)
-        ]
-        self.path.write_text("\n".join(kept) + "\n")
+            return {}
+        out: dict[float, str] = {}
+        for line in self.path.read_text(errors="replace").splitlines():
+            words = line.split()
+            if line.startswith("#") or len(words) != len(COLUMNS):
+                continue
+            try:
+                values = [float(w) for w in words]
+            except ValueError:
+                continue
+            out[values[0]] = line
+        return out
 
-    def last_nsteps(self) -> int:
-        """The nsteps column of the last row (0 if there is none)."""
-        rows = read_ev(self.path) if self.path.is_file() else {}
-        return int(rows["nsteps"][-1]) if rows and len(rows["nsteps"]) else 0
+    def rebuild(
+        self,
+        t: float,
+        start_row: dict[str, float],
+        earlier: dict[float, Callable[[], dict[str, float]]],
+        keep: bool = True,
+    ) -> None:
+        """Prepare the file a run continuing from time t writes on: the rows before t, a row for
+        each earlier dump missing one (``earlier``: dump time -> its row, computed on demand), and
+        ``start_row`` at t (from the start dump itself, so that it matches it whatever happened to
+        the file). Rows after t go (all rows on disk unless ``keep``); nothing is written until the
+        next ``append``."""
+        rows = {time: line for time, line in self.rows().items() if keep and time < t}
+        for time, make_row in earlier.items():
+            if time < t and time not in rows:
+                rows[time] = self.format_row(make_row())
+        rows[t] = self.format_row(start_row)
+        self._pending = [rows[time] for time in sorted(rows)]
 
     def append(self, row: dict[str, float]) -> None:
-        """Append one row."""
-        with self.path.open("a") as f:
-            f.write(" " + "".join(f"{row[name]:24.16e}" for name, _ in COLUMNS) + "\n")
+        """Append one row (after writing the rows ``rebuild`` prepared, if any)."""
+        line = self.format_row(row) + "\n"
+        try:
+            if self._pending is not None:
+                tmp = self.path.with_name(self.path.name + ".tmp")
+                try:
+                    tmp.write_text(self.header() + "".join(r + "\n" for r in self._pending) + line)
+                    tmp.replace(self.path)
+                finally:
+                    tmp.unlink(missing_ok=True)
+                self._pending = None
+                return
+            with self.path.open("a") as f:
+                f.write(line)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as exc:
+            raise EvError(
+                f"{self.path}: cannot write the .ev row for t = {row['time']:.8g}: {os_reason(exc)}"
+            ) from exc
+
+
+class EvError(OSError):
+    """The .ev file cannot be written."""
 
 
 def read_ev(path: str | Path) -> dict[str, np.ndarray]:

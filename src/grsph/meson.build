@@ -7,6 +7,8 @@ py.install_sources(
   'dump.py',
   'evfile.py',
   'run.py',
+  'runlock.py',
+  'stopsignals.py',
   'scene.py',
   'inject.py',
   'spheres.py',

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import datetime
 import difflib
+import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -174,7 +176,14 @@ RUN_SCHEMA: Schema = {
         "itsmax": Key(50, "maximum iterations of each implicit step", "", lo=1, hi=1000),
     },
     "accretion": {
-        "accradius1": Key(0.0, "accretion radius (metric r; 0 = none)", "GM/c^2", lo=0.0),
+        "accradius1": Key(
+            0.0,
+            "accretion radius (metric r); 0 = none, possible only where the horizon is regular "
+            "(kerrschild, minkowski); in Boyer-Lindquist metrics it must exceed r_+ "
+            "(grsph-setup writes 1.05 r_+)",
+            "GM/c^2",
+            lo=0.0,
+        ),
     },
 }
 
@@ -254,6 +263,8 @@ def _check_value(value: Any, key: Key, where: str) -> Any:
             item = float(item)
         if kind is str and isinstance(item, str):
             item = item.strip()
+        if kind is float and isinstance(item, float) and not math.isfinite(item):
+            raise ParamError(f"{where}: expected a finite {key.allowed()}, got {item!r}")
         if not isinstance(item, kind) or (kind is int and isinstance(item, bool)):
             raise ParamError(f"{where}: expected {key.allowed()}, got {item!r}")
         if key.choices is not None and item not in key.choices:
@@ -339,25 +350,93 @@ def _move_legacy_groups(
     return out
 
 
-def read(path: str | Path, schema: Schema, notes: list[str] | None = None) -> Values:
-    """Read and validate a namelist file; missing keys take their defaults. Groups of the earlier
-    .in layout are read into the groups that own their keys now, with a line in ``notes``."""
+#: what the structure check sees of a namelist: a string, a comment, a group's start or end, an
+#: assignment's name (with an optional index), or any other character
+_NAMELIST_TOKEN = re.compile(
+    r"""'(?:[^']|'')*'?|"(?:[^"]|"")*"?|!.*|[&$](?P<group>[A-Za-z_]\w*)|(?P<end>/)"""
+    r"""|(?P<key>[A-Za-z_]\w*(?:\s*\([^)]*\))?)\s*=|\S"""
+)
+
+
+def check_structure(text: str, source: str) -> None:
+    """Refuse what f90nml reads without complaint but not as written: a group without its closing
+    '/' (f90nml swallows the next group into it), a group or a key given twice (f90nml keeps
+    both groups, and the last value of a key), an assignment outside any group."""
+    group: str | None = None
+    opened = 0
+    seen_groups: dict[str, int] = {}
+    seen_keys: dict[str, int] = {}
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        for m in _NAMELIST_TOKEN.finditer(line):
+            name = m["group"]
+            if name is not None and name.lower() == "end" and group is not None:
+                group = None  # the old '&end' terminator
+            elif name is not None:
+                if group is not None:
+                    raise ParamError(
+                        f"{source}: line {lineno}: &{group} (opened on line {opened}) has no "
+                        f"closing '/' before &{name}"
+                    )
+                if name.lower() in seen_groups:
+                    raise ParamError(
+                        f"{source}: line {lineno}: group &{name} appears twice (first on line "
+                        f"{seen_groups[name.lower()]}); give each group once"
+                    )
+                group, opened = name, lineno
+                seen_groups[name.lower()] = lineno
+                seen_keys = {}
+            elif m["end"] and group is not None:
+                group = None
+            elif m["key"]:
+                key = re.sub(r"\s+", "", m["key"]).lower()
+                if group is None:
+                    raise ParamError(
+                        f"{source}: line {lineno}: '{m['key']} =' is outside any group "
+                        f"(expected '&group ... /' blocks)"
+                    )
+                if key in seen_keys:
+                    raise ParamError(
+                        f"{source}: line {lineno}: &{group} {m['key']} is set twice (first on "
+                        f"line {seen_keys[key]}); give each key once"
+                    )
+                seen_keys[key] = lineno
+    if group is not None:
+        raise ParamError(f"{source}: &{group} (opened on line {opened}) has no closing '/'")
+
+
+def read(
+    path: str | Path,
+    schema: Schema,
+    notes: list[str] | None = None,
+    required: tuple[str, ...] = (),
+) -> Values:
+    """Read and validate a namelist file; missing keys take their defaults, except that each group
+    in ``required`` must be there. Groups of the earlier .in layout are read into the groups that
+    own their keys now, with a line in ``notes``."""
     path = Path(path)
     if not path.is_file():
         raise ParamError(f"{path}: no such parameter file")
     try:
-        nml = f90nml.read(str(path))
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParamError(f"{path}: cannot read ({exc})") from exc
+    check_structure(text, str(path))
+    try:
+        nml = f90nml.reads(text)
     except Exception as exc:  # f90nml raises several types for malformed files
         raise ParamError(f"{path}: not a valid Fortran namelist file ({exc})") from exc
-    raw: dict[str, dict[str, Any]] = {}
-    for group, keys in nml.items():
-        if isinstance(keys, list):
-            raise ParamError(f"{path}: group &{group} appears more than once")
-        raw[group] = dict(keys)
-    if not raw and path.stat().st_size > 0:
+    raw = {group: dict(keys) for group, keys in nml.items()}
+    if not raw:
         raise ParamError(f"{path}: no namelist groups found (expected '&group ... /' blocks)")
     if schema is RUN_SCHEMA:
         raw = _move_legacy_groups(raw, schema, str(path), notes)
+    missing = [g for g in required if g not in {k.lower() for k in raw}]
+    if missing:
+        raise ParamError(
+            f"{path}: missing group{'s' if len(missing) > 1 else ''} "
+            f"{', '.join('&' + g for g in missing)}: a run needs "
+            f"{', '.join('&' + g for g in required)} written out (grsph-setup writes every group)"
+        )
     return validate(raw, schema, str(path))
 
 

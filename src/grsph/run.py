@@ -3,19 +3,22 @@
 Each output interval is one call into the Fortran core; after it the driver writes the dump
 NAME_NNNNN.h5 (atomically) and a row of NAME.ev. Output times are the multiples of dtmax
 (and tmax), so a run restarted from any dump takes the same steps as the uninterrupted run
-and ends in the same state, bit for bit. SIGINT and SIGTERM are caught: the run stops after
-the current interval with a final dump and a message. On a core error the last good dump
-stays as it was and the error names the particle.
+and ends in the same state, bit for bit. Output always goes to the prefix of the .in file's
+``&run dumpfile``, next to the .in file, whatever dump the run starts from; one run at a time
+holds a prefix (grsph.runlock), and a run that would overwrite the dumps of a finished run
+refuses unless told to (``overwrite``). Before anything is written the .in file is checked
+against the dump (the physics a dump was set up with cannot change in a run). SIGINT, SIGTERM
+and SIGHUP stop the run after the current interval with a final dump; a second one stops it
+within one step (grsph.stopsignals). On any failure the dumps already written stay as they
+were, and the error (RunError) names the last good one.
 """
 
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time as wallclock
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,10 +26,22 @@ import numpy as np
 from tqdm import tqdm
 
 from grsph import core, params
-from grsph.dump import Dump, dump_name, read_dump, split_dump_name, write_dump
+from grsph.dump import (
+    Dump,
+    DumpError,
+    dump_name,
+    dump_numbers,
+    dump_time,
+    read_dump,
+    split_dump_name,
+    write_dump,
+)
 from grsph.evfile import EvFile, diagnostics
 from grsph.inject import MichelInflow
-from grsph.variants import metric
+from grsph.particles import Particles
+from grsph.runlock import PrefixLock
+from grsph.stopsignals import StopRequests
+from grsph.variants import EOS, metric
 
 
 @dataclass
@@ -35,9 +50,12 @@ class RunResult:
 
     dumps: list[Path] = field(default_factory=list)
     time: float = 0.0
-    nsteps: int = 0
+    nsteps: int = 0  #: particle-steps (or -updates) since t = 0
+    steps_this_run: int = 0  #: particle-steps of this run alone
     walltime: float = 0.0
-    stopped_by: str | None = None
+    stopped_by: str | None = None  #: the signal that stopped the run (SIGINT, SIGTERM, SIGHUP)
+    stopped_at_once: bool = False  #: a second signal stopped it within one step
+    last_dump: Path | None = None
 
 
 def check_run_values(values: params.Values, source: str) -> None:
@@ -79,11 +97,21 @@ class DustStepper:
 
     def __init__(self, dump: Dump, values: params.Values):
         self.p = dump.particles
+        self._saved: tuple[np.ndarray, ...] = ()
 
-    def advance(self, t: float, tout: float) -> int:
-        """Evolve to tout; returns particle-steps taken."""
+    def advance(self, t: float, tout: float, interrupt: np.ndarray) -> int:
+        """Evolve to tout; returns particle-steps taken. Raises core.Interrupted when
+        ``interrupt`` is set meanwhile (then ``restore`` returns the particles to t)."""
         p = self.p
-        return core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h)
+        self._saved = tuple(a.copy() for a in (p.xyz, p.pxyz, p.vxyz, p.h))
+        return core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h, interrupt)
+
+    def restore(self) -> None:
+        """The particles as they were at the start of the interrupted interval."""
+        for arr, saved in zip(
+            (self.p.xyz, self.p.pxyz, self.p.vxyz, self.p.h), self._saved, strict=True
+        ):
+            arr[...] = saved
 
     def header(self) -> dict:
         return {}
@@ -93,19 +121,8 @@ class HydroStepper:
     """Advances an SPH fluid (ieos = 2) with global steps (step_sph.f90)."""
 
     def __init__(self, dump: Dump, values: params.Values):
-        p, hdr, eos = dump.particles, dump.header, values["eos"]
-        ien_type = values["cons2prim"]["ien_type"]
-        if not p.is_fluid:
-            raise params.ParamError(
-                f"&eos ieos = {eos['ieos']}: the dump holds test particles, not a fluid "
-                "(use ieos = 11, or set up an SPH scene)"
-            )
-        if hdr.get("ien_type") != ien_type:
-            raise params.ParamError(
-                f"&cons2prim ien_type = '{ien_type}': the dump's energy variable is "
-                f"'{hdr.get('ien_type')}'; it cannot change during a run"
-            )
-        self.p, self.ien = p, ien_type
+        p, hdr = dump.particles, dump.header
+        self.p, self.ien = p, values["cons2prim"]["ien_type"]
         self.pmass = float(p.massoftype[0])
         self.nsubsteps = 0
         self.inflow = MichelInflow.from_header(hdr) if hdr.get("inject") == "michel" else None
@@ -113,23 +130,32 @@ class HydroStepper:
         if not self.dtnext > 0:  # a fresh initial dump: forces of the starting state
             self.dtnext = core.derivs_hydro(p, self.pmass, self.ien)
 
-    def advance(self, t: float, tout: float) -> int:
+    def advance(self, t: float, tout: float, interrupt: np.ndarray) -> int:
         """Evolve to tout; returns particle-updates (metric sub-steps are counted in nsubsteps).
-        With an inflow boundary, one step at a time, the inflow updated after each."""
+        With an inflow boundary, one step at a time, the inflow updated after each. Raises
+        core.Interrupted at a step boundary when ``interrupt`` is set meanwhile."""
         if self.inflow is None:
-            return self._evolve(t, tout)
+            return self._evolve(t, tout, interrupt)
         nupdates = 0
         while t < tout:
             tstep = tout if tout - t <= self.dtnext * (1 + 1e-6) else t + self.dtnext
-            nupdates += self._evolve(t, tstep)
+            try:
+                nupdates += self._evolve(t, tstep, interrupt)
+            except core.Interrupted as exc:
+                exc.nupdates += nupdates
+                raise
             self.inflow.update(self.p, t, tstep)
             t = tstep
         return nupdates
 
-    def _evolve(self, t: float, tout: float) -> int:
-        self.dtnext, _, nupdates, nsub = core.evolve_hydro(
-            self.p, t, tout, self.dtnext, self.pmass, self.ien
-        )
+    def _evolve(self, t: float, tout: float, interrupt: np.ndarray) -> int:
+        try:
+            self.dtnext, _, nupdates, nsub = core.evolve_hydro(
+                self.p, t, tout, self.dtnext, self.pmass, self.ien, interrupt
+            )
+        except core.Interrupted as exc:
+            self.dtnext = exc.dtnext
+            raise
         self.nsubsteps += nsub
         return nupdates
 
@@ -152,59 +178,174 @@ def output_times(t: float, tmax: float, dtmax: float) -> Iterator[float]:
             return
 
 
-@contextmanager
-def stop_signals() -> Iterator[dict[str, str | None]]:
-    """Catch SIGINT/SIGTERM: the flag says which arrived; the run stops at the next dump."""
-    flag: dict[str, str | None] = {"signal": None}
+class RunError(RuntimeError):
+    """A run that cannot start as asked (it would overwrite a finished run's dumps). A failure
+    once the run is under way keeps its own type (core.GrsphError, DumpError, OSError) and gains
+    ``last_dump``, the last good dump, for the restart advice."""
 
-    def handler(signum, frame):
-        flag["signal"] = signal.Signals(signum).name
 
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield flag
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+def read_run_file(infile: Path) -> params.Values:
+    """The validated values of a .in file (notes on an earlier layout go to stderr)."""
+    notes: list[str] = []
+    values = params.read(infile, params.RUN_SCHEMA, notes, required=REQUIRED_GROUPS)
+    for note in notes:
+        print(f"grsph-run: note: {note} (grsph-setup writes the new layout)", file=sys.stderr)
+    return values
+
+
+#: the groups a .in file must write out: the physics of the run, which must match its dump's
+REQUIRED_GROUPS = ("run", "metric", "eos")
+
+
+def check_physics(values: params.Values, dump: Dump, infile: Path, start: Path) -> None:
+    """The .in file against its dump: the kind of matter, the equation of state and the spacetime
+    a dump was set up with cannot change during a run (its momenta, entropies and positions are
+    those of that physics)."""
+    hdr, eos, m = dump.header, values["eos"], values["metric"]
+    fluid = dump.particles.is_fluid
+    if fluid == (eos["ieos"] == 11):
+        has = "an SPH fluid" if fluid else "test particles"
+        want = "ieos = 2 (or another gas EoS)" if fluid else "ieos = 11"
+        raise params.ParamError(
+            f"{infile}: &eos ieos = {eos['ieos']} ({EOS[eos['ieos']].doc}), but {start} holds "
+            f"{has}: use {want}, or set up the scene you mean"
+        )
+    checks = [("metric", "metric", m["metric"]), ("metric", "spin", m["spin"])]
+    checks.append(("metric", "mass1", m["mass1"]))
+    if fluid:
+        checks += [("eos", "ieos", eos["ieos"]), ("eos", "gamma", eos["gamma"])]
+        checks.append(("cons2prim", "ien_type", values["cons2prim"]["ien_type"]))
+    for group, key, value in checks:
+        if key not in hdr and group == "metric":
+            raise DumpError(f"{start}: header/{key} is missing (a run needs the dump's spacetime)")
+        if key in hdr and hdr[key] != value:
+            raise params.ParamError(
+                f"{infile}: &{group} {key} = {value!r}, but {start} was set up with {key} = "
+                f"{hdr[key]!r}; a run cannot change it (set the scene up again with "
+                f"grsph-setup ... --set {key}={value})"
+            )
+
+
+def check_accreted(dump: Dump, values: params.Values, start: Path) -> None:
+    """Particles with h < 0 must be accreted ones, frozen inside the accretion radius (h < 0
+    anywhere else is a corrupt dump, and would silently drop the particle)."""
+    p = dump.particles
+    dead = np.flatnonzero(~p.alive)
+    if not dead.size:
+        return
+    r, _ = core.metric_radius(p.xyz[dead])
+    racc = values["accretion"]["accradius1"]
+    outside = np.flatnonzero(r >= racc)
+    if outside.size:
+        i = int(dead[outside[0]])
+        raise DumpError(
+            f"{start}: particle {i} has h = {p.h[i]:.6g} < 0, the mark of an accreted particle, but "
+            f"lies at r = {r[outside[0]]:.6g}, outside accradius1 = {racc:.6g}: h must be > 0"
+        )
+
+
+def later_dumps(prefix: Path, idump: int, overwrite: bool) -> list[Path]:
+    """The dumps of ``prefix`` after number ``idump``, which a run from dump ``idump`` replaces.
+    Those of a finished run (the last one at its own tmax) are refused unless ``overwrite``."""
+    later = [path for num, path in dump_numbers(prefix).items() if num > idump]
+    if later and not overwrite:
+        try:
+            last = read_dump(later[-1])
+            finished = last.time >= float(last.params["run"]["tmax"])
+        except (DumpError, KeyError, TypeError, ValueError):
+            finished = False  # an unreadable or foreign last dump is no finished run's end
+        if finished:
+            raise RunError(
+                f"{later[0]} to {later[-1].name} ({len(later)} dumps) are the output of a finished "
+                f"run (t = {last.time:.8g} = its tmax); a run from dump {idump} would overwrite "
+                "them: move them away, or run again with --overwrite"
+            )
+    return later
+
+
+def rebuilt_ev(
+    prefix: Path, idump: int, start: Path, p: Particles, t: float, nsteps: int
+) -> EvFile:
+    """The .ev file of ``prefix``, prepared to continue from the start dump (EvFile.rebuild): its
+    earlier rows from the dumps of the prefix if any is missing; a run from another prefix's dump
+    begins a new file at that dump."""
+    ev = EvFile(prefix.with_name(prefix.name + ".ev"))
+    earlier: dict[float, Callable[[], dict[str, float]]] = {}
+    own = split_dump_name(start)[0].resolve() == prefix.resolve()
+    if own:
+        dumps = [path for num, path in dump_numbers(prefix).items() if num < idump]
+        if len([time for time in ev.rows() if time < t]) != len(dumps):
+
+            def row_of(path: Path) -> Callable[[], dict[str, float]]:
+                def make() -> dict[str, float]:
+                    d = read_dump(path)
+                    return diagnostics(d.particles, d.time, int(d.header.get("nstep", 0)))
+
+                return make
+
+            earlier = {dump_time(path): row_of(path) for path in dumps}
+    ev.rebuild(t, diagnostics(p, t, nsteps), earlier, keep=own)
+    return ev
 
 
 def run(
-    infile: str | Path, restart_from: str | Path | None = None, progress: bool = True
+    infile: str | Path,
+    restart_from: str | Path | None = None,
+    progress: bool = True,
+    overwrite: bool = False,
 ) -> RunResult:
-    """Run the .in file ``infile``; ``restart_from`` overrides its dumpfile."""
+    """Run the .in file ``infile`` from its &run dumpfile, or from the dump ``restart_from``;
+    ``overwrite`` allows replacing the dumps of a finished run."""
     infile = Path(infile)
-    notes: list[str] = []
-    values = params.read(infile, params.RUN_SCHEMA, notes)
-    for note in notes:
-        print(f"grsph-run: note: {note} (grsph-setup writes the new layout)", file=sys.stderr)
-    check_run_values(values, str(infile))
-    start = Path(restart_from) if restart_from else infile.parent / values["run"]["dumpfile"]
+    values = read_run_file(infile)
+    named = infile.parent / values["run"]["dumpfile"]
+    try:
+        prefix, _ = split_dump_name(named)
+    except DumpError as exc:
+        raise params.ParamError(
+            f"{infile}: &run dumpfile = '{values['run']['dumpfile']}': {exc}"
+        ) from None
+    start = Path(restart_from) if restart_from else named
+    where = f"--from {start}" if restart_from else f"{infile}: &run dumpfile = '{start.name}'"
     if not start.is_file():
-        raise params.ParamError(f"{infile}: &run dumpfile = '{start}': no such dump")
+        raise params.ParamError(f"{where}: no such dump")
+    try:
+        _, idump = split_dump_name(start)
+    except DumpError as exc:
+        raise params.ParamError(f"{where}: {exc}") from None
     dump = read_dump(start)
-    prefix, idump = split_dump_name(start)
-    if (
-        dump.header.get("metric") != values["metric"]["metric"]
-        or dump.header.get("spin") != values["metric"]["spin"]
-    ):
-        print(
-            f"grsph-run: note: {start} was set up for metric {dump.header.get('metric')!r}, spin "
-            f"{dump.header.get('spin')}; running with {values['metric']['metric']!r}, spin "
-            f"{values['metric']['spin']} from {infile}",
-            file=sys.stderr,
-        )
+    check_physics(values, dump, infile, start)
+    check_run_values(values, str(infile))
     configure_core(values, dump.header)
-    stepper = (DustStepper if values["eos"]["ieos"] == 11 else HydroStepper)(dump, values)
+    check_accreted(dump, values, start)
+    with PrefixLock(prefix, infile) as lock:
+        if lock.stale:
+            print(
+                f"grsph-run: note: took over a stale lock ({lock.stale}; that run died)",
+                file=sys.stderr,
+            )
+        for tmp in prefix.parent.glob(f"{prefix.name}_[0-9][0-9][0-9][0-9][0-9].h5.tmp"):
+            tmp.unlink()  # a dump half-written by a run that died: no run holds the prefix now
+        return _evolve(values, infile, prefix, start, idump, dump, progress, overwrite)
 
+
+def _evolve(
+    values: params.Values,
+    infile: Path,
+    prefix: Path,
+    start: Path,
+    idump: int,
+    dump: Dump,
+    progress: bool,
+    overwrite: bool,
+) -> RunResult:
+    """The run proper, with the prefix locked: one core call and one dump per output interval."""
+    later = later_dumps(prefix, idump, overwrite)
+    stepper = (DustStepper if values["eos"]["ieos"] == 11 else HydroStepper)(dump, values)
     p, t = dump.particles, dump.time
     tmax, dtmax = values["run"]["tmax"], values["run"]["dtmax"]
-    ev = EvFile(prefix.with_suffix(".ev"))
     nsteps = int(dump.header.get("nstep", 0))
-    if idump == 0 and t == 0.0:
-        ev.start()
-        ev.append(diagnostics(p, t, nsteps))
-    else:
-        ev.restart_at(t)
+    ev = rebuilt_ev(prefix, idump, start, p, t, nsteps)
     header = {
         **dump.header,
         "metric": values["metric"]["metric"],
@@ -212,33 +353,48 @@ def run(
         "spin": values["metric"]["spin"],
         "accradius1": values["accretion"]["accradius1"],
     }
-
     result = RunResult(time=t, nsteps=nsteps)
+    last_good = start
     t0 = wallclock.perf_counter()
     bar = tqdm(
         total=tmax,
         initial=t,
         unit="t",
         disable=not progress or not sys.stderr.isatty(),
-        bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}] {postfix}",
+        bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]{postfix}",
     )
-    with stop_signals() as flag, bar:
-        for tout in output_times(t, tmax, dtmax) if t < tmax else ():
-            nsteps += stepper.advance(t, tout)
-            t = tout
-            idump += 1
-            header.update(time=t, nstep=nsteps, **stepper.header())
-            path = write_dump(dump_name(prefix, idump), Dump(header, p, values))
-            ev.append(diagnostics(p, t, nsteps))
-            result.dumps.append(path)
-            bar.update(t - bar.n)
-            rate = (nsteps - result.nsteps) / max(wallclock.perf_counter() - t0, 1e-9)
-            bar.set_postfix_str(
-                f"{path.name}, {rate:.3g} particle-steps/s, {int(p.alive.sum())} alive"
-            )
-            if flag["signal"]:
-                result.stopped_by = flag["signal"]
-                break
+    with StopRequests() as stop, bar:
+        try:
+            for tout in output_times(t, tmax, dtmax) if t < tmax else ():
+                try:
+                    nsteps += stepper.advance(t, tout, stop.interrupt)
+                    t = tout
+                except core.Interrupted as exc:
+                    if exc.time is None:  # test particles: back to the last output
+                        stepper.restore()
+                        break
+                    nsteps += exc.nupdates
+                    t = exc.time
+                for path in later:  # superseded by this run (later_dumps): gone once it proceeds
+                    path.unlink(missing_ok=True)
+                later = []
+                idump += 1
+                header.update(time=t, nstep=nsteps, **stepper.header())
+                last_good = write_dump(dump_name(prefix, idump), Dump(header, p, values))
+                ev.append(diagnostics(p, t, nsteps))
+                result.dumps.append(last_good)
+                bar.update(t - bar.n)
+                rate = (nsteps - result.nsteps) / max(wallclock.perf_counter() - t0, 1e-9)
+                bar.set_postfix_str(
+                    f" {last_good.name}, {rate:.3g} particle-steps/s, {int(p.alive.sum())} alive"
+                )
+                if stop.first:
+                    break
+        except (core.GrsphError, DumpError, OSError) as exc:
+            exc.last_dump = last_good  # type: ignore[attr-defined]  # for the restart advice
+            raise
+        result.stopped_by, result.stopped_at_once = stop.first, stop.now
     result.walltime = wallclock.perf_counter() - t0
-    result.nsteps, result.time = nsteps, t
+    result.steps_this_run = nsteps - result.nsteps
+    result.nsteps, result.time, result.last_dump = nsteps, t, last_good
     return result

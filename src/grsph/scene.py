@@ -38,6 +38,8 @@ def setup(
     """Build scene ``name`` in ``directory``; files are called ``prefix`` (default: the scene name)."""
     module = setups.get(name)
     directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise params.ParamError(f"--dir {directory}: exists and is not a directory")
     directory.mkdir(parents=True, exist_ok=True)
     prefix = prefix or name
     setupfile = directory / f"{prefix}.setup"

@@ -198,16 +198,18 @@ subroutine api_cons2prim_dust(n, xyz, pxyz, vxyz, energy, lorentz, ierr, ibad)
  call first_error(ierrs, ierr, ibad)
 end subroutine api_cons2prim_dust
 
-!> Evolve test particles from t to tout in place; nsteps = particle-steps taken.
-subroutine api_evolve_dust(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
+!> Evolve test particles from t to tout in place; nsteps = particle-steps taken. interrupt(1)
+!! may be set non-zero by another thread while this runs (the GIL is released): evolve.f90.
+subroutine api_evolve_dust(n, t, tout, xyz, pxyz, vxyz, h, interrupt, nsteps, ierr, ibad)
  use evolve, only: evolve_testparticles
  !f2py threadsafe
  integer,     intent(in)    :: n
+ integer,     intent(inout) :: interrupt(1)
  real(dp),    intent(in)    :: t, tout
  real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
  integer(i8), intent(out)   :: nsteps
  integer,     intent(out)   :: ierr, ibad
- call evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
+ call evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, interrupt, nsteps, ierr, ibad)
 end subroutine api_evolve_dust
 
 !> Choose the SPH kernel (1 cubic, 2 quintic, 3 Wendland C4) and the number of dimensions.
@@ -336,14 +338,16 @@ end subroutine api_fluid_fields
 !! (fluid_state): task 1 computes the density, primitives and forces of the current state (the
 !! Courant step they allow in clock(2)); task 2 evolves the fluid from clock(1) to tout (clock(2):
 !! the Courant step in and out), nsteps, nupdates and nsubsteps counting steps, particle-updates
-!! and particle-sub-steps of the metric force.
+!! and particle-sub-steps of the metric force. interrupt(1) may be set non-zero by another
+!! thread during task 2 (the GIL is released) to stop it at the next step (evolve.f90).
 subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, ifixed, &
-                     en, rhostar, omega, dens, u, pr, w, fxyz, den, nsteps, nupdates, nsubsteps, ierr, ibad)
+                     en, rhostar, omega, dens, u, pr, w, fxyz, den, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
  use fluid_state, only: fluid_t
  use evolve,      only: evolve_hydro, derivs_fluid
  use errors,      only: ierr_bad_param
  !f2py threadsafe
  integer,     intent(in)            :: task, n, ien_type
+ integer,     intent(inout)         :: interrupt(1)
  real(dp),    intent(inout)         :: clock(2)
  real(dp),    intent(in)            :: tout, pmass
  real(dp),    intent(inout), target :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
@@ -377,7 +381,7 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  case(1)
     call derivs_fluid(fl, clock(2), ierr, ibad)
  case(2)
-    call evolve_hydro(fl, clock, tout, nsteps, nupdates, nsubsteps, ierr, ibad)
+    call evolve_hydro(fl, clock, tout, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
  case default
     ierr = ierr_bad_param
  end select

@@ -18,7 +18,8 @@ module errors
  integer, parameter, public :: ierr_metric_singular = 9  !< point where the metric is singular (horizon in BL, r=0)
  integer, parameter, public :: ierr_bad_size        = 10 !< inconsistent array sizes
  integer, parameter, public :: ierr_h_noconv        = 11 !< smoothing-length iteration did not converge
- integer, parameter, public :: nerr = 11
+ integer, parameter, public :: ierr_interrupted     = 12 !< the caller asked the evolution to stop (interrupt flag)
+ integer, parameter, public :: nerr = 12
  public :: first_error
 
 contains

@@ -6,9 +6,14 @@
 !! its smoothing length is made negative (PHANTOM's convention for dead particles) and its
 !! state is frozen at that moment, so that the energy and angular momentum it carried into the
 !! hole stay in the totals computed from the arrays.
+!!
+!! Both evolutions poll an interrupt flag the caller may set while they run (grsph.run sets it
+!! from a signal-watching thread on a second Ctrl-C): the fluid stops at the next step
+!! boundary, a consistent state; test particles stop within one step and report
+!! ierr_interrupted, their arrays then partly advanced (the caller restores the last output).
 module evolve
  use grsph_kinds,   only: dp, i8
- use errors,        only: ierr_ok, ierr_bad_param, first_error
+ use errors,        only: ierr_ok, ierr_bad_param, ierr_interrupted, first_error
  use metric,        only: metric_radius
  use timestep,      only: get_dt_geodesic, land_on_output, time_after
  use step_leapfrog, only: geo_state, init_geo_state, step_geodesic
@@ -36,9 +41,11 @@ end subroutine set_accretion_params
 
 !> Advance every live test particle (h > 0) from t to tout. On return nsteps is the number of
 !! particle-steps taken; ierr /= 0 names the first failing particle in ibad (1-based), whose
-!! arrays are left at the start of the failing step.
-subroutine evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ibad)
+!! arrays are left at the start of the failing step. interrupt(1) /= 0 (set by the caller at
+!! any moment; volatile so that every step reads it anew) ends the evolution with ierr_interrupted.
+subroutine evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, interrupt, nsteps, ierr, ibad)
  integer,     intent(in)    :: n
+ integer,     intent(inout), volatile :: interrupt(1)
  real(dp),    intent(in)    :: t, tout
  real(dp),    intent(inout) :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
  integer(i8), intent(out)   :: nsteps
@@ -56,11 +63,11 @@ subroutine evolve_testparticles(n, t, tout, xyz, pxyz, vxyz, h, nsteps, ierr, ib
  endif
  allocate(ierrs(n))
  !$omp parallel do default(none) schedule(dynamic, 16) &
- !$omp shared(n, t, tout, xyz, pxyz, vxyz, h, ierrs) private(i, nstepi) reduction(+:nsteps)
+ !$omp shared(n, t, tout, xyz, pxyz, vxyz, h, ierrs, interrupt) private(i, nstepi) reduction(+:nsteps)
  do i = 1, n
     ierrs(i) = ierr_ok
     if (h(i) <= 0._dp) cycle
-    call evolve_one(t, tout, xyz(:,i), pxyz(:,i), vxyz(:,i), h(i), nstepi, ierrs(i))
+    call evolve_one(t, tout, xyz(:,i), pxyz(:,i), vxyz(:,i), h(i), interrupt, nstepi, ierrs(i))
     nsteps = nsteps + nstepi
  enddo
  !$omp end parallel do
@@ -70,8 +77,9 @@ end subroutine evolve_testparticles
 !> Advance one particle from t to tout (or until it is accreted). x, p, v are written back
 !! once, at the end (or at the start of a failing step), so that threads working on
 !! neighbouring particles do not share cache lines step after step.
-subroutine evolve_one(t, tout, x, p, v, h, nstep, ierr)
+subroutine evolve_one(t, tout, x, p, v, h, interrupt, nstep, ierr)
  real(dp),    intent(in)    :: t, tout
+ integer,     intent(inout), volatile :: interrupt(1)
  real(dp),    intent(inout) :: x(3), p(3), v(3), h
  integer(i8), intent(out)   :: nstep
  integer,     intent(out)   :: ierr
@@ -85,6 +93,10 @@ subroutine evolve_one(t, tout, x, p, v, h, nstep, ierr)
  vl = s%v
  ti = t
  do while (ti < tout)
+    if (interrupt(1) /= 0) then
+       ierr = ierr_interrupted
+       exit
+    endif
     dt = get_dt_geodesic(metric_radius(s%x), ti, tout)
     call step_geodesic(dt, s, ierr)
     if (ierr /= ierr_ok) exit
@@ -108,10 +120,12 @@ end subroutine evolve_one
 !! nsteps counts the steps taken, nupdates the particle-updates, nsubsteps the particle-sub-steps
 !! of the metric force (step_sph). Particles inside accradius1 are accreted (step_sph). The metric
 !! cache is filled here, once per call (Python may have moved particles between calls: the
-!! boundary shells of an inflow), and kept up to date by the steps.
-subroutine evolve_hydro(fl, clock, tout, nsteps, nupdates, nsubsteps, ierr, ibad)
+!! boundary shells of an inflow), and kept up to date by the steps. interrupt(1) /= 0 ends the
+!! evolution before the next step with ierr_interrupted and clock(1) the time reached.
+subroutine evolve_hydro(fl, clock, tout, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
  type(fluid_t), intent(inout) :: fl
  real(dp),      intent(inout) :: clock(2)
+ integer,       intent(inout), volatile :: interrupt(1)
  real(dp),      intent(in)    :: tout
  integer(i8),   intent(out)   :: nsteps, nupdates, nsubsteps
  integer,       intent(out)   :: ierr, ibad
@@ -132,6 +146,10 @@ subroutine evolve_hydro(fl, clock, tout, nsteps, nupdates, nsubsteps, ierr, ibad
  call cached_metric(fl, mc, ierr, ibad)
  if (ierr /= ierr_ok) return
  do while (t < tout)
+    if (interrupt(1) /= 0) then
+       ierr = ierr_interrupted
+       exit
+    endif
     dt = land_on_output(dtnext, t, tout)
     call step_hydro(fl, mc, dt, accradius1, dtnext, nsub, ierr, ibad)
     nsubsteps = nsubsteps + nsub

@@ -3,18 +3,36 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import traceback
 from pathlib import Path
 
 from grsph import setups
 from grsph.core import GrsphError
-from grsph.dump import DumpError
+from grsph.dump import DumpError, os_reason
 from grsph.params import ParamError
+from grsph.runlock import LockError
+
+#: what a user can cause (bad input, a busy prefix, a full disk, a failing step): one line each;
+#: anything else is a bug in grsph, and keeps its traceback
+EXPECTED = (ParamError, DumpError, GrsphError, LockError, OSError)
 
 
-def _fail(prog: str, exc: Exception) -> int:
-    print(f"{prog}: error: {exc}", file=sys.stderr)
+def _fail(prog: str, exc: BaseException, debug: bool = False) -> int:
+    """Report ``exc`` in one line (its traceback too with --debug); exit status 1."""
+    if debug:
+        traceback.print_exception(exc)
+    if isinstance(exc, OSError) and exc.filename is not None:
+        text = f"{exc.filename}: {os_reason(exc)}"
+    else:
+        text = str(exc)
+    print(f"{prog}: error: {text}", file=sys.stderr)
     return 1
+
+
+def _debug_flag(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--debug", action="store_true", help="show the traceback of an error")
 
 
 def setup_main(argv: list[str] | None = None) -> int:
@@ -33,6 +51,7 @@ def setup_main(argv: list[str] | None = None) -> int:
     ap.add_argument("--list", action="store_true", help="list the scenes and what each is for")
     ap.add_argument("--dir", default=".", help="directory to write into (default: here)")
     ap.add_argument("--prefix", help="file-name prefix (default: the scene name)")
+    _debug_flag(ap)
     args = ap.parse_args(argv)
     if args.list or not args.scene:
         for name, summary in setups.summaries().items():
@@ -42,8 +61,8 @@ def setup_main(argv: list[str] | None = None) -> int:
 
     try:
         files = setup(args.scene, args.set, args.dir, args.prefix)
-    except (ParamError, ValueError, GrsphError) as exc:
-        return _fail("grsph-setup", exc)
+    except (*EXPECTED, ValueError) as exc:
+        return _fail("grsph-setup", exc, args.debug)
     print(
         f"wrote {files.setupfile}, {files.dumpfile} and {files.infile}; now run: grsph-run {files.infile}"
     )
@@ -51,37 +70,47 @@ def setup_main(argv: list[str] | None = None) -> int:
 
 
 def run_main(argv: list[str] | None = None) -> int:
-    """grsph-run NAME.in [--from DUMP]."""
+    """grsph-run NAME.in [--from DUMP] [--overwrite]."""
     ap = argparse.ArgumentParser(prog="grsph-run", description="Evolve a run described by NAME.in.")
     ap.add_argument("infile", help="run-time parameter file NAME.in")
     ap.add_argument(
         "--from",
         dest="restart",
         metavar="DUMP",
-        help="restart from this dump instead of &run dumpfile",
+        help="restart from this dump instead of &run dumpfile (output still goes to the .in's prefix)",
+    )
+    ap.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the dumps of a finished run that this run would write over",
     )
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    _debug_flag(ap)
     args = ap.parse_args(argv)
-    from grsph.run import run
+    from grsph.run import RunError, run
 
     try:
-        result = run(args.infile, args.restart, progress=not args.quiet)
-    except (ParamError, DumpError, GrsphError) as exc:
-        print(
-            "grsph-run: the last dump written is intact; fix the problem and restart from it "
-            "with --from",
-            file=sys.stderr,
-        )
-        return _fail("grsph-run", exc)
-    last = result.dumps[-1] if result.dumps else None
-    rate = result.nsteps / result.walltime if result.walltime > 0 else 0.0
+        result = run(args.infile, args.restart, progress=not args.quiet, overwrite=args.overwrite)
+    except (*EXPECTED, RunError) as exc:
+        _fail("grsph-run", exc, args.debug)
+        last = getattr(exc, "last_dump", None)  # set once the run was under way
+        if last is not None:
+            print(
+                f"grsph-run: the last good dump, {last}, is intact; once the problem is "
+                f"fixed, continue with: grsph-run {args.infile} --from {last}",
+                file=sys.stderr,
+            )
+        return 1
+    last = result.last_dump
+    rate = result.steps_this_run / result.walltime if result.walltime > 0 else 0.0
     if result.stopped_by:
+        how = " (a second signal: within one step)" if result.stopped_at_once else ""
         print(
-            f"grsph-run: stopped by {result.stopped_by} at t = {result.time:.8g}; final dump {last}; "
-            f"continue with: grsph-run {args.infile} --from {last}",
+            f"grsph-run: stopped by {result.stopped_by}{how} at t = {result.time:.8g}; final dump "
+            f"{last}; continue with: grsph-run {args.infile} --from {last}",
             file=sys.stderr,
         )
-        return 130 if result.stopped_by == "SIGINT" else 143
+        return 128 + signal.Signals[result.stopped_by].value  # the shell's code for the signal
     print(
         f"reached t = {result.time:.8g}: {len(result.dumps)} dumps (last {last}), "
         f"{result.walltime:.3g} s, {rate:.3g} particle-steps/s"
@@ -109,6 +138,7 @@ def plot_main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="draw the accreted mass, the accretion rate and the energy drift from the run's .ev file",
     )
+    _debug_flag(ap)
     args = ap.parse_args(argv)
     from grsph.apps.plot import accretion_figure, dump_figure
     from grsph.dump import latest_dump
@@ -122,8 +152,8 @@ def plot_main(argv: list[str] | None = None) -> int:
             )
         else:
             out = dump_figure(dump, out, exact=args.exact)
-    except (DumpError, OSError) as exc:
-        return _fail("grsph-plot", exc)
+    except EXPECTED as exc:
+        return _fail("grsph-plot", exc, args.debug)
     print(f"wrote {out}")
     return 0
 
