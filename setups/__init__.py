@@ -27,6 +27,8 @@ class Scene:
     particles: Particles
     header: dict = field(default_factory=dict)
     run: dict = field(default_factory=dict)
+    #: warnings for the user (legal but probably unintended choices); grsph-setup prints them
+    warnings: list[str] = field(default_factory=list)
 
 
 def get(name: str) -> ModuleType:

@@ -80,7 +80,13 @@ SCHEMA: Schema = {
             "SPH kernel (LP19 used the quintic)",
             choices=tuple(KERNELS),
         ),
-        "tmax": Key(0.0, "end time (0: 10 free-fall times at rout, LP19's)", "M", lo=0.0),
+        "tmax": Key(
+            0.0,
+            "end time (0: michel 360M as LP19; geodesic 2 free-fall times at rout, by when the "
+            "shell has fallen in: the default one is gone by 24.6M)",
+            "M",
+            lo=0.0,
+        ),
         "ndumps": Key(20, "number of dumps", "", lo=1, hi=100000),
     },
 }
@@ -107,7 +113,7 @@ def make(values: Values) -> Scene:
         tmax = run["tmax"] or 360.0  # LP19's
     else:
         p, header, hydro = _geodesic_shell(b, coords, hfact)
-        tmax = run["tmax"] or 10 * freefall_time(b["rout"])
+        tmax = run["tmax"] or 2 * freefall_time(b["rout"])
     header.update(
         {
             "ndim": 3,

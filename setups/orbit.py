@@ -1,7 +1,9 @@
 """Test-particle orbits around a Schwarzschild or Kerr black hole (any of the four metrics).
 
-Orbit types (Boyer-Lindquist radius r, polar angle theta, prograde = along the spin):
-- ``circular``: equatorial circular orbits at each r0, dphi/dt = +-1/(r^(3/2) +- a) (BPT72);
+Orbit types (Boyer-Lindquist radius r, polar angle theta; ``direction = prograde`` co-rotates
+with the hole, L_z parallel to its spin, so L_z < 0 for a < 0: grsph.analytic.kerr):
+- ``circular``: equatorial circular orbits at each r0, dphi/dt = s/(r^(3/2) + s a), s the sign of
+  L_z (BPT72); inside the ISCO such an orbit is unstable, and set up only with a warning;
 - ``perturbed_radial``: the circular orbit with dphi/dt scaled by (1 + perturbation), which
   oscillates radially at the epicyclic frequency kappa_r;
 - ``perturbed_vertical``: the circular orbit started at theta = pi/2 - perturbation, which
@@ -61,7 +63,10 @@ SCHEMA: Schema = {
         ),
         "phi0": Key(0.0, "starting azimuth", "degrees"),
         "direction": Key(
-            "prograde", "orbit sense relative to the spin", choices=("prograde", "retrograde")
+            "prograde",
+            "orbit sense relative to the hole's spin: prograde co-rotates (L_z parallel to the "
+            "spin, so L_z < 0 when spin < 0)",
+            choices=("prograde", "retrograde"),
         ),
         "perturbation": Key(
             1e-5,
@@ -94,8 +99,16 @@ GROUP_DOCS = {"metric": "the spacetime", "orbit": "the orbits", "output": "run l
 
 
 def _check_radius(
-    r: float, metric: str, spin: float, prograde: bool, what: str, circular: bool
+    r: float,
+    metric: str,
+    spin: float,
+    prograde: bool,
+    what: str,
+    circular: bool,
+    warnings: list[str] | None = None,
 ) -> None:
+    """Refuse a radius with no orbit of its kind; note a circular orbit inside the ISCO in
+    ``warnings`` (legal, and unstable: it leaves at the first perturbation)."""
     rh = spacetime(metric).horizon(spin)
     racc = spacetime(metric).default_accradius(spin)
     if not spacetime(metric).curved:
@@ -111,9 +124,15 @@ def _check_radius(
             f"&orbit {what} = {r}: must lie outside the accretion radius "
             f"{racc:.6g} (horizon r_+ = {rh:.6g})"
         )
+    risco = kerr.r_isco(spin, prograde)
+    if circular and warnings is not None and r < risco:
+        warnings.append(
+            f"&orbit {what} = {r}: inside the ISCO r_isco = {risco:.6g} (spin {spin}, "
+            f"{'prograde' if prograde else 'retrograde'}); this circular orbit is unstable"
+        )
 
 
-def _bl_states(values: Values) -> tuple[list[tuple[float, ...]], float]:
+def _bl_states(values: Values, warnings: list[str]) -> tuple[list[tuple[float, ...]], float]:
     """Per particle (r, theta, phi, rdot, thdot, phdot) in BL, and the reference period."""
     metric, spin = values["metric"]["metric"], values["metric"]["spin"]
     o = values["orbit"]
@@ -134,7 +153,16 @@ def _bl_states(values: Values) -> tuple[list[tuple[float, ...]], float]:
         semi = 0.5 * (o["rperi"] + o["rapo"])
         return states, 2 * np.pi * semi**1.5
     for r in o["r0"]:
-        _check_radius(r, metric, a, prograde, "r0", circular=kind != "infall")
+        equatorial_circular = kind in ("circular", "perturbed_radial", "perturbed_vertical")
+        _check_radius(
+            r,
+            metric,
+            a,
+            prograde,
+            "r0",
+            circular=kind != "infall",
+            warnings=warnings if equatorial_circular else None,
+        )
         if kind == "infall":
             states.append((r, np.pi / 2, phi0, 0.0, 0.0, 0.0))
         elif kind == "inclined":
@@ -162,7 +190,8 @@ def make(values: Values) -> Scene:
     why = spacetime(metric).spin_error(spin)
     if why:
         raise ParamError(f"&metric spin = {spin}: {why}")
-    states, period = _bl_states(values)
+    warnings: list[str] = []
+    states, period = _bl_states(values, warnings)
     p = Particles.zeros(len(states), mass=1.0 / len(states))
     for i, (r, th, ph, rdot, thdot, phdot) in enumerate(states):
         p.xyz[i], p.vxyz[i] = coordinates.bl_to_cartesian(
@@ -176,4 +205,4 @@ def make(values: Values) -> Scene:
         "metric": {"metric": metric, "mass1": 1.0, "spin": spin},
         "accretion": {"accradius1": spacetime(metric).default_accradius(spin)},
     }
-    return Scene(p, {"mbh_msun": out["mbh"]}, run)
+    return Scene(p, {"mbh_msun": out["mbh"]}, run, warnings)

@@ -84,3 +84,24 @@ def test_radial_infall_times():
     )
     near = sw.infall_time_ks(np.array([2.001, 2.0, 1.999]), 10)
     assert np.all(np.isfinite(near)) and np.all(np.diff(near) > 0)
+
+
+@pytest.mark.parametrize("prograde", [True, False])
+def test_prograde_means_co_rotating_for_either_sign_of_the_spin(prograde):
+    """One convention: prograde = L_z parallel to the spin. Flipping a flips the rotation sense and
+    leaves r_isco, r_photon, |Omega|, kappa, Omega_theta and E unchanged (a = +-0.9, r = 10)."""
+    a, r = 0.9, 10.0
+    assert kerr.r_isco(-a, prograde) == kerr.r_isco(a, prograde)
+    assert kerr.r_photon(-a, prograde) == kerr.r_photon(a, prograde)
+    assert (kerr.r_photon(a, prograde) < 3.0) == prograde  # 1.56 co-rotating, 3.91 counter-rotating
+    assert kerr.omega_phi(r, -a, prograde) == -kerr.omega_phi(r, a, prograde)
+    assert np.sign(kerr.omega_phi(r, a, prograde)) == (1 if prograde else -1)
+    assert kerr.kappa_r(r, -a, prograde) == kerr.kappa_r(r, a, prograde)
+    assert kerr.omega_theta(r, -a, prograde) == kerr.omega_theta(r, a, prograde)
+    e_plus, l_plus = kerr.circular_energy_angmom(r, a, prograde)
+    e_minus, l_minus = kerr.circular_energy_angmom(r, -a, prograde)
+    assert e_minus == pytest.approx(e_plus, rel=1e-15) and l_minus == pytest.approx(
+        -l_plus, rel=1e-15
+    )
+    _, l_ecc = kerr.eccentric_equatorial_constants(8.0, 20.0, -a, prograde)
+    assert np.sign(l_ecc) == np.sign(l_minus)

@@ -8,6 +8,7 @@ import pytest
 from grsph.setups import bondi as scene
 
 from grsph.analytic import bondi
+from grsph.dump import latest_dump, read_dump, split_dump_name
 from grsph.evfile import read_ev
 from grsph.scene import setup_and_run
 
@@ -241,3 +242,24 @@ def test_plot_draws_the_accretion_rate(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert cli.plot_main(["bondi", "--accretion", "-o", "acc.png"]) == 0
     assert (tmp_path / "acc.png").stat().st_size > 20000
+
+
+def test_shell_run_ends_when_all_is_accreted_and_plots_the_last_gas(tmp_path, monkeypatch, capsys):
+    """The default shell (tmax = 2 free-fall times) is all accreted before tmax: the run ends there;
+    grsph-plot of the run draws the last dump with gas (with a note), of the empty dump says so."""
+    from grsph.apps import cli
+
+    monkeypatch.chdir(tmp_path)
+    assert cli.setup_main(["bondi", "--set", "npart=500", "--set", "ndumps=8"]) == 0
+    assert cli.run_main(["bondi.in", "--quiet"]) == 0
+    assert "no particle left at t = " in capsys.readouterr().err
+    last = latest_dump(tmp_path / "bondi")
+    d = read_dump(last)
+    assert not d.particles.alive.any() and d.time < d.params["run"]["tmax"]
+    assert cli.plot_main(["bondi", "--exact", "-o", "b.png"]) == 0
+    assert (
+        f"drawing the last dump with gas, bondi_{split_dump_name(last)[1] - 1:05d}.h5"
+        in capsys.readouterr().err
+    )
+    assert cli.plot_main([str(last), "--exact"]) == 1
+    assert "no gas particle left" in capsys.readouterr().err

@@ -21,6 +21,7 @@ CIRCULAR = [
     ("kerr", 0.9, True, 10.0),
     ("kerr", 0.9, False, 10.0),
     ("kerr", -0.9, True, 10.0),
+    ("kerr", -0.9, False, 10.0),
     ("kerr", 0.9, True, 4.0),
     ("kerrschild", 0.9, True, 10.0),
     ("kerrschild", 0.9, False, 12.0),
@@ -38,7 +39,10 @@ def test_circular_orbit_radius_and_period(metric, spin, prograde, r):
     _setup(metric, spin, iorder=4)
     om = float(kerr.omega_phi(r, spin, prograde))
     period = 2 * np.pi / abs(om)
-    assert period == pytest.approx(2 * np.pi * (r**1.5 + (spin if prograde else -spin)), rel=1e-14)
+    # co-rotating (prograde): 2 pi (r^3/2 + |a|); counter-rotating: 2 pi (r^3/2 - |a|), either sign of a
+    assert period == pytest.approx(
+        2 * np.pi * (r**1.5 + (abs(spin) if prograde else -abs(spin))), rel=1e-14
+    )
     s = sample(*state(metric, spin, r, phdot=om), np.linspace(0, period, 201)[1:])
     # 4th order at 400 steps/orbit: radius and phase errors ~1e-8 (BL) to ~1e-6 (Kerr-Schild, larger constant)
     assert np.abs(s["r"][:, 0] / r - 1).max() < 1e-5

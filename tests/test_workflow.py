@@ -108,12 +108,17 @@ def test_restart_from_any_dump_is_bitwise(in_tmp):
     assert (in_tmp / "orbit.ev").read_text() == ev_straight
 
 
-def test_accretion_is_counted(in_tmp):
-    """Radial infall: the particle is accreted, and .ev counts its mass and keeps the energy it carried."""
+def test_accretion_is_counted(in_tmp, capsys):
+    """Radial infall: the particle is accreted, and .ev counts its mass and keeps the energy it
+    carried; the run ends, with a message, at the first dump with nothing left, before tmax."""
     _setup("orbit=infall", "r0=6.0,8.0", "norbits=1.0")
+    capsys.readouterr()
     assert cli.run_main(["orbit.in", "--quiet"]) == 0
+    assert "no particle left at t = " in capsys.readouterr().err
     ev = read_ev("orbit.ev")
-    assert ev["nalive"][0] == 2 and ev["nalive"][-1] == 0
+    assert ev["nalive"][0] == 2 and ev["nalive"][-1] == 0 and ev["nalive"][-2] > 0
+    tmax = params.read("orbit.in", params.RUN_SCHEMA)["run"]["tmax"]
+    assert ev["time"][-1] < tmax
     assert ev["macc"][-1] == pytest.approx(1.0)
     # frozen at accretion, so the total still holds all the energy; it changes only by the leapfrog's
     # O(dt^2) error, largest near the BL horizon (measured 4.5e-4 at 1.05 r_+ for a = 0.9, C_force = 0.25)
@@ -163,3 +168,22 @@ def test_plot_writes_png(in_tmp):
     assert cli.run_main(["orbit.in", "--quiet"]) == 0
     assert cli.plot_main(["orbit_00020.h5", "-o", "o.png"]) == 0
     assert (in_tmp / "o.png").stat().st_size > 10000
+
+
+@pytest.mark.parametrize(
+    ("direction", "lz_sign", "warned"), [("prograde", -1, []), ("retrograde", 1, [6.0, 8.0])]
+)
+def test_orbit_sense_follows_the_spin_and_isco_is_warned(
+    in_tmp, capsys, direction, lz_sign, warned
+):
+    """spin = -0.9: prograde orbits have L_z < 0 (with the hole), retrograde L_z > 0; circular
+    orbits inside the ISCO (8.717 retrograde) are set up with a warning naming it."""
+    _setup("spin=-0.9", "orbit=circular", "r0=6.0,8.0,10.0", f"direction={direction}")
+    err = capsys.readouterr().err
+    d = read_dump("orbit_00000.h5")
+    lz = d.xyz[:, 0] * d.pxyz[:, 1] - d.xyz[:, 1] * d.pxyz[:, 0]
+    assert np.all(np.sign(lz) == lz_sign)
+    warnings = [line for line in err.splitlines() if "warning:" in line]
+    assert len(warnings) == len(warned)
+    for r0, line in zip(warned, warnings, strict=True):
+        assert f"r0 = {r0}: inside the ISCO r_isco = 8.71735" in line

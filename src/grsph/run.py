@@ -56,6 +56,7 @@ class RunResult:
     stopped_by: str | None = None  #: the signal that stopped the run (SIGINT, SIGTERM, SIGHUP)
     stopped_at_once: bool = False  #: a second signal stopped it within one step
     last_dump: Path | None = None
+    emptied: bool = False  #: ended before tmax because no particle was left (all accreted)
 
 
 def check_run_values(values: params.Values, source: str) -> None:
@@ -366,6 +367,9 @@ def _evolve(
     with StopRequests() as stop, bar:
         try:
             for tout in output_times(t, tmax, dtmax) if t < tmax else ():
+                if not p.alive.any():  # everything accreted: nothing left to evolve
+                    result.emptied = True
+                    break
                 try:
                     nsteps += stepper.advance(t, tout, stop.interrupt)
                     t = tout

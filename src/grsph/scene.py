@@ -6,7 +6,7 @@ effect), ``--set key=value`` settings are applied on top, and the resolved file 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from grsph import params, setups
@@ -20,6 +20,7 @@ class SetupFiles:
     setupfile: Path
     infile: Path
     dumpfile: Path
+    warnings: list[str] = field(default_factory=list)  #: the scene's (Scene.warnings)
 
 
 def run_values(scene_run: dict, dumpfile: str) -> params.Values:
@@ -79,7 +80,7 @@ def setup(
         params.RUN_SCHEMA,
         f"{prefix}.in: run-time parameters; run with 'grsph-run {infile.name}'",
     )
-    return SetupFiles(setupfile, infile, dumpfile)
+    return SetupFiles(setupfile, infile, dumpfile, scene.warnings)
 
 
 def setup_and_run(name: str, settings: list[str] | None = None, directory: str | Path = "."):

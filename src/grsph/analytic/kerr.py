@@ -4,7 +4,10 @@ Formulas: Bardeen, Press & Teukolsky (1972, ApJ 178, 347) for radii and circular
 Okazaki, Kato & Fukue (1987, PASJ 39, 457) for the epicyclic frequencies; Carter's first
 integrals in Mino time (Mino 2003; Fujita & Hikida 2009, CQG 26, 135002) for eccentric
 equatorial and spherical orbits (Bardeen, Press & Teukolsky 1972; Okazaki, Kato & Fukue 1987; docs/theory.md). ``a`` is the dimensionless spin
-a/M; ``prograde`` selects the orbit sense relative to the spin.
+a/M, negative for a hole spinning about -z. ``prograde`` means co-rotating with the hole: L_z
+parallel to its spin (L_z > 0 for a > 0, L_z < 0 for a < 0; L_z > 0 for a = 0), the usual
+convention, so that every quantity here depends on |a| and ``prograde`` alone, up to the sign of
+the rotation sense.
 """
 
 from __future__ import annotations
@@ -22,27 +25,35 @@ def _sign(prograde: bool) -> float:
     return 1.0 if prograde else -1.0
 
 
+def lz_sign(a: float, prograde: bool = True) -> float:
+    """The sign of L_z of an orbit of the given sense about a hole of spin a (module header)."""
+    along = -1.0 if a < 0 else 1.0
+    return along if prograde else -along
+
+
 def r_isco(a: float, prograde: bool = True, m: float = 1.0) -> float:
-    """Innermost stable circular orbit (BPT72 eq. 2.21)."""
+    """Innermost stable circular orbit (BPT72 eq. 2.21, with |a|)."""
+    a = abs(a)
     z1 = 1 + (1 - a * a) ** (1 / 3) * ((1 + a) ** (1 / 3) + (1 - a) ** (1 / 3))
     z2 = np.sqrt(3 * a * a + z1 * z1)
     return m * (3 + z2 - _sign(prograde) * np.sqrt((3 - z1) * (3 + z1 + 2 * z2)))
 
 
 def r_photon(a: float, prograde: bool = True, m: float = 1.0) -> float:
-    """Circular photon orbit r_ph = 2M{1 + cos[(2/3) arccos(-+a)]}."""
-    return 2 * m * (1 + np.cos(2 / 3 * np.arccos(-_sign(prograde) * a)))
+    """Circular photon orbit r_ph = 2M{1 + cos[(2/3) arccos(-+|a|)]} (BPT72 eq. 2.18)."""
+    return 2 * m * (1 + np.cos(2 / 3 * np.arccos(-_sign(prograde) * abs(a))))
 
 
 def omega_phi(r, a: float, prograde: bool = True, m: float = 1.0):
-    """Orbital frequency dphi/dt = +-sqrt(M)/(r^(3/2) +- a M^(1/2)) of a circular equatorial orbit."""
-    s = _sign(prograde)
+    """Orbital frequency dphi/dt = s sqrt(M)/(r^(3/2) + s a M^(1/2)) of a circular equatorial orbit,
+    s the sign of L_z (BPT72 eq. 2.16)."""
+    s = lz_sign(a, prograde)
     return s * np.sqrt(m) / (r**1.5 + s * a * m**1.5)
 
 
 def kappa_r(r, a: float, prograde: bool = True, m: float = 1.0):
-    """Radial epicyclic frequency; kappa^2 = Omega^2 (1 - 6M/r +- 8a M^(3/2)/r^(3/2) - 3a^2M^2/r^2)."""
-    s = _sign(prograde)
+    """Radial epicyclic frequency; kappa^2 = Omega^2 (1 - 6M/r + s 8a M^(3/2)/r^(3/2) - 3a^2M^2/r^2)."""
+    s = lz_sign(a, prograde)
     am = a * m
     k2 = omega_phi(r, a, prograde, m) ** 2 * (
         1 - 6 * m / r + s * 8 * am * np.sqrt(m) / r**1.5 - 3 * am * am / r**2
@@ -51,8 +62,8 @@ def kappa_r(r, a: float, prograde: bool = True, m: float = 1.0):
 
 
 def omega_theta(r, a: float, prograde: bool = True, m: float = 1.0):
-    """Vertical epicyclic frequency; Omega_th^2 = Omega^2 (1 -+ 4a M^(3/2)/r^(3/2) + 3a^2M^2/r^2)."""
-    s = _sign(prograde)
+    """Vertical epicyclic frequency; Omega_th^2 = Omega^2 (1 - s 4a M^(3/2)/r^(3/2) + 3a^2M^2/r^2)."""
+    s = lz_sign(a, prograde)
     am = a * m
     w2 = omega_phi(r, a, prograde, m) ** 2 * (
         1 - s * 4 * am * np.sqrt(m) / r**1.5 + 3 * am * am / r**2
@@ -62,7 +73,7 @@ def omega_theta(r, a: float, prograde: bool = True, m: float = 1.0):
 
 def circular_energy_angmom(r: float, a: float, prograde: bool = True) -> tuple[float, float]:
     """Specific energy and angular momentum of a circular equatorial orbit (BPT72 eq. 2.12-2.13; M = 1)."""
-    s = _sign(prograde)
+    s = lz_sign(a, prograde)
     den = r**0.75 * np.sqrt(r**1.5 - 3 * r**0.5 + s * 2 * a)
     energy = (r**1.5 - 2 * r**0.5 + s * a) / den
     angmom = s * (r * r - s * 2 * a * r**0.5 + a * a) / den
@@ -94,7 +105,7 @@ def eccentric_equatorial_constants(rperi: float, rapo: float, a: float, prograde
     p = 2 * rapo * rperi / (rapo + rperi)
     e = (rapo - rperi) / (rapo + rperi)
     e2 = (p - 2 - 2 * e) * (p - 2 + 2 * e) / (p * (p - 3 - e * e))
-    guess = [np.sqrt(e2), _sign(prograde) * p / np.sqrt(p - 3 - e * e)]
+    guess = [np.sqrt(e2), lz_sign(a, prograde) * p / np.sqrt(p - 3 - e * e)]
 
     def eqs(c):
         return [

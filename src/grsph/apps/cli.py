@@ -63,6 +63,8 @@ def setup_main(argv: list[str] | None = None) -> int:
         files = setup(args.scene, args.set, args.dir, args.prefix)
     except (*EXPECTED, ValueError) as exc:
         return _fail("grsph-setup", exc, args.debug)
+    for warning in files.warnings:
+        print(f"grsph-setup: warning: {warning}", file=sys.stderr)
     print(
         f"wrote {files.setupfile}, {files.dumpfile} and {files.infile}; now run: grsph-run {files.infile}"
     )
@@ -111,8 +113,14 @@ def run_main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 128 + signal.Signals[result.stopped_by].value  # the shell's code for the signal
+    if result.emptied:
+        print(
+            f"grsph-run: no particle left at t = {result.time:.8g} (all accreted); the run ends "
+            f"here, before tmax",
+            file=sys.stderr,
+        )
     print(
-        f"reached t = {result.time:.8g}: {len(result.dumps)} dumps (last {last}), "
+        f"{'ended' if result.emptied else 'reached'} t = {result.time:.8g}: {len(result.dumps)} dumps (last {last}), "
         f"{result.walltime:.3g} s, {rate:.3g} particle-steps/s"
     )
     return 0
@@ -140,18 +148,21 @@ def plot_main(argv: list[str] | None = None) -> int:
     )
     _debug_flag(ap)
     args = ap.parse_args(argv)
-    from grsph.apps.plot import accretion_figure, dump_figure
+    from grsph.apps.plot import accretion_figure, dump_figure, gas_dump_to_draw
     from grsph.dump import latest_dump
 
     try:
-        dump = Path(args.dump) if Path(args.dump).is_file() else latest_dump(args.dump)
-        out = args.output or dump.with_suffix(".png")
+        named = Path(args.dump).is_file()
+        dump = Path(args.dump) if named else latest_dump(args.dump)
         if args.accretion:
             out = accretion_figure(
                 dump, args.output or dump.with_name(dump.stem + "_accretion.png")
             )
         else:
-            out = dump_figure(dump, out, exact=args.exact)
+            dump, note = gas_dump_to_draw(dump, named)
+            if note:
+                print(f"grsph-plot: note: {note}", file=sys.stderr)
+            out = dump_figure(dump, args.output or dump.with_suffix(".png"), exact=args.exact)
     except EXPECTED as exc:
         return _fail("grsph-plot", exc, args.debug)
     print(f"wrote {out}")

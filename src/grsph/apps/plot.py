@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from grsph.dump import dump_name, read_dump, split_dump_name
+from grsph.dump import DumpError, dump_name, dump_numbers, read_dump, split_dump_name
 from grsph.evfile import read_ev
 from grsph.variants import metric
 
@@ -219,6 +219,24 @@ def dump_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -> P
     default = "profile" if d.particles.is_fluid else "orbit"
     name = getattr(setups.get(scene), "FIGURE", default) if scene in setups.SCENES else default
     return FIGURES[name](d, dump_path, out, exact)
+
+
+def gas_dump_to_draw(path: Path, named: bool) -> tuple[Path, str | None]:
+    """The dump to draw for ``path``, and a note: an SPH dump with no live particle left (all
+    accreted) has no profile to draw. For a run name (``named`` False) the latest dump that still
+    has gas is drawn instead, with a note; a dump named by the user is refused, naming that one."""
+    d = read_dump(path)
+    if not d.particles.is_fluid or d.particles.alive.any():
+        return path, None
+    prefix, num = split_dump_name(path)
+    earlier = [p for n, p in reversed(dump_numbers(prefix).items()) if n < num]
+    alt = next((p for p in earlier if read_dump(p).particles.alive.any()), None)
+    empty = f"{path}: no gas particle left (all accreted by t = {d.time:.6g})"
+    if alt is None:
+        raise DumpError(f"{empty}, and no earlier dump of {prefix.name} has any")
+    if named:
+        raise DumpError(f"{empty}; the last dump with gas is {alt}: grsph-plot {alt}")
+    return alt, f"{empty}; drawing the last dump with gas, {alt.name}"
 
 
 def accretion_figure(last_dump: str | Path, out: str | Path) -> Path:
