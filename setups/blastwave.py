@@ -22,7 +22,7 @@ from grsph.variants import metric as spacetime
 
 SUMMARY = "3D spherical relativistic blast wave (P = 100 inside r = 0.125) in a periodic box"
 
-FIGURE = "profile"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
+FIGURE = "blast"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
 
 SCHEMA: Schema = {
     "blast": {

@@ -84,7 +84,20 @@ SCHEMA: Schema = {
             lo=0.0,
             lo_open=True,
         ),
-        "ndumps": Key(100, "dumps per orbital period", "", lo=1, hi=100000),
+        "ndumps": Key(
+            100,
+            "outputs per orbital period (a .ev and an orbit.traj row each)",
+            "",
+            lo=1,
+            hi=100000,
+        ),
+        "nfulldump": Key(
+            10,
+            "a full dump every nfulldump outputs (the paths are drawn from orbit.traj)",
+            "",
+            lo=1,
+            hi=100000,
+        ),
         "mbh": Key(
             1e6,
             "black-hole mass, for the cgs units of the dumps only",
@@ -201,7 +214,12 @@ def make(values: Values) -> Scene:
     core.prim2cons_dust(p.xyz, p.vxyz, p.pxyz)
     out = values["output"]
     run = {
-        "run": {"tmax": out["norbits"] * period, "dtmax": period / out["ndumps"]},
+        "run": {
+            "tmax": out["norbits"] * period,
+            "dtmax": period / out["ndumps"],
+            "nfulldump": out["nfulldump"],
+            "traj": True,
+        },
         "metric": {"metric": metric, "mass1": 1.0, "spin": spin},
         "accretion": {"accradius1": spacetime(metric).default_accradius(spin)},
     }

@@ -40,7 +40,13 @@ def _setup(directory: Path, scene: str = "orbit", *settings: str) -> Path:
 def _short_orbit(directory: Path, ndumps: int = 10) -> Path:
     """A Kerr a = 0.9 circular orbit over a tenth of a period: a run of a fraction of a second."""
     return _setup(
-        directory, "orbit", "orbit=circular", "r0=10.0", "norbits=0.1", f"ndumps={10 * ndumps}"
+        directory,
+        "orbit",
+        "orbit=circular",
+        "r0=10.0",
+        "norbits=0.1",
+        f"ndumps={10 * ndumps}",
+        "nfulldump=1",
     )
 
 
@@ -91,7 +97,12 @@ def _state(directory: Path, prefix: str = "orbit") -> dict:
             d.header["nstep"],
             *(getattr(d, a).tobytes() for a in ("xyz", "pxyz", "h")),
         )
-    return {"dumps": out, "ev": (directory / f"{prefix}.ev").read_text()}
+    traj = directory / f"{prefix}.traj"
+    return {
+        "dumps": out,
+        "ev": (directory / f"{prefix}.ev").read_text(),
+        "traj": traj.read_text() if traj.exists() else None,
+    }
 
 
 def _cli_process(args: list[str], cwd: Path, **kwargs) -> subprocess.Popen:
@@ -266,7 +277,7 @@ def _nan_at_0(a):
         (
             "gas",
             _setitem("particles/en", lambda a: -a),
-            ["particles/en of live particle 0", "entropy K must be >= 0"],
+            ["particles/en of live particle 0", "entropy K must be >= 0 (to round-off"],
         ),
         (
             "gas",
@@ -425,8 +436,8 @@ def test_ev_write_fault_is_repaired_by_the_restart(tmp_path, capsys, monkeypatch
     calls = {"n": 0}
 
     def failing(self, row):
-        calls["n"] += 1
-        if calls["n"] == 2:
+        calls["n"] += self.path.suffix == ".ev"
+        if calls["n"] == 2 and self.path.suffix == ".ev":
             raise evfile.EvError(f"{self.path}: cannot write the .ev row: No space left on device")
         append(self, row)
 
@@ -453,7 +464,9 @@ def test_full_disk(tmp_path, capsys):
             "mounting a small tmpfs is not allowed here (the ENOSPC case is simulated above)"
         )
     try:
-        infile = _setup(mnt, "orbit", "orbit=circular", "r0=10.0", "norbits=1.0", "ndumps=400")
+        infile = _setup(
+            mnt, "orbit", "orbit=circular", "r0=10.0", "norbits=1.0", "ndumps=400", "nfulldump=1"
+        )
         code, err = _run(capsys, infile)
         _one_line_error(code, err, "cannot write", "No space left on device")
         assert not list(mnt.glob("*.tmp"))
@@ -478,7 +491,9 @@ def test_debug_shows_the_traceback(tmp_path, capsys):
 def test_second_run_on_a_busy_prefix_refuses(tmp_path):
     """A run on a prefix another run is writing refuses at once, naming that run; the first is
     unharmed (its dumps and .ev those of a run alone)."""
-    _setup(tmp_path, "orbit", "orbit=circular", "r0=10.0", "norbits=2000.0", "ndumps=1")
+    _setup(
+        tmp_path, "orbit", "orbit=circular", "r0=10.0", "norbits=2000.0", "ndumps=1", "nfulldump=1"
+    )
     first = _cli_process(["orbit.in", "--quiet"], tmp_path)
     _wait_for(lambda: (tmp_path / "orbit_00001.h5").exists())
     second = _cli_process(["orbit.in", "--quiet"], tmp_path)
@@ -541,7 +556,7 @@ def test_lost_ev_row_is_rebuilt(tmp_path, capsys):
 
 def test_kill9_at_random_moments_then_restart_is_bitwise(tmp_path, capsys):
     """kill -9 at random moments (four times), each followed by a restart from the latest dump: the
-    dumps and the .ev end exactly as those of the uninterrupted run."""
+    dumps (one every 10 outputs), the .ev and the .traj end exactly as the uninterrupted run's."""
     settings = ("orbit=eccentric", "rperi=8.0", "rapo=20.0", "norbits=1.5", "ndumps=200")
     straight = tmp_path / "straight"
     straight.mkdir()
@@ -622,7 +637,9 @@ def test_speed_after_a_restart_counts_this_run_only(tmp_path, capsys):
 
 def test_sighup_stops_with_a_final_dump(tmp_path):
     """SIGHUP (a closed terminal) ends the run as SIGTERM does: a final dump and exit 128 + 1."""
-    _setup(tmp_path, "orbit", "orbit=circular", "r0=10.0", "norbits=20000.0", "ndumps=2")
+    _setup(
+        tmp_path, "orbit", "orbit=circular", "r0=10.0", "norbits=20000.0", "ndumps=2", "nfulldump=1"
+    )
     proc = _cli_process(["orbit.in", "--quiet"], tmp_path)
     _wait_for(lambda: (tmp_path / "orbit_00001.h5").exists())
     proc.send_signal(signal.SIGHUP)

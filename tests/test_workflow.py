@@ -13,7 +13,7 @@ import pytest
 
 from grsph import params, read_dump
 from grsph.apps import cli
-from grsph.evfile import read_ev
+from grsph.evfile import read_ev, read_trajectory
 
 
 @pytest.fixture
@@ -76,11 +76,18 @@ def test_setup_errors_are_clear_and_keep_files(in_tmp, capsys, setting, message)
 
 
 def test_run_writes_dumps_and_ev(in_tmp):
-    """grsph-run evolves to tmax, one dump per dtmax, and a .ev row per dump with E and L_z conserved."""
-    _setup("orbit=circular", "r0=10.0", "norbits=1.0", "ndumps=20")
+    """grsph-run evolves to tmax: a .ev and a .traj row per output (dtmax), with E and L_z
+    conserved, a full dump every nfulldump outputs, and the .traj rows equal to the dumps' state."""
+    _setup("orbit=circular", "r0=10.0", "norbits=1.0", "ndumps=20", "nfulldump=10")
     assert cli.run_main(["orbit.in", "--quiet"]) == 0
     dumps = sorted(in_tmp.glob("orbit_*.h5"))
-    assert len(dumps) == 21
+    assert [d.name for d in dumps] == ["orbit_00000.h5", "orbit_00010.h5", "orbit_00020.h5"]
+    t, xyz, pxyz, h = read_trajectory("orbit.traj")
+    assert len(t) == 21
+    for k in (10, 20):
+        d = read_dump(f"orbit_{k:05d}.h5")
+        assert t[k] == d.time and np.array_equal(xyz[k], d.xyz) and np.array_equal(pxyz[k], d.pxyz)
+        assert np.array_equal(h[k], d.h)
     last = read_dump(dumps[-1])
     assert last.time == pytest.approx(
         params.read("orbit.in", params.RUN_SCHEMA)["run"]["tmax"], rel=1e-14
@@ -95,7 +102,7 @@ def test_run_writes_dumps_and_ev(in_tmp):
 
 def test_restart_from_any_dump_is_bitwise(in_tmp):
     """A run continued from dump 7 ends in exactly the state of the uninterrupted run."""
-    _setup("orbit=eccentric", "rperi=8.0", "rapo=20.0", "norbits=1.0", "ndumps=15")
+    _setup("orbit=eccentric", "rperi=8.0", "rapo=20.0", "norbits=1.0", "ndumps=15", "nfulldump=1")
     assert cli.run_main(["orbit.in", "--quiet"]) == 0
     straight = read_dump("orbit_00015.h5")
     ev_straight = (in_tmp / "orbit.ev").read_text()
@@ -139,7 +146,7 @@ def test_bad_run_file_is_reported(in_tmp, capsys):
 
 def test_sigterm_stops_with_a_final_dump(in_tmp):
     """SIGTERM ends a run cleanly: a message, a complete final dump, and a restart command."""
-    _setup("orbit=circular", "r0=10.0", "norbits=20000.0", "ndumps=2")
+    _setup("orbit=circular", "r0=10.0", "norbits=20000.0", "ndumps=2", "nfulldump=1")
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -187,3 +194,57 @@ def test_orbit_sense_follows_the_spin_and_isco_is_warned(
     assert len(warnings) == len(warned)
     for r0, line in zip(warned, warnings, strict=True):
         assert f"r0 = {r0}: inside the ISCO r_isco = 8.71735" in line
+
+
+def test_dump_header_follows_the_run_and_params_are_attributes(in_tmp):
+    """A test-particle dump's header carries the run's gamma, ieos and hfact (the .in values, not
+    placeholders), and the run parameters are attributes: a dump is 30 datasets, not 55."""
+    import h5py
+
+    _setup("orbit=circular", "r0=10.0", "norbits=0.1", "ndumps=10", "nfulldump=1")
+    assert cli.run_main(["orbit.in", "--quiet"]) == 0
+    values = params.read("orbit.in", params.RUN_SCHEMA)
+    d = read_dump("orbit_00001.h5")
+    assert d.header["gamma"] == values["eos"]["gamma"] and d.header["ieos"] == 11
+    assert d.header["hfact"] == values["density"]["hfact"]
+    assert d.params["timestep"]["C_force"] == values["timestep"]["C_force"]
+    with h5py.File("orbit_00001.h5") as f:
+        datasets = []
+        f.visititems(
+            lambda name, obj: datasets.append(name) if isinstance(obj, h5py.Dataset) else None
+        )
+    assert not [name for name in datasets if name.startswith("params/")]
+    assert len(datasets) <= 30, datasets
+
+
+def test_minkowski_scenes_are_in_code_units(in_tmp):
+    """A flat-space scene's dump header has unit udist, umass, utime (code units, c = 1), a
+    black-hole scene's the cgs units of GM/c^2 for its mass."""
+    assert cli.setup_main(["sinewave", "--set", "nx=16"]) == 0
+    hdr = read_dump("sinewave_00000.h5").header
+    assert (hdr["udist"], hdr["umass"], hdr["utime"]) == (1.0, 1.0, 1.0)
+    _setup("mbh=1.0")
+    assert read_dump("orbit_00000.h5").header["udist"] == pytest.approx(1.477e5, rel=1e-3)
+
+
+def test_blast_wave_is_drawn_against_radius(in_tmp, capsys):
+    """grsph-plot of the 3D blast wave draws its profiles against r (the blast figure), and --exact
+    says there is no exact solution rather than ignoring it."""
+    from grsph.apps import plot
+
+    assert (
+        cli.setup_main(
+            ["blastwave", "--set", "npartx=12", "--set", "tmax=0.01", "--set", "ndumps=1"]
+        )
+        == 0
+    )
+    assert cli.run_main(["blastwave.in", "--quiet"]) == 0
+    calls = []
+    drawn = plot.FIGURES["blast"]
+    plot.FIGURES["blast"] = lambda *a: calls.append(a) or drawn(*a)
+    try:
+        assert cli.plot_main(["blastwave", "--exact", "-o", "b.png"]) == 0
+    finally:
+        plot.FIGURES["blast"] = drawn
+    assert len(calls) == 1 and (in_tmp / "b.png").stat().st_size > 10000
+    assert "no exact solution" in capsys.readouterr().err

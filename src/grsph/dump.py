@@ -23,7 +23,8 @@ import numpy as np
 
 from grsph.particles import FLUID, NTYPES, VECTORS, Particles
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  #: 2: the run parameters as attributes of params/GROUP (1: as datasets)
+READABLE_VERSIONS = (1, 2)
 FILEIDENT = "FT:grsph:0.1.0 (gr)"
 _DUMP_NAME = re.compile(r"^(?P<prefix>.+)_(?P<num>\d{5})\.h5$")
 
@@ -94,6 +95,11 @@ class Dump:
             raise AttributeError(f"Dump has no field {name!r}") from None
 
 
+CODE_UNITS = {"udist": 1.0, "umass": 1.0, "utime": 1.0, "umagfd": 1.0}
+"""The header units of a Minkowski scene: code units (c = 1, lengths in the scene's own unit), so
+that a reader converting to cgs (plonk) leaves the values as they are."""
+
+
 def units_cgs(mbh_msun: float) -> dict[str, float]:
     """udist, umass, utime (cgs) for code units G = c = M = 1 with M = mbh_msun solar masses."""
     gg, c, msun = 6.672041e-8, 2.997924e10, 1.9891e33  # PHANTOM's cgs values
@@ -127,6 +133,11 @@ def _write_hdf5(tmp: Path, dump: Dump) -> None:
             "npartoftype": p.npartoftype,
             "massoftype": p.massoftype,
         }
+        from_params = {  # the run's own values, whatever a header carried over says
+            key: dump.params[group][key]
+            for group, key in (("eos", "gamma"), ("eos", "ieos"), ("density", "hfact"))
+            if key in dump.params.get(group, {})
+        }
         standard = {
             "nptmass": 0,
             "ndustsmall": 0,
@@ -137,7 +148,7 @@ def _write_hdf5(tmp: Path, dump: Dump) -> None:
             "ieos": 11,
             **units_cgs(1.0),
         }
-        for key, value in {**standard, **dump.header, **counts}.items():
+        for key, value in {**standard, **dump.header, **from_params, **counts}.items():
             hdr.create_dataset(key, data=value)
         parts = f.create_group("particles")
         parts.create_dataset("xyz", data=p.xyz)
@@ -151,19 +162,23 @@ def _write_hdf5(tmp: Path, dump: Dump) -> None:
         prm = f.create_group("params")
         for group, keys in dump.params.items():
             g = prm.create_group(group)
-            for key, value in keys.items():
-                g.create_dataset(key, data=value)
+            for key, value in keys.items():  # attributes: a tenth of a dataset's cost to write
+                g.attrs[key] = value
         f.flush()
         os.fsync(f.id.get_vfd_handle())
 
 
-def _value(ds: h5py.Dataset) -> Any:
-    value = ds[()]
+def _plain(value: Any) -> Any:
+    """A value read from HDF5 as Python's: str for bytes, arrays as they are, scalars unwrapped."""
     if isinstance(value, bytes):
         return value.decode()
     if isinstance(value, np.ndarray):
         return value
     return value.item() if hasattr(value, "item") else value
+
+
+def _value(ds: h5py.Dataset) -> Any:
+    return _plain(ds[()])
 
 
 def read_dump(path: str | Path) -> Dump:
@@ -179,17 +194,22 @@ def read_dump(path: str | Path) -> Dump:
                 raise DumpError(f"{path}: not a grsph dump (no header/ or particles/ group)")
             header = {k: _value(v) for k, v in f["header"].items()}
             version = header.get("grsph_format_version")
-            if version != FORMAT_VERSION:
+            if version not in READABLE_VERSIONS:
                 raise DumpError(
-                    f"{path}: dump format version {version}, this grsph reads {FORMAT_VERSION}"
+                    f"{path}: dump format version {version}, this grsph reads "
+                    f"{', '.join(map(str, READABLE_VERSIONS))}"
                 )
             for key in REQUIRED_HEADER:
                 if key not in header:
                     raise DumpError(f"{path}: header/{key} is missing")
             parts = f["particles"]
             arrays = {name: parts[name][()] for name in (*BASE_ARRAYS, *FLUID) if name in parts}
-            params = {
-                g: {k: _value(v) for k, v in grp.items()} for g, grp in f.get("params", {}).items()
+            params = {  # attributes (format 2), datasets (format 1)
+                g: {
+                    **{k: _value(v) for k, v in grp.items()},
+                    **{k: _plain(v) for k, v in grp.attrs.items()},
+                }
+                for g, grp in f.get("params", {}).items()
             }
     except OSError as exc:
         raise DumpError(f"{path}: cannot read as HDF5 ({os_reason(exc)})") from exc
@@ -255,8 +275,12 @@ def _particles(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Parti
     live = h > 0
     if fluid_names:
         checks = [("rhostar", "rho*", "> 0", arrays["rhostar"] > 0)]
-        if header.get("ien_type") == "entropy":  # K = 0 is cold gas; K < 0 has no meaning
-            checks.append(("en", "the entropy K", ">= 0", arrays["en"] >= 0))
+        if header.get("ien_type") == "entropy":
+            # K = 0 is cold gas; K < 0 has no meaning, except at round-off: a cold particle's K
+            # takes sums of terms that cancel (measured -1e-20 in the cold gas of the blast wave)
+            en = arrays["en"]
+            floor = -1e-12 * float(np.max(np.abs(en[live]), initial=0.0))
+            checks.append(("en", "the entropy K", f">= 0 (to round-off, {floor:.3g})", en >= floor))
         for name, what, bound, good in checks:
             bad = live & ~good
             if bad.any():

@@ -11,7 +11,6 @@ kills and restarts it holds the rows the uninterrupted run would have written.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -71,25 +70,60 @@ def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
     }
 
 
-class EvFile:
-    """The .ev file of a run. ``rebuild`` prepares the rows a restart continues from (kept in memory
-    until ``append`` writes the first new row, so a run that fails at once leaves the file as it
-    was); every rewrite is atomic (a .tmp renamed), every append flushed to disk."""
+def trajectory_columns(n: int) -> tuple[tuple[str, str], ...]:
+    """The columns of a NAME.traj file of n particles: time, then x, y, z, p_x, p_y, p_z, h of each."""
+    quantities = (("x", "y", "z"), ("px", "py", "pz"), ("h",))
+    docs = ("position [GM/c^2]", "canonical momentum p_i", "smoothing length (< 0: accreted)")
+    per_particle = [
+        (f"{q}{i}", f"{docs[k]} of particle {i}")
+        for i in range(n)
+        for k, group in enumerate(quantities)
+        for q in group
+    ]
+    return (("time", COLUMNS[0][1]), *per_particle)
 
-    def __init__(self, path: str | Path):
+
+def trajectory_row(p: Particles, t: float) -> dict[str, float]:
+    """One NAME.traj row: every particle's position, momentum and smoothing length at time t."""
+    row = {"time": t}
+    for i in range(p.n):
+        for name, value in zip(
+            ("x", "y", "z", "px", "py", "pz"), (*p.xyz[i], *p.pxyz[i]), strict=True
+        ):
+            row[f"{name}{i}"] = float(value)
+        row[f"h{i}"] = float(p.h[i])
+    return row
+
+
+def read_trajectory(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t (nrow,), xyz (nrow, n, 3), pxyz (nrow, n, 3), h (nrow, n)) from a NAME.traj file."""
+    data = np.loadtxt(path, comments="#", ndmin=2)
+    per = data[:, 1:].reshape(len(data), -1, 7)
+    return data[:, 0], per[..., 0:3], per[..., 3:6], per[..., 6]
+
+
+class EvFile:
+    """A file of one row per output time: the .ev file of a run (``columns`` = COLUMNS), or its
+    .traj file (trajectory_columns). ``rebuild`` prepares the rows a restart continues from (kept
+    in memory until ``append`` writes the first new row, so a run that fails at once leaves the file
+    as it was); every rewrite is atomic (a .tmp renamed). Appends are not fsync'ed (a row costs
+    a tenth of an fsync; a killed process loses no written row, and a restart rebuilds the rows of
+    its dumps)."""
+
+    def __init__(self, path: str | Path, columns: tuple[tuple[str, str], ...] = COLUMNS):
         self.path = Path(path)
+        self.columns = columns
         self._pending: list[str] | None = None
 
-    @staticmethod
-    def header() -> str:
+    def header(self) -> str:
         """The legend and the column names."""
-        names = "".join(f"{f'[{i + 1:02d} {name}]':>24}" for i, (name, _) in enumerate(COLUMNS))
-        legend = "\n".join(f"# {i + 1:2d} {name}: {doc}" for i, (name, doc) in enumerate(COLUMNS))
+        cols = self.columns
+        names = "".join(f"{f'[{i + 1:02d} {name}]':>24}" for i, (name, _) in enumerate(cols))
+        legend = "\n".join(f"# {i + 1:2d} {name}: {doc}" for i, (name, doc) in enumerate(cols))
         return f"{legend}\n#{names}\n"
 
-    @staticmethod
-    def format_row(row: dict[str, float]) -> str:
-        return " " + "".join(f"{row[name]:24.16e}" for name, _ in COLUMNS)
+    def format_row(self, row: dict[str, float]) -> str:
+        return " " + "".join(f"{row[name]:24.16e}" for name, _ in self.columns)
 
     def rows(self) -> dict[float, str]:
         """The complete rows on disk by time (a later row for the same time replaces an earlier
@@ -99,7 +133,7 @@ class EvFile:
         out: dict[float, str] = {}
         for line in self.path.read_text(errors="replace").splitlines():
             words = line.split()
-            if line.startswith("#") or len(words) != len(COLUMNS):
+            if line.startswith("#") or len(words) != len(self.columns):
                 continue
             try:
                 values = [float(w) for w in words]
@@ -140,10 +174,10 @@ class EvFile:
                     tmp.unlink(missing_ok=True)
                 self._pending = None
                 return
-            with self.path.open("a") as f:
+            with self.path.open(
+                "a"
+            ) as f:  # in the kernel's hands once closed: a kill loses nothing
                 f.write(line)
-                f.flush()
-                os.fsync(f.fileno())
         except OSError as exc:
             raise EvError(
                 f"{self.path}: cannot write the .ev row for t = {row['time']:.8g}: {os_reason(exc)}"

@@ -80,7 +80,27 @@ RUN_SCHEMA: Schema = {
     "run": {
         "dumpfile": Key("", "dump to start (or restart) from"),
         "tmax": Key(1000.0, "end time", "GM/c^3", lo=0.0),
-        "dtmax": Key(10.0, "time between dumps", "GM/c^3", lo=0.0, lo_open=True),
+        "dtmax": Key(
+            10.0,
+            "time between outputs (a .ev row each; the step before an output is shortened to land on "
+            "it, so with adaptive steps dtmax changes the step sequence, though not its accuracy)",
+            "GM/c^3",
+            lo=0.0,
+            lo_open=True,
+        ),
+        "nfulldump": Key(
+            1,
+            "write a full dump (NAME_NNNNN.h5, numbered by output) every nfulldump outputs, and "
+            "at the end",
+            "",
+            lo=1,
+            hi=1_000_000,
+        ),
+        "traj": Key(
+            False,
+            "record every particle's x, p_i and h at every output in NAME.traj (for test "
+            "particles: grsph-plot draws their paths from it)",
+        ),
     },
     "metric": METRIC_GROUP,
     "eos": {

@@ -36,7 +36,7 @@ from grsph.dump import (
     split_dump_name,
     write_dump,
 )
-from grsph.evfile import EvFile, diagnostics
+from grsph.evfile import EvFile, diagnostics, trajectory_columns, trajectory_row
 from grsph.inject import MichelInflow
 from grsph.particles import Particles
 from grsph.runlock import PrefixLock
@@ -57,6 +57,8 @@ class RunResult:
     stopped_at_once: bool = False  #: a second signal stopped it within one step
     last_dump: Path | None = None
     emptied: bool = False  #: ended before tmax because no particle was left (all accreted)
+    outputs: int = 0  #: output times reached (a .ev row each; full dumps are ``dumps``)
+    integration_time: float = 0.0  #: wall time inside the core's evolution (the rest: output)
 
 
 def check_run_values(values: params.Values, source: str) -> None:
@@ -264,29 +266,31 @@ def later_dumps(prefix: Path, idump: int, overwrite: bool) -> list[Path]:
     return later
 
 
-def rebuilt_ev(
-    prefix: Path, idump: int, start: Path, p: Particles, t: float, nsteps: int
+RowMaker = Callable[[Particles, float, int], dict[str, float]]
+
+
+def rebuilt_rows(
+    rowfile: EvFile, make_row: RowMaker, prefix: Path, idump: int, start: Path, dump: Dump
 ) -> EvFile:
-    """The .ev file of ``prefix``, prepared to continue from the start dump (EvFile.rebuild): its
-    earlier rows from the dumps of the prefix if any is missing; a run from another prefix's dump
-    begins a new file at that dump."""
-    ev = EvFile(prefix.with_name(prefix.name + ".ev"))
+    """``rowfile`` (the .ev or .traj of ``prefix``) prepared to continue from the start dump
+    (EvFile.rebuild), a row missing for an earlier dump of the prefix recomputed from that dump;
+    a run from another prefix's dump begins a new file at that dump."""
     earlier: dict[float, Callable[[], dict[str, float]]] = {}
     own = split_dump_name(start)[0].resolve() == prefix.resolve()
     if own:
+
+        def row_of(path: Path) -> Callable[[], dict[str, float]]:
+            def make() -> dict[str, float]:
+                d = read_dump(path)
+                return make_row(d.particles, d.time, int(d.header.get("nstep", 0)))
+
+            return make
+
         dumps = [path for num, path in dump_numbers(prefix).items() if num < idump]
-        if len([time for time in ev.rows() if time < t]) != len(dumps):
-
-            def row_of(path: Path) -> Callable[[], dict[str, float]]:
-                def make() -> dict[str, float]:
-                    d = read_dump(path)
-                    return diagnostics(d.particles, d.time, int(d.header.get("nstep", 0)))
-
-                return make
-
-            earlier = {dump_time(path): row_of(path) for path in dumps}
-    ev.rebuild(t, diagnostics(p, t, nsteps), earlier, keep=own)
-    return ev
+        earlier = {dump_time(path): row_of(path) for path in dumps}
+    nsteps = int(dump.header.get("nstep", 0))
+    rowfile.rebuild(dump.time, make_row(dump.particles, dump.time, nsteps), earlier, keep=own)
+    return rowfile
 
 
 def run(
@@ -340,13 +344,22 @@ def _evolve(
     progress: bool,
     overwrite: bool,
 ) -> RunResult:
-    """The run proper, with the prefix locked: one core call and one dump per output interval."""
+    """The run proper, with the prefix locked: one core call per output interval, then a .ev row
+    (and a .traj row), and every nfulldump outputs a full dump."""
     later = later_dumps(prefix, idump, overwrite)
     stepper = (DustStepper if values["eos"]["ieos"] == 11 else HydroStepper)(dump, values)
     p, t = dump.particles, dump.time
-    tmax, dtmax = values["run"]["tmax"], values["run"]["dtmax"]
+    run_group = values["run"]
+    tmax, dtmax, nfulldump = run_group["tmax"], run_group["dtmax"], run_group["nfulldump"]
     nsteps = int(dump.header.get("nstep", 0))
-    ev = rebuilt_ev(prefix, idump, start, p, t, nsteps)
+    rowfiles: list[tuple[EvFile, RowMaker]] = [
+        (EvFile(prefix.with_name(prefix.name + ".ev")), diagnostics)
+    ]
+    if run_group["traj"]:
+        traj = EvFile(prefix.with_name(prefix.name + ".traj"), trajectory_columns(p.n))
+        rowfiles.append((traj, lambda q, time, _: trajectory_row(q, time)))
+    for rowfile, make_row in rowfiles:
+        rebuilt_rows(rowfile, make_row, prefix, idump, start, dump)
     header = {
         **dump.header,
         "metric": values["metric"]["metric"],
@@ -356,13 +369,22 @@ def _evolve(
     }
     result = RunResult(time=t, nsteps=nsteps)
     last_good = start
+    full_at_last_output = True  # the start dump is one
+
+    def full_dump() -> Path:
+        header.update(time=t, nstep=nsteps, **stepper.header())
+        path = write_dump(dump_name(prefix, idump), Dump(header, p, values))
+        result.dumps.append(path)
+        return path
+
     t0 = wallclock.perf_counter()
     bar = tqdm(
         total=tmax,
         initial=t,
         unit="t",
         disable=not progress or not sys.stderr.isatty(),
-        bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]{postfix}",
+        # tqdm puts ", " before a postfix: "[00:01<00:02, orbit_00010.h5, ...]"
+        bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]",
     )
     with StopRequests() as stop, bar:
         try:
@@ -370,27 +392,36 @@ def _evolve(
                 if not p.alive.any():  # everything accreted: nothing left to evolve
                     result.emptied = True
                     break
+                tstep = wallclock.perf_counter()
                 try:
                     nsteps += stepper.advance(t, tout, stop.interrupt)
                     t = tout
                 except core.Interrupted as exc:
                     if exc.time is None:  # test particles: back to the last output
                         stepper.restore()
+                        if not full_at_last_output:
+                            last_good = full_dump()
                         break
                     nsteps += exc.nupdates
                     t = exc.time
+                finally:
+                    result.integration_time += wallclock.perf_counter() - tstep
                 for path in later:  # superseded by this run (later_dumps): gone once it proceeds
                     path.unlink(missing_ok=True)
                 later = []
                 idump += 1
-                header.update(time=t, nstep=nsteps, **stepper.header())
-                last_good = write_dump(dump_name(prefix, idump), Dump(header, p, values))
-                ev.append(diagnostics(p, t, nsteps))
-                result.dumps.append(last_good)
+                full_at_last_output = (
+                    idump % nfulldump == 0 or t >= tmax or bool(stop.first) or not p.alive.any()
+                )
+                if full_at_last_output:
+                    last_good = full_dump()
+                for rowfile, make_row in rowfiles:
+                    rowfile.append(make_row(p, t, nsteps))
+                result.outputs += 1
                 bar.update(t - bar.n)
                 rate = (nsteps - result.nsteps) / max(wallclock.perf_counter() - t0, 1e-9)
                 bar.set_postfix_str(
-                    f" {last_good.name}, {rate:.3g} particle-steps/s, {int(p.alive.sum())} alive"
+                    f"{last_good.name}, {rate:.3g} particle-steps/s, {int(p.alive.sum())} alive"
                 )
                 if stop.first:
                     break

@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from grsph import params, setups
-from grsph.dump import Dump, dump_name, latest_dump, read_dump, units_cgs, write_dump
+from grsph.dump import CODE_UNITS, Dump, dump_name, latest_dump, read_dump, units_cgs, write_dump
+from grsph.variants import METRICS
 
 
 @dataclass
@@ -62,7 +63,11 @@ def setup(
         "spin": m["spin"],
         "accradius1": runvals["accretion"]["accradius1"],
         "scene": name,
-        **units_cgs(scene.header.get("mbh_msun", 1.0)),
+        **(
+            units_cgs(scene.header.get("mbh_msun", 1.0))
+            if METRICS[m["metric"]].curved
+            else CODE_UNITS
+        ),
         **scene.header,
     }
     write_dump(dumpfile, Dump(header, scene.particles, runvals))

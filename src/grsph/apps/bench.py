@@ -17,6 +17,9 @@
 8. The Fishbone-Moncrief torus: particle-updates per second at 2e4 and 1e5 particles, what the
    torus kept, and the same cost split.
 9. Memory per particle of an SPH run.
+10. OpenMP wait policies on an idle and a loaded machine (two other busy processes on the cores):
+    small SPH runs with grsph's default (GOMP_SPINCOUNT = 1000), libgomp's (300000), a passive
+    wait and one thread, alternated.
 """
 
 from __future__ import annotations
@@ -502,6 +505,83 @@ def torus_section() -> str:
     )
 
 
+#: the wait policies section 10 compares: label -> environment
+WAIT_POLICIES: dict[str, dict[str, str]] = {
+    "grsph default (GOMP_SPINCOUNT=1000)": {},
+    "libgomp default (GOMP_SPINCOUNT=300000)": {"GOMP_SPINCOUNT": "300000"},
+    "passive": {"OMP_WAIT_POLICY": "passive"},
+    "1 thread": {"OMP_NUM_THREADS": "1"},
+}
+
+#: the small runs of section 10: label -> grsph-setup arguments
+SMALL_RUNS: dict[str, list[str]] = {
+    "sound wave, 128 particles, 10 periods": [
+        *("sinewave", "--set", "nx=128", "--set", "nperiods=10", "--set", "ndumps=1"),
+    ],
+    "MM1 tube, 1D, nx = 400": ["shocktube", "--set", "nx=400", "--set", "ndumps=1"],
+    "3D blast, 24^3, to t = 0.05": [
+        *("blastwave", "--set", "npartx=24", "--set", "tmax=0.05", "--set", "ndumps=1"),
+    ],
+}
+
+
+def _run_walltime(directory: Path, name: str, env: dict[str, str]) -> float:
+    """The wall time grsph-run reports for a fresh run of directory/NAME.in, in a new process
+    (the wait policy is read when libgomp loads)."""
+    import subprocess
+    import sys
+
+    environ = {
+        k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")
+    }
+    code = "import sys; from grsph.apps.cli import run_main; sys.exit(run_main(sys.argv[1:]))"
+    out = subprocess.run(
+        [sys.executable, "-c", code, f"{name}.in", "--quiet", "--overwrite"],
+        cwd=directory,
+        env={**environ, **env},
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    return float(out.split(" s; ")[0].rsplit(" in ", 1)[1])
+
+
+def loaded_section(repeats: int = 3) -> str:
+    """Section 10: each small run under each wait policy, idle and beside two busy processes,
+    alternated; the best of ``repeats``, and loaded/idle against the fair share (2)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    from grsph.apps.cli import setup_main
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, args in SMALL_RUNS.items():
+            directory = Path(tmp) / args[0]
+            with contextlib.redirect_stdout(None):
+                setup_main([*args, "--dir", str(directory)])
+            times: dict[tuple[str, bool], float] = {}
+            for loaded in (False, True):
+                hogs = [
+                    subprocess.Popen([sys.executable, "-c", "while True: pass"])
+                    for _ in range(2 if loaded else 0)
+                ]
+                try:
+                    for _ in range(repeats):
+                        for policy, env in WAIT_POLICIES.items():
+                            t = _run_walltime(directory, args[0], env)
+                            times[policy, loaded] = min(times.get((policy, loaded), t), t)
+                finally:
+                    for hog in hogs:
+                        hog.kill()
+                        hog.wait()
+            for policy in WAIT_POLICIES:
+                idle, busy = times[policy, False], times[policy, True]
+                rows.append([label, policy, f"{idle:.3f}", f"{busy:.3f}", f"{busy / idle:.1f}"])
+    return _table(["run", "wait policy", "idle [s]", "loaded [s]", "loaded / idle"], rows)
+
+
 def machine() -> str:
     """Where and when the benchmarks ran: date, commit, CPU, cores, threads, load."""
     import subprocess
@@ -537,6 +617,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "bondi": bondi_section,
     "torus": torus_section,
     "memory": lambda: f"{memory_per_particle():.0f}",
+    "loaded": loaded_section,
 }
 
 

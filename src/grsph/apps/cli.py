@@ -104,7 +104,8 @@ def run_main(argv: list[str] | None = None) -> int:
             )
         return 1
     last = result.last_dump
-    rate = result.steps_this_run / result.walltime if result.walltime > 0 else 0.0
+    rate = result.steps_this_run / result.integration_time if result.integration_time > 0 else 0.0
+    share = result.integration_time / result.walltime if result.walltime > 0 else 0.0
     if result.stopped_by:
         how = " (a second signal: within one step)" if result.stopped_at_once else ""
         print(
@@ -120,8 +121,10 @@ def run_main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
     print(
-        f"{'ended' if result.emptied else 'reached'} t = {result.time:.8g}: {len(result.dumps)} dumps (last {last}), "
-        f"{result.walltime:.3g} s, {rate:.3g} particle-steps/s"
+        f"{'ended' if result.emptied else 'reached'} t = {result.time:.8g}: {result.outputs} "
+        f"outputs, {len(result.dumps)} full dumps (last {last}) in {result.walltime:.3g} s; "
+        f"integration {rate:.3g} particle-steps/s, {100 * share:.0f} % of the time (the rest: "
+        "dumps, .ev)"
     )
     return 0
 
@@ -148,7 +151,7 @@ def plot_main(argv: list[str] | None = None) -> int:
     )
     _debug_flag(ap)
     args = ap.parse_args(argv)
-    from grsph.apps.plot import accretion_figure, dump_figure, gas_dump_to_draw
+    from grsph.apps.plot import accretion_figure, dump_figure, exact_note, gas_dump_to_draw
     from grsph.dump import latest_dump
 
     try:
@@ -160,6 +163,8 @@ def plot_main(argv: list[str] | None = None) -> int:
             )
         else:
             dump, note = gas_dump_to_draw(dump, named)
+            if args.exact:
+                note = "; ".join(filter(None, (note, exact_note(dump)))) or None
             if note:
                 print(f"grsph-plot: note: {note}", file=sys.stderr)
             out = dump_figure(dump, args.output or dump.with_suffix(".png"), exact=args.exact)

@@ -20,11 +20,24 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 
-from grsph.dump import DumpError, dump_name, dump_numbers, read_dump, split_dump_name
-from grsph.evfile import read_ev
+from grsph.dump import DumpError, dump_numbers, read_dump, split_dump_name
+from grsph.evfile import read_ev, read_trajectory
 from grsph.variants import metric
+
+
+def _plain_log_labels(axis) -> None:
+    """Label a log axis 3, 4, 6, 10, 0.006 rather than 3x10^0, 6x10^-3 (matplotlib labels the
+    minor ticks too when the axis spans less than a decade or two)."""
+
+    def minor(v: float, _) -> str:
+        mantissa = round(v / 10 ** np.floor(np.log10(v)), 6) if v > 0 else 0
+        return f"{v:g}" if mantissa in (2, 3, 4, 6) else ""
+
+    axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(matplotlib.ticker.FuncFormatter(minor))
 
 
 def _save(fig, out: str | Path) -> Path:
@@ -36,21 +49,27 @@ def _save(fig, out: str | Path) -> Path:
 
 
 def trajectories(last_dump: str | Path) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Times (ndump,) and positions (ndump, npart, 3) from dump 0 to ``last_dump``, and its header."""
+    """Times (nout,) and positions (nout, npart, 3) up to ``last_dump``, and its header: from the
+    run's NAME.traj (every output) when it has one, else from its dumps 0 to ``last_dump``."""
     prefix, last = split_dump_name(last_dump)
-    times, xyz = [], []
-    header: dict = {}
-    for i in range(last + 1):
-        path = dump_name(prefix, i)
-        if not path.is_file():
-            continue
+    header = read_dump(last_dump).header
+    traj = prefix.with_name(prefix.name + ".traj")
+    if traj.is_file():
+        t, xyz, _, h = read_trajectory(traj)
+        keep = t <= float(header["time"])
+        xyz = xyz[keep].copy()
+        xyz[h[keep] <= 0] = np.nan  # stop drawing a particle once it is accreted
+        return t[keep], xyz, header
+    times, positions = [], []
+    for num, path in dump_numbers(prefix).items():
+        if num > last:
+            break
         d = read_dump(path)
         times.append(d.time)
         pos = d.xyz.copy()
-        pos[d.h <= 0] = np.nan  # stop drawing a particle once it is accreted
-        xyz.append(pos)
-        header = d.header
-    return np.array(times), np.array(xyz), header
+        pos[d.h <= 0] = np.nan
+        positions.append(pos)
+    return np.array(times), np.array(positions), header
 
 
 def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False) -> Path:
@@ -58,7 +77,7 @@ def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False)
     the PNG path."""
     times, xyz, header = trajectories(last_dump)
     prefix, _ = split_dump_name(last_dump)
-    ev_path = prefix.with_suffix(".ev")
+    ev_path = prefix.with_name(prefix.name + ".ev")
     fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
     rh = metric(str(header.get("metric", "minkowski"))).horizon(
         float(header.get("spin", 0.0)), float(header.get("mass1", 1.0))
@@ -68,8 +87,8 @@ def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False)
         if planar and j == 2:  # an equatorial run: show r(t) instead of a flat x-z view
             for k in range(xyz.shape[1]):
                 ax.plot(times, np.linalg.norm(xyz[:, k], axis=1), lw=0.8)
-            ax.set_xlabel("t [GM/c$^3$]")
-            ax.set_ylabel("|x| [GM/c$^2$]")
+            ax.set_xlabel("t" + _time_unit(header))
+            ax.set_ylabel("|x|" + _length_unit(header))
             continue
         for k in range(xyz.shape[1]):
             ax.plot(xyz[:, k, i], xyz[:, k, j], lw=0.8)
@@ -77,8 +96,8 @@ def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False)
         if rh > 0:
             ax.add_patch(plt.Circle((0, 0), rh, color="k"))
         ax.set_aspect("equal")
-        ax.set_xlabel("x [GM/c$^2$]")
-        ax.set_ylabel(f"{label} [GM/c$^2$]")
+        ax.set_xlabel("x" + _length_unit(header))
+        ax.set_ylabel(label + _length_unit(header))
     axes[0].set_title(
         f"{header.get('metric', '')}, a = {float(header.get('spin', 0)):g}, t = {times[-1]:.6g}"
     )
@@ -90,7 +109,7 @@ def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False)
                 ref = ev[name][0] if ev[name][0] != 0 else 1.0
                 ax.semilogy(ev["time"], np.abs(ev[name] / ref - 1) + 1e-17, label=f"|Δ{lab}/{lab}|")
             ax.legend()
-    ax.set_xlabel("t [GM/c$^3$]")
+    ax.set_xlabel("t" + _time_unit(header))
     ax.set_title("conservation (from .ev)")
     return _save(fig, out)
 
@@ -152,10 +171,12 @@ def radial_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True)
             ax.plot(rs, getattr(ref, key), "k-", lw=0.8, label="exact")
         ax.set_ylabel(label)
         ax.set_xscale("log")
+        _plain_log_labels(ax.xaxis)
         # u of the pressureless geodesic shell is zero: a log axis only for positive data
         if key != "drdt" and live.any() and values[live].min() > 0:
             ax.set_yscale("log")
-    axes[0, 0].legend()
+            _plain_log_labels(ax.yaxis)
+    axes[0, 0].legend(loc="best")
     for ax in axes[1]:
         ax.set_xlabel("r [M]")
     fig.suptitle(
@@ -163,6 +184,51 @@ def radial_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True)
         f"{int(live.sum())} gas particles"
     )
     return _save(fig, out)
+
+
+def blast_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """A 3D blast wave against distance r from its centre: in each of 60 shells the median of
+    rho, v_r, P and u over the particles, and the band from the 5th to the 95th percentile (how
+    far the shock front is from spherical). There is no exact solution to draw."""
+    f = d.particles.fluid
+    live = (d.h > 0) & (d.itype != 3)
+    centre = 0.5 * (np.asarray(d.header["xmin"]) + np.asarray(d.header["xmax"]))
+    dx = d.xyz[live] - centre
+    r = np.linalg.norm(dx, axis=1)
+    vr = np.einsum("ni,ni->n", d.vxyz[live], dx) / np.maximum(r, 1e-300)
+    fields = (
+        (f["dens"][live], r"$\rho$"),
+        (vr, "$v_r$"),
+        (f["pr"][live], "$P$"),
+        (f["u"][live], "$u$"),
+    )
+    edges = np.linspace(0.0, r.max(), 61)
+    which = np.clip(np.digitize(r, edges) - 1, 0, 59)
+    used = np.unique(which)
+    mid = 0.5 * (edges[used] + edges[used + 1])
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True, constrained_layout=True)
+    for ax, (values, label) in zip(axes.flat, fields, strict=True):
+        q = np.array([np.percentile(values[which == k], (5, 50, 95)) for k in used])
+        ax.fill_between(mid, q[:, 0], q[:, 2], alpha=0.3, lw=0, label="5-95 % of particles")
+        ax.plot(mid, q[:, 1], "-", lw=1.0, label="median")
+        ax.set_ylabel(label)
+    axes[0, 0].legend(loc="upper right")
+    for ax in axes[1]:
+        ax.set_xlabel("distance from the centre r" + _length_unit(d.header))
+    fig.suptitle(
+        f"{Path(dump_path).name}: t = {d.time:.4g}, {int(live.sum())} particles in 60 shells"
+    )
+    return _save(fig, out)
+
+
+def _length_unit(header: dict) -> str:
+    """' [GM/c^2]' in curved spacetime; in Minkowski the scene's own code unit (c = 1)."""
+    return " [GM/c$^2$]" if metric(str(header.get("metric", "minkowski"))).curved else ""
+
+
+def _time_unit(header: dict) -> str:
+    """' [GM/c^3]' in curved spacetime; in Minkowski the scene's own code unit (c = 1)."""
+    return " [GM/c$^3$]" if metric(str(header.get("metric", "minkowski"))).curved else ""
 
 
 def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
@@ -177,7 +243,8 @@ def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) 
     ax = axes[0]
     cut = np.abs(x[:, 1]) < 1.0
     sc = ax.scatter(x[cut, 0], x[cut, 2], c=rho[cut], s=3, cmap="inferno")
-    fig.colorbar(sc, ax=ax, label=r"$\rho$")
+    # a colour bar as tall as the (equal-aspect) panel: in an inset of the panel's own axes
+    fig.colorbar(sc, cax=ax.inset_axes((1.02, 0.0, 0.04, 1.0)), label=r"$\rho$")
     rh = metric(str(d.header["metric"])).horizon(float(d.header["spin"]), float(d.header["mass1"]))
     ax.add_patch(plt.Circle((0, 0), rh, color="k"))
     ax.set_aspect("equal")
@@ -205,8 +272,23 @@ FIGURES = {
     "orbit": orbit_figure,
     "profile": profile_figure,
     "radial": radial_figure,
+    "blast": blast_figure,
     "torus": torus_figure,
 }
+
+
+def exact_note(dump_path: str | Path) -> str | None:
+    """Why --exact draws nothing for this dump's scene (None if it draws an exact solution:
+    the scenes with ``exact_solution``, and the torus, drawn against Fishbone-Moncrief)."""
+    from grsph import setups
+
+    scene = str(read_dump(dump_path).header.get("scene", ""))
+    module = setups.get(scene) if scene in setups.SCENES else None
+    if module is not None and (hasattr(module, "exact_solution") or scene == "torus"):
+        return None
+    if scene == "orbit":
+        return "--exact: the orbit figure shows the paths and the conservation errors, not an exact path"
+    return f"--exact: the {scene or 'unnamed'} scene has no exact solution to draw"
 
 
 def dump_figure(dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
@@ -248,7 +330,7 @@ def accretion_figure(last_dump: str | Path, out: str | Path) -> Path:
 
     header = read_dump(last_dump).header
     prefix, _ = split_dump_name(last_dump)
-    ev = read_ev(prefix.with_suffix(".ev"))
+    ev = read_ev(prefix.with_name(prefix.name + ".ev"))
     t, macc = ev["time"], ev["macc"]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
     axes[0].plot(t, macc)
@@ -259,7 +341,7 @@ def accretion_figure(last_dump: str | Path, out: str | Path) -> Path:
         mdot = bondi.michel_constants(float(header["bondi_rc"]), float(header["gamma"])).mdot
         axes[1].axhline(mdot, color="k", lw=0.8, label="exact (Michel)")
     axes[1].set_ylabel("accretion rate dM/dt")
-    axes[1].legend()
+    axes[1].legend(loc="best")
     if header.get("inject"):  # injected shells bring energy in: show the particle count instead
         axes[2].plot(t, ev["nalive"])
         axes[2].set_ylabel("live particles (injection and accretion)")
@@ -267,6 +349,6 @@ def accretion_figure(last_dump: str | Path, out: str | Path) -> Path:
         axes[2].semilogy(t, np.abs(ev["etot"] / ev["etot"][0] - 1) + 1e-17)
         axes[2].set_ylabel("|dE/E|, accreted gas included")
     for ax in axes:
-        ax.set_xlabel("t [GM/c$^3$]")
+        ax.set_xlabel("t" + _time_unit(header))
     fig.suptitle(f"{prefix.name}.ev: {int(ev['nalive'][-1])} particles alive at t = {t[-1]:.4g}")
     return _save(fig, out)
