@@ -248,3 +248,13 @@ def test_blast_wave_is_drawn_against_radius(in_tmp, capsys):
         plot.FIGURES["blast"] = drawn
     assert len(calls) == 1 and (in_tmp / "b.png").stat().st_size > 10000
     assert "no exact solution" in capsys.readouterr().err
+
+
+def test_exact_note_names_scenes_without_an_exact_solution(in_tmp):
+    """--exact draws the sound wave's exact solution (no note) and says so for the blast wave."""
+    from grsph.apps.plot import exact_note
+
+    assert cli.setup_main(["sinewave", "--set", "nx=16"]) == 0
+    assert exact_note("sinewave_00000.h5") is None
+    assert cli.setup_main(["blastwave", "--set", "npartx=8"]) == 0
+    assert "blastwave scene has no exact solution" in exact_note("blastwave_00000.h5")

@@ -224,8 +224,8 @@ def check_physics(values: params.Values, dump: Dump, infile: Path, start: Path) 
         if key in hdr and hdr[key] != value:
             raise params.ParamError(
                 f"{infile}: &{group} {key} = {value!r}, but {start} was set up with {key} = "
-                f"{hdr[key]!r}; a run cannot change it (set the scene up again with "
-                f"grsph-setup ... --set {key}={value})"
+                f"{hdr[key]!r}; a run cannot change it (set the scene up again for the "
+                f"{key} you want)"
             )
 
 

@@ -150,6 +150,10 @@ subroutine evolve_hydro(fl, clock, tout, interrupt, nsteps, nupdates, nsubsteps,
        ierr = ierr_interrupted
        exit
     endif
+    if (.not. any(fl%h > 0._dp)) then  ! all accreted: the frozen state holds until tout
+       t = tout
+       exit
+    endif
     dt = land_on_output(dtnext, t, tout)
     call step_hydro(fl, mc, dt, accradius1, dtnext, nsub, ierr, ibad)
     nsubsteps = nsubsteps + nsub

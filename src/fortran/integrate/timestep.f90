@@ -57,7 +57,7 @@ end function get_dt_geodesic
 pure real(dp) function land_on_output(dt, t, tout) result(dtout)
  real(dp), intent(in) :: dt, t, tout
  dtout = dt
- if (tout - t <= dt*(1._dp + dt_snap)) dtout = tout - t
+ if ((tout - t)/(1._dp + dt_snap) <= dt) dtout = tout - t   ! divided, not dt multiplied: dt may be huge
 end function land_on_output
 
 !> The time after a step dt from t towards tout: exactly tout for the step that lands on it.
