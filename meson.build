@@ -64,8 +64,10 @@ core_sources = files(
   'src/fortran/sph/viscosity.f90',
   'src/fortran/sph/density.f90',
   'src/fortran/sph/force.f90',
-  # gravity: the metric source term (later: self-gravity, approximate gravity models)
+  # gravity: the metric source term, the gas's self-gravity (later: approximate gravity models)
   'src/fortran/gravity/extern_gr.f90',
+  'src/fortran/gravity/softening.f90',
+  'src/fortran/gravity/selfgravity.f90',
   # integrate: timesteps, the leapfrog, the SPH step, the loops to the next output time
   'src/fortran/integrate/step_leapfrog.f90',
   'src/fortran/integrate/timestep.f90',

@@ -361,6 +361,38 @@ def set_viscosity(
     _record("viscosity", alpha=alpha, alphau=alphau, beta=beta, viscosity=viscosity)
 
 
+def set_gravity(tree_accuracy: float = 0.5) -> None:
+    """Opening angle of the self-gravity tree (gravity/selfgravity.f90); 0 = direct summation."""
+    check(api.api_set_gravity(float(tree_accuracy)), 0, f"set_gravity({tree_accuracy})")
+    _record("gravity", tree_accuracy=tree_accuracy)
+
+
+def softening(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kernel-softened gravity of the chosen 3D kernel at q = r/h (gravity/softening.f90):
+    M(q)/q^2 (acceleration G m that/h^2), the potential G m that/h, and I(q) (dphi/dh G m that/h^2)."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    fsoft, psoft, dpdh, ierr = api.api_softening(q)
+    check(ierr, 0, "softening (the kernel must be set for 3 dimensions)")
+    return fsoft, psoft, dpdh
+
+
+def gravity(
+    xyz: np.ndarray,
+    h: np.ndarray,
+    pmass: float,
+    rhostar: np.ndarray,
+    omega: np.ndarray,
+    direct: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Self-gravity (G = 1) of particles of mass pmass whose h, rho* and Omega come from
+    ``density``: the potential phi (n,) and the acceleration (n, 3), on the tree or (``direct``)
+    by summation over every pair."""
+    with fortran_call():
+        phi, gxyz, ierr = api.api_gravity(int(direct), _f(xyz), h, float(pmass), rhostar, omega)
+    check(ierr, 0, "gravity (the kernel must be set for 3 dimensions)")
+    return phi, np.ascontiguousarray(gxyz.T)
+
+
 def set_hydro_params(
     hfact: float,
     tolh: float,
@@ -390,6 +422,7 @@ _DEFAULTS: dict[str, dict] = {
     "boundaries": {"periodic": (False, False, False), "xmin": (0.0,) * 3, "xmax": (1.0,) * 3},
     "density": {"hfact": 1.2, "tolh": 1e-4},
     "viscosity": {"alpha": 1.0, "alphau": 0.1, "beta": 1.0, "viscosity": "standard"},
+    "gravity": {"tree_accuracy": 0.5},
 }
 _SETTERS: dict[str, Callable[..., None]] = {
     "metric": set_metric,
@@ -401,6 +434,7 @@ _SETTERS: dict[str, Callable[..., None]] = {
     "boundaries": set_boundaries,
     "density": set_density_params,
     "viscosity": set_viscosity,
+    "gravity": set_gravity,
 }
 
 

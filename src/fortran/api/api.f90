@@ -326,6 +326,50 @@ subroutine api_set_viscosity(alpha, alphau, beta, ivisc, ierr)
  call set_viscosity_params(alpha, alphau, beta, ivisc, ierr)
 end subroutine api_set_viscosity
 
+!> Opening angle of the self-gravity tree (0 <= tree_accuracy <= 1; 0: direct summation).
+subroutine api_set_gravity(tree_accuracy, ierr)
+ use selfgravity, only: set_gravity_params
+ real(dp), intent(in)  :: tree_accuracy
+ integer,  intent(out) :: ierr
+ call set_gravity_params(tree_accuracy, ierr)
+end subroutine api_set_gravity
+
+!> Kernel-softened gravity of the chosen (3D) kernel at n values of q (softening.f90): fsoft =
+!! M(q)/q^2, psoft = -(M/q + I), dpdh = I.
+subroutine api_softening(n, q, fsoft, psoft, dpdh, ierr)
+ use softening, only: build_softening, softened
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: q(n)
+ real(dp), intent(out) :: fsoft(n), psoft(n), dpdh(n)
+ integer,  intent(out) :: ierr
+ integer :: i
+ fsoft = 0._dp
+ psoft = 0._dp
+ dpdh = 0._dp
+ call build_softening(ierr)
+ if (ierr /= 0) return
+ do i = 1, n
+    call softened(q(i), fsoft(i), psoft(i), dpdh(i))
+ enddo
+end subroutine api_softening
+
+!> Self-gravity potential phi and acceleration gxyz of particles of mass pmass with the h,
+!! rho* and Omega of their density (selfgravity.f90): idirect = 0 on the tree, 1 by direct
+!! summation over all pairs.
+subroutine api_gravity(idirect, n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
+ use selfgravity, only: get_gravity, get_gravity_direct
+ !f2py threadsafe
+ integer,  intent(in)  :: idirect, n
+ real(dp), intent(in)  :: xyz(3,n), h(n), pmass, rhostar(n), omega(n)
+ real(dp), intent(out) :: phi(n), gxyz(3,n)
+ integer,  intent(out) :: ierr
+ if (idirect /= 0) then
+    call get_gravity_direct(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
+ else
+    call get_gravity(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
+ endif
+end subroutine api_gravity
+
 !> The fluid arrays api_hydro takes after xyz, pxyz, vxyz, h and ifixed, in order, separated by
 !! spaces (":3" marks a vector): grsph.particles builds its fluid record from this list.
 subroutine api_fluid_fields(names)

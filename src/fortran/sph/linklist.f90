@@ -30,6 +30,7 @@ module linklist
  real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:), xsort(:,:)
  public :: build_tree, update_hmax, leaf_candidates, leaf_hmax
  public :: leaf_count, leaf_range, tree_particle, tree_size
+ public :: node_count, node_range, node_children, node_hmax_of, leaf_node_of, tree_position
 
 contains
 
@@ -150,8 +151,7 @@ end function tree_size
 pure subroutine leaf_range(ileaf, k1, k2)
  integer, intent(in)  :: ileaf
  integer, intent(out) :: k1, k2
- k1 = node_istart(leaf_node(ileaf))
- k2 = node_iend(leaf_node(ileaf))
+ call node_range(leaf_node(ileaf), k1, k2)
 end subroutine leaf_range
 
 !> The particle at tree position k.
@@ -159,6 +159,46 @@ pure integer function tree_particle(k)
  integer, intent(in) :: k
  tree_particle = iorder(k)
 end function tree_particle
+
+!> Its position (as of the last build_tree).
+pure function tree_position(k) result(x)
+ integer, intent(in) :: k
+ real(dp) :: x(3)
+ x = xsort(:,k)
+end function tree_position
+
+!> Number of nodes of the tree; node 1 is the root, and children come after their parents.
+pure integer function node_count()
+ node_count = nnodes
+end function node_count
+
+!> Tree positions k1..k2 of the particles of node.
+pure subroutine node_range(node, k1, k2)
+ integer, intent(in)  :: node
+ integer, intent(out) :: k1, k2
+ k1 = node_istart(node)
+ k2 = node_iend(node)
+end subroutine node_range
+
+!> The two children of node (0, 0 for a leaf).
+pure subroutine node_children(node, left, right)
+ integer, intent(in)  :: node
+ integer, intent(out) :: left, right
+ left = node_left(node)
+ right = node_right(node)
+end subroutine node_children
+
+!> Largest smoothing length in node.
+pure real(dp) function node_hmax_of(node)
+ integer, intent(in) :: node
+ node_hmax_of = node_hmax(node)
+end function node_hmax_of
+
+!> The node of leaf ileaf.
+pure integer function leaf_node_of(ileaf)
+ integer, intent(in) :: ileaf
+ leaf_node_of = leaf_node(ileaf)
+end function leaf_node_of
 
 !> Candidate neighbours of the particles of leaf number ileaf, as tree positions cand (the
 !! particles are iorder(cand)): every particle within rsearch of the leaf's box, or (symmetric)

@@ -1,0 +1,346 @@
+!> Newtonian self-gravity of the gas on the k-d tree (linklist.f90), in code units (G = 1).
+!!
+!! Near field: pairs whose kernels can overlap are summed directly with kernel-softened gravity
+!! (softening.f90), the softening of each pair symmetrised in h, and with the grad-h terms of
+!! Price & Monaghan (2007, MNRAS 374, 1347, eqs. 22-25) that make the force the exact gradient of
+!! the potential energy when h follows the density (h = hfact (m/rho*)^(1/3)):
+!!   g_a = -sum_b m [M(q_a)/(q_a h_a)^2 + M(q_b)/(q_b h_b)^2]/2 rhat_ab
+!!         - sum_b m/2 [zeta_a/Omega_a dW/dr(h_a) + zeta_b/Omega_b dW/dr(h_b)] rhat_ab,
+!!   zeta_a = (dh_a/drho_a) sum_b m dphi_ab/dh_a = -(h_a/(3 rho_a)) sum_b m I(q_a)/h_a^2 (b = a too).
+!! Far field: a node B is accepted for all the particles of a leaf A when it is outside every
+!! kernel of both, d - s_A - s_B > R max(hmax_A, hmax_B), and seen under a small angle,
+!! s_A + s_B < tree_accuracy d (PHANTOM's criterion with both node sizes); d is the distance
+!! between their centres of mass, s a node's largest distance of a particle from its own. Its
+!! field is the monopole and the traceless quadrupole Q = sum m (3 x x - |x|^2 1) about its
+!! centre of mass, evaluated at each particle of A:
+!!   phi = -M/r - (r.Q.r)/(2 r^5),   g = -M r/r^3 + Q.r/r^5 - (5/2) (r.Q.r) r/r^7.
+!! tree_accuracy = 0 opens every node, and gives the direct sum (get_gravity_direct) to
+!! round-off. The potential phi_a includes the particle's own softened self-potential, as the
+!! energy whose gradient the force is: E_pot = (1/2) sum_a m phi_a.
+module selfgravity
+ use grsph_kinds, only: dp
+ use errors,      only: ierr_ok, ierr_bad_param
+ use kernel,      only: radkern, get_kernel, cnormk
+ use softening,   only: build_softening, softened
+ use linklist,    only: build_tree, leaf_count, leaf_node_of, node_count, node_range, node_children, &
+                        node_hmax_of, tree_particle, tree_position
+ implicit none
+ private
+ real(dp), public, protected :: tree_accuracy = 0.5_dp  !< opening angle (PHANTOM's name)
+ public :: set_gravity_params, get_gravity, get_gravity_direct
+
+ !> what the walk needs of every node (filled by node_moments)
+ type node_moments_t
+    real(dp), allocatable :: mass(:), com(:,:), quad(:,:), size(:), hmax(:)
+ end type node_moments_t
+
+contains
+
+!> Set the opening angle (0 <= tree_accuracy <= 1; 0 = direct summation).
+subroutine set_gravity_params(tree_accuracy_in, ierr)
+ real(dp), intent(in)  :: tree_accuracy_in
+ integer,  intent(out) :: ierr
+ ierr = ierr_ok
+ if (.not. (tree_accuracy_in >= 0._dp .and. tree_accuracy_in <= 1._dp)) then
+    ierr = ierr_bad_param
+    return
+ endif
+ tree_accuracy = tree_accuracy_in
+end subroutine set_gravity_params
+
+!> Potential phi and acceleration gxyz of every live particle (h > 0) of mass pmass, from the
+!! tree (module header); rhostar and omega are those the density gave with these h. Dead
+!! particles get zero.
+subroutine get_gravity(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n), h(n), pmass, rhostar(n), omega(n)
+ real(dp), intent(out) :: phi(n), gxyz(3,n)
+ integer,  intent(out) :: ierr
+ type(node_moments_t) :: nm
+ real(dp), allocatable :: zeta(:)
+ integer :: ileaf
+ phi = 0._dp
+ gxyz = 0._dp
+ call build_softening(ierr)
+ if (ierr /= ierr_ok) return
+ call build_tree(n, xyz, h, ierr)
+ if (ierr /= ierr_ok) return
+ call node_moments(pmass, nm)
+ allocate(zeta(n))
+ zeta = 0._dp
+ !$omp parallel do default(none) schedule(dynamic, 4) shared(n, h, pmass, rhostar, nm, phi, gxyz, zeta) &
+ !$omp private(ileaf)
+ do ileaf = 1, leaf_count()
+    call leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
+ enddo
+ !$omp end parallel do
+ !$omp parallel do default(none) schedule(dynamic, 4) shared(n, h, pmass, omega, nm, gxyz, zeta) &
+ !$omp private(ileaf)
+ do ileaf = 1, leaf_count()
+    call leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta)
+ enddo
+ !$omp end parallel do
+end subroutine get_gravity
+
+!> Mass, centre of mass, quadrupole (xx, xy, xz, yy, yz, zz), size and hmax of every node,
+!! leaves from their particles, parents from their children (shifted to the parent's centre).
+subroutine node_moments(pmass, nm)
+ real(dp),             intent(in)  :: pmass
+ type(node_moments_t), intent(out) :: nm
+ integer  :: node, nnode, left, right, k1, k2, k, c
+ real(dp) :: d(3)
+ nnode = node_count()
+ allocate(nm%mass(nnode), nm%com(3,nnode), nm%quad(6,nnode), nm%size(nnode), nm%hmax(nnode))
+ do node = nnode, 1, -1          ! children are created after their parents
+    call node_children(node, left, right)
+    nm%hmax(node) = node_hmax_of(node)
+    nm%quad(:,node) = 0._dp
+    nm%size(node) = 0._dp
+    if (left == 0) then
+       call node_range(node, k1, k2)
+       nm%mass(node) = pmass*(k2 - k1 + 1)
+       nm%com(:,node) = 0._dp
+       do k = k1, k2
+          nm%com(:,node) = nm%com(:,node) + tree_position(k)
+       enddo
+       nm%com(:,node) = nm%com(:,node)/(k2 - k1 + 1)
+       do k = k1, k2
+          d = tree_position(k) - nm%com(:,node)
+          call add_quadrupole(nm%quad(:,node), pmass, d)
+          nm%size(node) = max(nm%size(node), norm2(d))
+       enddo
+    else
+       nm%mass(node) = nm%mass(left) + nm%mass(right)
+       nm%com(:,node) = (nm%mass(left)*nm%com(:,left) + nm%mass(right)*nm%com(:,right))/nm%mass(node)
+       do c = 1, 2
+          k = merge(left, right, c == 1)
+          d = nm%com(:,k) - nm%com(:,node)
+          nm%quad(:,node) = nm%quad(:,node) + nm%quad(:,k)
+          call add_quadrupole(nm%quad(:,node), nm%mass(k), d)
+          nm%size(node) = max(nm%size(node), norm2(d) + nm%size(k))
+       enddo
+    endif
+ enddo
+end subroutine node_moments
+
+!> q += m (3 d d - |d|^2 1), stored as xx, xy, xz, yy, yz, zz.
+pure subroutine add_quadrupole(q, m, d)
+ real(dp), intent(inout) :: q(6)
+ real(dp), intent(in)    :: m, d(3)
+ real(dp) :: d2
+ d2 = dot_product(d, d)
+ q = q + m*[3._dp*d(1)*d(1) - d2, 3._dp*d(1)*d(2), 3._dp*d(1)*d(3), &
+            3._dp*d(2)*d(2) - d2, 3._dp*d(2)*d(3), 3._dp*d(3)*d(3) - d2]
+end subroutine add_quadrupole
+
+!> The nodes accepted for leaf ileaf (far) and the tree positions of the particles of the
+!! leaves that were not (near), by the criterion of the module header; with kernels_only, only
+!! the particles of the leaves within kernel reach (the pairs of the grad-h terms), no far nodes.
+subroutine walk(ileaf, nm, kernels_only, far, nfar, near, nnear)
+ integer,              intent(in)    :: ileaf
+ type(node_moments_t), intent(in)    :: nm
+ logical,              intent(in)    :: kernels_only
+ integer, allocatable, intent(inout) :: far(:), near(:)
+ integer,              intent(out)   :: nfar, nnear
+ integer  :: stack(128), nstack, na, nb, left, right, k1, k2
+ real(dp) :: d, reach
+ na = leaf_node_of(ileaf)
+ nfar = 0
+ nnear = 0
+ nstack = 1
+ stack(1) = 1
+ do while (nstack > 0)
+    nb = stack(nstack)
+    nstack = nstack - 1
+    d = norm2(nm%com(:,na) - nm%com(:,nb))
+    reach = radkern*max(nm%hmax(na), nm%hmax(nb))
+    call node_children(nb, left, right)
+    if (nb /= na .and. d - nm%size(na) - nm%size(nb) > reach) then
+       if (kernels_only) cycle
+       if (nm%size(na) + nm%size(nb) < tree_accuracy*d) then
+          call push(far, nfar, nb)
+          cycle
+       endif
+    endif
+    if (left == 0) then
+       call node_range(nb, k1, k2)
+       call push_range(near, nnear, k1, k2)
+    else
+       stack(nstack + 1) = right
+       stack(nstack + 2) = left
+       nstack = nstack + 2
+    endif
+ enddo
+end subroutine walk
+
+!> Append v to list(1:nlist), growing the list as needed.
+pure subroutine push(list, nlist, v)
+ integer, allocatable, intent(inout) :: list(:)
+ integer,              intent(inout) :: nlist
+ integer,              intent(in)    :: v
+ integer, allocatable :: tmp(:)
+ if (.not. allocated(list)) allocate(list(256))
+ if (nlist == size(list)) then
+    allocate(tmp(2*size(list)))
+    tmp(1:nlist) = list(1:nlist)
+    call move_alloc(tmp, list)
+ endif
+ nlist = nlist + 1
+ list(nlist) = v
+end subroutine push
+
+!> Append k1..k2 to list(1:nlist).
+pure subroutine push_range(list, nlist, k1, k2)
+ integer, allocatable, intent(inout) :: list(:)
+ integer,              intent(inout) :: nlist
+ integer,              intent(in)    :: k1, k2
+ integer :: k
+ do k = k1, k2
+    call push(list, nlist, k)
+ enddo
+end subroutine push_range
+
+!> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
+subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
+ integer,              intent(in)    :: ileaf, n
+ real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
+ type(node_moments_t), intent(in)    :: nm
+ real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
+ integer, allocatable :: far(:), near(:)
+ integer  :: nfar, nnear, k1, k2, ka, kb, a, b, jf, nb
+ real(dp) :: xa(3), dx(3), r, r2, g(3), p, zsum, fa, pa, ia, fb, pb, ib, qd(3), dqd, rinv, rinv2
+ call walk(ileaf, nm, .false., far, nfar, near, nnear)
+ call node_range(leaf_node_of(ileaf), k1, k2)
+ do ka = k1, k2
+    a = tree_particle(ka)
+    xa = tree_position(ka)
+    g = 0._dp
+    p = 0._dp
+    do jf = 1, nfar
+       nb = far(jf)
+       dx = xa - nm%com(:,nb)
+       r2 = dot_product(dx, dx)
+       rinv = 1._dp/sqrt(r2)
+       rinv2 = rinv*rinv
+       qd = [nm%quad(1,nb)*dx(1) + nm%quad(2,nb)*dx(2) + nm%quad(3,nb)*dx(3), &
+             nm%quad(2,nb)*dx(1) + nm%quad(4,nb)*dx(2) + nm%quad(5,nb)*dx(3), &
+             nm%quad(3,nb)*dx(1) + nm%quad(5,nb)*dx(2) + nm%quad(6,nb)*dx(3)]
+       dqd = dot_product(dx, qd)
+       p = p - nm%mass(nb)*rinv - 0.5_dp*dqd*rinv**5
+       g = g - nm%mass(nb)*rinv*rinv2*dx + (qd - 2.5_dp*dqd*rinv2*dx)*rinv**5
+    enddo
+    call softened(0._dp, fa, pa, ia)     ! the particle's own kernel: potential and dphi/dh
+    p = p + pmass*pa/h(a)
+    zsum = pmass*ia/h(a)**2
+    do jf = 1, nnear
+       kb = near(jf)
+       if (kb == ka) cycle
+       b = tree_particle(kb)
+       dx = xa - tree_position(kb)
+       r2 = dot_product(dx, dx)
+       if (r2 >= radkern*radkern*max(h(a), h(b))**2) then  ! outside both kernels: Newtonian
+          rinv = 1._dp/sqrt(r2)
+          g = g - pmass*rinv**3*dx
+          p = p - pmass*rinv
+          cycle
+       endif
+       r = sqrt(r2)
+       call softened(r/h(a), fa, pa, ia)
+       call softened(r/h(b), fb, pb, ib)
+       g = g - 0.5_dp*pmass*(fa/h(a)**2 + fb/h(b)**2)*dx/r
+       p = p + 0.5_dp*pmass*(pa/h(a) + pb/h(b))
+       zsum = zsum + pmass*ia/h(a)**2
+    enddo
+    phi(a) = p
+    gxyz(:,a) = g
+    zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum
+ enddo
+end subroutine leaf_field
+
+!> The grad-h terms for the particles of leaf ileaf (zeta of every particle known).
+subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta)
+ integer,              intent(in)    :: ileaf, n
+ real(dp),             intent(in)    :: h(n), pmass, omega(n), zeta(n)
+ type(node_moments_t), intent(in)    :: nm
+ real(dp),             intent(inout) :: gxyz(3,n)
+ integer, allocatable :: far(:), near(:)
+ integer  :: nfar, nnear, k1, k2, ka, kb, a, b, jf
+ real(dp) :: xa(3), dx(3), r, g(3)
+ call walk(ileaf, nm, .true., far, nfar, near, nnear)
+ call node_range(leaf_node_of(ileaf), k1, k2)
+ do ka = k1, k2
+    a = tree_particle(ka)
+    xa = tree_position(ka)
+    g = 0._dp
+    do jf = 1, nnear
+       kb = near(jf)
+       if (kb == ka) cycle
+       b = tree_particle(kb)
+       dx = xa - tree_position(kb)
+       r = norm2(dx)
+       if (r >= radkern*max(h(a), h(b))) cycle
+       g = g - gradh_pair(r, h(a), h(b), zeta(a)/omega(a), zeta(b)/omega(b))*pmass*dx/r
+    enddo
+    gxyz(:,a) = gxyz(:,a) + g
+ enddo
+end subroutine leaf_gradh
+
+!> (1/2) [za dW/dr(r, ha) + zb dW/dr(r, hb)] of a pair (za = zeta_a/Omega_a; 3D kernel).
+pure real(dp) function gradh_pair(r, ha, hb, za, zb)
+ real(dp), intent(in) :: r, ha, hb, za, zb
+ real(dp) :: f, dfa, dfb
+ call get_kernel(r/ha, f, dfa)
+ call get_kernel(r/hb, f, dfb)
+ gradh_pair = 0.5_dp*cnormk*(za*dfa/ha**4 + zb*dfb/hb**4)
+end function gradh_pair
+
+!> The same field by direct summation over every pair (O(N^2); the reference of the tests).
+subroutine get_gravity_direct(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n), h(n), pmass, rhostar(n), omega(n)
+ real(dp), intent(out) :: phi(n), gxyz(3,n)
+ integer,  intent(out) :: ierr
+ real(dp), allocatable :: zeta(:)
+ real(dp) :: dx(3), r, fa, pa, ia, fb, pb, ib, zsum
+ integer  :: a, b
+ phi = 0._dp
+ gxyz = 0._dp
+ call build_softening(ierr)
+ if (ierr /= ierr_ok) return
+ allocate(zeta(n))
+ zeta = 0._dp
+ !$omp parallel do default(none) schedule(dynamic, 16) shared(n, xyz, h, pmass, rhostar, phi, gxyz, zeta) &
+ !$omp private(a, b, dx, r, fa, pa, ia, fb, pb, ib, zsum)
+ do a = 1, n
+    if (h(a) <= 0._dp) cycle
+    call softened(0._dp, fa, pa, ia)
+    phi(a) = pmass*pa/h(a)
+    zsum = pmass*ia/h(a)**2
+    do b = 1, n
+       if (b == a .or. h(b) <= 0._dp) cycle
+       dx = xyz(:,a) - xyz(:,b)
+       r = norm2(dx)
+       call softened(r/h(a), fa, pa, ia)
+       call softened(r/h(b), fb, pb, ib)
+       gxyz(:,a) = gxyz(:,a) - 0.5_dp*pmass*(fa/h(a)**2 + fb/h(b)**2)*dx/r
+       phi(a) = phi(a) + 0.5_dp*pmass*(pa/h(a) + pb/h(b))
+       zsum = zsum + pmass*ia/h(a)**2
+    enddo
+    zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum
+ enddo
+ !$omp end parallel do
+ !$omp parallel do default(none) schedule(dynamic, 16) shared(n, xyz, h, pmass, omega, gxyz, zeta) &
+ !$omp private(a, b, dx, r)
+ do a = 1, n
+    if (h(a) <= 0._dp) cycle
+    do b = 1, n
+       if (b == a .or. h(b) <= 0._dp) cycle
+       dx = xyz(:,a) - xyz(:,b)
+       r = norm2(dx)
+       gxyz(:,a) = gxyz(:,a) - gradh_pair(r, h(a), h(b), zeta(a)/omega(a), zeta(b)/omega(b))*pmass*dx/r
+    enddo
+ enddo
+ !$omp end parallel do
+end subroutine get_gravity_direct
+
+end module selfgravity
