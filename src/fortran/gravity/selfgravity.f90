@@ -10,7 +10,9 @@
 !! Far field: a node B is accepted for all the particles of a leaf A when it is outside every
 !! kernel of both, d - s_A - s_B > R max(hmax_A, hmax_B), and seen under a small angle,
 !! s_A + s_B < tree_accuracy d (PHANTOM's criterion with both node sizes); d is the distance
-!! between their centres of mass, s a node's largest distance of a particle from its own. Its
+!! between their centres of mass, s a node's largest distance of a particle from its own. A leaf
+!! B beyond every kernel that fails this is taken particle by particle of A: its multipole when
+!! 2 s_B < tree_accuracy |x_a - com_B|, its particles (Newtonian pairs) otherwise. Its
 !! field is the monopole and the traceless quadrupole Q = sum m (3 x x - |x|^2 1) about its
 !! centre of mass, evaluated at each particle of A:
 !!   phi = -M/r - (r.Q.r)/(2 r^5),   g = -M r/r^3 + Q.r/r^5 - (5/2) (r.Q.r) r/r^7.
@@ -133,19 +135,23 @@ pure subroutine add_quadrupole(q, m, d)
             3._dp*d(2)*d(2) - d2, 3._dp*d(2)*d(3), 3._dp*d(3)*d(3) - d2]
 end subroutine add_quadrupole
 
-!> The nodes accepted for leaf ileaf (far) and the tree positions of the particles of the
-!! leaves that were not (near), by the criterion of the module header; with kernels_only, only
-!! the particles of the leaves within kernel reach (the pairs of the grad-h terms), no far nodes.
-subroutine walk(ileaf, nm, kernels_only, far, nfar, near, nnear)
+!> For leaf ileaf, by the criterion of the module header: the nodes accepted for all its
+!! particles (far), the leaves beyond every kernel that were not (mid), and the leaves within
+!! kernel reach of the leaf (near). A particle takes a mid leaf's multipole if the leaf alone is
+!! seen under a small enough angle from it, its particles as Newtonian pairs if not; a near leaf
+!! beyond its own kernel reach it treats as a mid one. With kernels_only, the near leaves alone
+!! (the pairs of the grad-h terms).
+subroutine walk(ileaf, nm, kernels_only, far, nfar, mid, nmid, near, nnear)
  integer,              intent(in)    :: ileaf
  type(node_moments_t), intent(in)    :: nm
  logical,              intent(in)    :: kernels_only
- integer, allocatable, intent(inout) :: far(:), near(:)
- integer,              intent(out)   :: nfar, nnear
- integer  :: stack(128), nstack, na, nb, left, right, k1, k2
+ integer, allocatable, intent(inout) :: far(:), mid(:), near(:)
+ integer,              intent(out)   :: nfar, nmid, nnear
+ integer  :: stack(128), nstack, na, nb, left, right
  real(dp) :: d, reach
  na = leaf_node_of(ileaf)
  nfar = 0
+ nmid = 0
  nnear = 0
  nstack = 1
  stack(1) = 1
@@ -160,11 +166,13 @@ subroutine walk(ileaf, nm, kernels_only, far, nfar, near, nnear)
        if (nm%size(na) + nm%size(nb) < tree_accuracy*d) then
           call push(far, nfar, nb)
           cycle
+       elseif (left == 0) then
+          call push(mid, nmid, nb)
+          cycle
        endif
     endif
     if (left == 0) then
-       call node_range(nb, k1, k2)
-       call push_range(near, nnear, k1, k2)
+       call push(near, nnear, nb)
     else
        stack(nstack + 1) = right
        stack(nstack + 2) = left
@@ -189,27 +197,16 @@ pure subroutine push(list, nlist, v)
  list(nlist) = v
 end subroutine push
 
-!> Append k1..k2 to list(1:nlist).
-pure subroutine push_range(list, nlist, k1, k2)
- integer, allocatable, intent(inout) :: list(:)
- integer,              intent(inout) :: nlist
- integer,              intent(in)    :: k1, k2
- integer :: k
- do k = k1, k2
-    call push(list, nlist, k)
- enddo
-end subroutine push_range
-
 !> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
 subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
  type(node_moments_t), intent(in)    :: nm
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
- integer, allocatable :: far(:), near(:)
- integer  :: nfar, nnear, k1, k2, ka, kb, a, b, jf, nb
- real(dp) :: xa(3), dx(3), r, r2, g(3), p, zsum, fa, pa, ia, fb, pb, ib, qd(3), dqd, rinv, rinv2
- call walk(ileaf, nm, .false., far, nfar, near, nnear)
+ integer, allocatable :: far(:), mid(:), near(:)
+ integer  :: nfar, nmid, nnear, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
+ real(dp) :: xa(3), dx(3), r, r2, g(3), p, zsum, fa, pa, ia, fb, pb, ib, rinv
+ call walk(ileaf, nm, .false., far, nfar, mid, nmid, near, nnear)
  call node_range(leaf_node_of(ileaf), k1, k2)
  do ka = k1, k2
     a = tree_particle(ka)
@@ -217,39 +214,39 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
     g = 0._dp
     p = 0._dp
     do jf = 1, nfar
-       nb = far(jf)
-       dx = xa - nm%com(:,nb)
-       r2 = dot_product(dx, dx)
-       rinv = 1._dp/sqrt(r2)
-       rinv2 = rinv*rinv
-       qd = [nm%quad(1,nb)*dx(1) + nm%quad(2,nb)*dx(2) + nm%quad(3,nb)*dx(3), &
-             nm%quad(2,nb)*dx(1) + nm%quad(4,nb)*dx(2) + nm%quad(5,nb)*dx(3), &
-             nm%quad(3,nb)*dx(1) + nm%quad(5,nb)*dx(2) + nm%quad(6,nb)*dx(3)]
-       dqd = dot_product(dx, qd)
-       p = p - nm%mass(nb)*rinv - 0.5_dp*dqd*rinv**5
-       g = g - nm%mass(nb)*rinv*rinv2*dx + (qd - 2.5_dp*dqd*rinv2*dx)*rinv**5
+       call add_node_field(nm, far(jf), xa, g, p)
+    enddo
+    do jf = 1, nmid
+       call add_leaf_far(nm, mid(jf), xa, pmass, g, p)
     enddo
     call softened(0._dp, fa, pa, ia)     ! the particle's own kernel: potential and dphi/dh
     p = p + pmass*pa/h(a)
     zsum = pmass*ia/h(a)**2
     do jf = 1, nnear
-       kb = near(jf)
-       if (kb == ka) cycle
-       b = tree_particle(kb)
-       dx = xa - tree_position(kb)
-       r2 = dot_product(dx, dx)
-       if (r2 >= radkern*radkern*max(h(a), h(b))**2) then  ! outside both kernels: Newtonian
-          rinv = 1._dp/sqrt(r2)
-          g = g - pmass*rinv**3*dx
-          p = p - pmass*rinv
+       nb = near(jf)
+       if (norm2(xa - nm%com(:,nb)) - nm%size(nb) > radkern*max(h(a), nm%hmax(nb))) then
+          call add_leaf_far(nm, nb, xa, pmass, g, p)   ! beyond every kernel this particle meets
           cycle
        endif
-       r = sqrt(r2)
-       call softened(r/h(a), fa, pa, ia)
-       call softened(r/h(b), fb, pb, ib)
-       g = g - 0.5_dp*pmass*(fa/h(a)**2 + fb/h(b)**2)*dx/r
-       p = p + 0.5_dp*pmass*(pa/h(a) + pb/h(b))
-       zsum = zsum + pmass*ia/h(a)**2
+       call node_range(nb, kb1, kb2)
+       do kb = kb1, kb2
+          if (kb == ka) cycle
+          b = tree_particle(kb)
+          dx = xa - tree_position(kb)
+          r2 = dot_product(dx, dx)
+          if (r2 >= radkern*radkern*max(h(a), h(b))**2) then  ! outside both kernels: Newtonian
+             rinv = 1._dp/sqrt(r2)
+             g = g - pmass*rinv**3*dx
+             p = p - pmass*rinv
+             cycle
+          endif
+          r = sqrt(r2)
+          call softened(r/h(a), fa, pa, ia)
+          call softened(r/h(b), fb, pb, ib)
+          g = g - 0.5_dp*pmass*(fa/h(a)**2 + fb/h(b)**2)*dx/r
+          p = p + 0.5_dp*pmass*(pa/h(a) + pb/h(b))
+          zsum = zsum + pmass*ia/h(a)**2
+       enddo
     enddo
     phi(a) = p
     gxyz(:,a) = g
@@ -257,29 +254,76 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
  enddo
 end subroutine leaf_field
 
+!> Add the field at xa of leaf nb, which lies beyond every kernel of xa: its multipole if it is
+!! seen under a small enough angle (2 s_B < tree_accuracy d: the leaf-leaf criterion with a
+!! target as large as the source), its particles' Newtonian pull if not.
+pure subroutine add_leaf_far(nm, nb, xa, pmass, g, p)
+ type(node_moments_t), intent(in)    :: nm
+ integer,              intent(in)    :: nb
+ real(dp),             intent(in)    :: xa(3), pmass
+ real(dp),             intent(inout) :: g(3), p
+ real(dp) :: dx(3), rinv
+ integer  :: kb, kb1, kb2
+ if (2._dp*nm%size(nb) < tree_accuracy*norm2(xa - nm%com(:,nb))) then  ! as if s_A = s_B
+    call add_node_field(nm, nb, xa, g, p)
+    return
+ endif
+ call node_range(nb, kb1, kb2)
+ do kb = kb1, kb2
+    dx = xa - tree_position(kb)
+    rinv = 1._dp/norm2(dx)
+    g = g - pmass*rinv**3*dx
+    p = p - pmass*rinv
+ enddo
+end subroutine add_leaf_far
+
+!> Add the monopole and quadrupole field of node nb at xa to g and p (module header).
+pure subroutine add_node_field(nm, nb, xa, g, p)
+ type(node_moments_t), intent(in)    :: nm
+ integer,              intent(in)    :: nb
+ real(dp),             intent(in)    :: xa(3)
+ real(dp),             intent(inout) :: g(3), p
+ real(dp) :: dx(3), qd(3), dqd, rinv, rinv2, rinv5
+ dx = xa - nm%com(:,nb)
+ rinv = 1._dp/norm2(dx)
+ rinv2 = rinv*rinv
+ rinv5 = rinv2*rinv2*rinv
+ qd = [nm%quad(1,nb)*dx(1) + nm%quad(2,nb)*dx(2) + nm%quad(3,nb)*dx(3), &
+       nm%quad(2,nb)*dx(1) + nm%quad(4,nb)*dx(2) + nm%quad(5,nb)*dx(3), &
+       nm%quad(3,nb)*dx(1) + nm%quad(5,nb)*dx(2) + nm%quad(6,nb)*dx(3)]
+ dqd = dot_product(dx, qd)
+ p = p - nm%mass(nb)*rinv - 0.5_dp*dqd*rinv5
+ g = g - nm%mass(nb)*rinv*rinv2*dx + (qd - 2.5_dp*dqd*rinv2*dx)*rinv5
+end subroutine add_node_field
+
 !> The grad-h terms for the particles of leaf ileaf (zeta of every particle known).
 subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, omega(n), zeta(n)
  type(node_moments_t), intent(in)    :: nm
  real(dp),             intent(inout) :: gxyz(3,n)
- integer, allocatable :: far(:), near(:)
- integer  :: nfar, nnear, k1, k2, ka, kb, a, b, jf
- real(dp) :: xa(3), dx(3), r, g(3)
- call walk(ileaf, nm, .true., far, nfar, near, nnear)
+ integer, allocatable :: far(:), mid(:), near(:)
+ integer  :: nfar, nmid, nnear, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
+ real(dp) :: xa(3), dx(3), r, r2, g(3)
+ call walk(ileaf, nm, .true., far, nfar, mid, nmid, near, nnear)
  call node_range(leaf_node_of(ileaf), k1, k2)
  do ka = k1, k2
     a = tree_particle(ka)
     xa = tree_position(ka)
     g = 0._dp
     do jf = 1, nnear
-       kb = near(jf)
-       if (kb == ka) cycle
-       b = tree_particle(kb)
-       dx = xa - tree_position(kb)
-       r = norm2(dx)
-       if (r >= radkern*max(h(a), h(b))) cycle
-       g = g - gradh_pair(r, h(a), h(b), zeta(a)/omega(a), zeta(b)/omega(b))*pmass*dx/r
+       nb = near(jf)
+       if (norm2(xa - nm%com(:,nb)) - nm%size(nb) > radkern*max(h(a), nm%hmax(nb))) cycle
+       call node_range(nb, kb1, kb2)
+       do kb = kb1, kb2
+          if (kb == ka) cycle
+          b = tree_particle(kb)
+          dx = xa - tree_position(kb)
+          r2 = dot_product(dx, dx)
+          if (r2 >= radkern*radkern*max(h(a), h(b))**2) cycle
+          r = sqrt(r2)
+          g = g - gradh_pair(r, h(a), h(b), zeta(a)/omega(a), zeta(b)/omega(b))*pmass*dx/r
+       enddo
     enddo
     gxyz(:,a) = gxyz(:,a) + g
  enddo
