@@ -224,8 +224,8 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
     zsum = pmass*ia/h(a)**2
     do jf = 1, nnear
        nb = near(jf)
-       if (norm2(xa - nm%com(:,nb)) - nm%size(nb) > radkern*max(h(a), nm%hmax(nb))) then
-          call add_leaf_far(nm, nb, xa, pmass, g, p)   ! beyond every kernel this particle meets
+       if (beyond_kernels(nm, nb, xa, h(a))) then
+          call add_leaf_far(nm, nb, xa, pmass, g, p)
           cycle
        endif
        call node_range(nb, kb1, kb2)
@@ -253,6 +253,15 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
     zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum
  enddo
 end subroutine leaf_field
+
+!> True if no particle of node nb is within kernel reach of a particle at xa with smoothing
+!! length ha (R max(ha, hmax of the node)).
+pure logical function beyond_kernels(nm, nb, xa, ha)
+ type(node_moments_t), intent(in) :: nm
+ integer,              intent(in) :: nb
+ real(dp),             intent(in) :: xa(3), ha
+ beyond_kernels = norm2(xa - nm%com(:,nb)) - nm%size(nb) > radkern*max(ha, nm%hmax(nb))
+end function beyond_kernels
 
 !> Add the field at xa of leaf nb, which lies beyond every kernel of xa: its multipole if it is
 !! seen under a small enough angle (2 s_B < tree_accuracy d: the leaf-leaf criterion with a
@@ -313,7 +322,7 @@ subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta)
     g = 0._dp
     do jf = 1, nnear
        nb = near(jf)
-       if (norm2(xa - nm%com(:,nb)) - nm%size(nb) > radkern*max(h(a), nm%hmax(nb))) cycle
+       if (beyond_kernels(nm, nb, xa, h(a))) cycle
        call node_range(nb, kb1, kb2)
        do kb = kb1, kb2
           if (kb == ka) cycle
