@@ -102,9 +102,10 @@ class DustStepper:
         self.p = dump.particles
         self._saved: tuple[np.ndarray, ...] = ()
 
-    def advance(self, t: float, tout: float, interrupt: np.ndarray) -> int:
+    def advance(self, t: float, tout: float, interrupt: np.ndarray | None = None) -> int:
         """Evolve to tout; returns particle-steps taken. Raises core.Interrupted when
-        ``interrupt`` is set meanwhile (then ``restore`` returns the particles to t)."""
+        ``interrupt`` (core.no_interrupt()) is set meanwhile (then ``restore`` returns the
+        particles to t)."""
         p = self.p
         self._saved = tuple(a.copy() for a in (p.xyz, p.pxyz, p.vxyz, p.h))
         return core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h, interrupt)
@@ -133,10 +134,12 @@ class HydroStepper:
         if not self.dtnext > 0:  # a fresh initial dump: forces of the starting state
             self.dtnext = core.derivs_hydro(p, self.pmass, self.ien)
 
-    def advance(self, t: float, tout: float, interrupt: np.ndarray) -> int:
+    def advance(self, t: float, tout: float, interrupt: np.ndarray | None = None) -> int:
         """Evolve to tout; returns particle-updates (metric sub-steps are counted in nsubsteps).
         With an inflow boundary, one step at a time, the inflow updated after each. Raises
-        core.Interrupted at a step boundary when ``interrupt`` is set meanwhile."""
+        core.Interrupted at a step boundary when ``interrupt`` (core.no_interrupt()) is set
+        meanwhile."""
+        interrupt = core.no_interrupt() if interrupt is None else interrupt
         if self.inflow is None:
             return self._evolve(t, tout, interrupt)
         nupdates = 0
