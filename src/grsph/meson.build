@@ -22,6 +22,7 @@ py.install_sources(
   'analytic/riemann.py',
   'analytic/bondi.py',
   'analytic/torus.py',
+  'analytic/polytrope.py',
   subdir: 'grsph/analytic')
 py.install_sources(
   'apps/__init__.py',
