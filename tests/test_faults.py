@@ -673,3 +673,33 @@ def test_second_ctrl_c_stops_within_one_step(tmp_path, scene):
         assert last.name == "sinewave_00001.h5" and 0 < d.time < d.params["run"]["dtmax"]
     else:
         assert last.name == "orbit_00000.h5"
+
+
+def test_file_system_without_locks_runs_with_a_warning(tmp_path, capsys, monkeypatch):
+    """Where flock is not supported (ENOLCK, some network mounts) the run goes ahead and says that
+    nothing stops a second run on the prefix."""
+    import fcntl
+
+    infile = _short_orbit(tmp_path)
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, os.strerror(errno.ENOLCK))
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    code, err = _run(capsys, infile)
+    assert code == 0, err
+    assert "cannot lock files" in err and "No locks available" in err
+
+
+def test_run_in_a_thread_other_than_the_main_one(tmp_path):
+    """grsph.run.run from a worker thread (signals reach only the main thread) runs to the end."""
+    import threading
+
+    from grsph.run import run
+
+    infile = _short_orbit(tmp_path)
+    out = {}
+    worker = threading.Thread(target=lambda: out.setdefault("result", run(infile, progress=False)))
+    worker.start()
+    worker.join(timeout=120)
+    assert out["result"].outputs == 10 and out["result"].stopped_by is None

@@ -332,6 +332,12 @@ def run(
                 f"grsph-run: note: took over a stale lock ({lock.stale}; that run died)",
                 file=sys.stderr,
             )
+        if lock.unlocked:
+            print(
+                f"grsph-run: warning: {lock.path}: this file system cannot lock files "
+                f"({lock.unlocked}); nothing stops a second run on this prefix",
+                file=sys.stderr,
+            )
         for tmp in prefix.parent.glob(f"{prefix.name}_[0-9][0-9][0-9][0-9][0-9].h5.tmp"):
             tmp.unlink()  # a dump half-written by a run that died: no run holds the prefix now
         return _evolve(values, infile, prefix, start, idump, dump, progress, overwrite)

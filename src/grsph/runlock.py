@@ -10,6 +10,7 @@ as stale: it is taken over and reported, never obeyed. The file is removed when 
 from __future__ import annotations
 
 import datetime
+import errno
 import fcntl
 import os
 import socket
@@ -28,6 +29,8 @@ class PrefixLock:
         self.path = prefix.with_name(prefix.name + ".lock")
         self.infile = infile
         self.stale: str | None = None
+        #: why the prefix could not be locked on this file system (None: it is locked)
+        self.unlocked: str | None = None
         self._fd: int | None = None
 
     def __enter__(self) -> PrefixLock:
@@ -40,7 +43,11 @@ class PrefixLock:
                 ) from exc
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
+            except OSError as exc:
+                if exc.errno not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EACCES):
+                    # a file system without locks (some network mounts): run, and say so
+                    self.unlocked = os.strerror(exc.errno or 0)
+                    break
                 owner = os.read(fd, 4096).decode(errors="replace").strip() or "another process"
                 os.close(fd)
                 raise LockError(
@@ -51,7 +58,7 @@ class PrefixLock:
                 break
             os.close(fd)
         left = os.read(fd, 4096).decode(errors="replace").strip()
-        self.stale = left or None
+        self.stale = (left or None) if self.unlocked is None else None  # unlocked: cannot tell
         stamp = datetime.datetime.now().isoformat(timespec="seconds")
         text = f"grsph-run pid {os.getpid()} on {socket.gethostname()} since {stamp}, {self.infile}"
         os.ftruncate(fd, 0)

@@ -63,6 +63,11 @@ class StopRequests:
                 self._received(signum)
 
     def __enter__(self) -> StopRequests:
+        self._active = threading.current_thread() is threading.main_thread()
+        if (
+            not self._active
+        ):  # signals reach the main thread only: a run in another one ignores them
+            return self
         self._rfd, self._wfd = os.pipe()
         os.set_blocking(self._wfd, False)
         self._old_wakeup = signal.set_wakeup_fd(self._wfd, warn_on_full_buffer=False)
@@ -75,6 +80,8 @@ class StopRequests:
         return self
 
     def __exit__(self, *exc) -> None:
+        if not self._active:
+            return
         for s, h in self._old.items():
             signal.signal(s, h)
         signal.set_wakeup_fd(self._old_wakeup)
