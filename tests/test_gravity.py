@@ -92,6 +92,17 @@ def _plummer(n, rng):
     return np.ascontiguousarray(x / np.linalg.norm(x, axis=1)[:, None] * r[:, None])
 
 
+def _polytrope(n, rng):
+    """An n = 1.5 polytrope (M = R = 1): a lattice stretched onto the Lane-Emden profile."""
+    from grsph.analytic.polytrope import lane_emden
+    from grsph.spheres import stretched_shell
+
+    return np.ascontiguousarray(stretched_shell(0.0, 1.0, lane_emden(1.5).density, n))
+
+
+SETS = {"uniform": _uniform_sphere, "plummer": _plummer, "polytrope": _polytrope}
+
+
 def _with_density(x, hfact=1.2, kernel="cubic"):
     core.set_kernel(kernel, 3)
     core.set_density_params(hfact, 1e-12)
@@ -103,27 +114,31 @@ def _with_density(x, hfact=1.2, kernel="cubic"):
     return pmass, h, rhostar, omega
 
 
-#: (set, tree_accuracy) -> bounds on the (median, 99th percentile) relative force error: about
-#: twice the measured (median, p99): uniform 2000: 0.3 round-off (every pair within the near
-#: field), 0.5 (8e-5, 6.7e-4), 0.7 (5.4e-4, 5.1e-3); Plummer 2000 (measured below). PHANTOM's
-#: own test allows 1e-2 per particle at 0.5.
+#: (set, tree_accuracy) -> bounds on the (median, 99th percentile) relative force error against
+#: direct summation, 2000 particles, about twice the measured values: uniform sphere 0.3 round-off
+#: (every pair in the near field), 0.5 (9.5e-5, 6.0e-4), 0.7 (6.5e-4, 5.1e-3); Plummer sphere 0.3
+#: (1.8e-15, 2.0e-5), 0.5 (1.8e-5, 1.3e-4), 0.7 (1.0e-4, 4.9e-4); n = 1.5 polytrope 0.3 and 0.5
+#: (round-off, 8.8e-5), 0.7 (1.3e-4, 4.3e-4). PHANTOM's own test allows 1e-2 per particle at 0.5.
 FORCE_BOUNDS = {
     ("uniform", 0.3): (1e-4, 1e-3),
     ("uniform", 0.5): (2e-4, 1.5e-3),
-    ("uniform", 0.7): (1.2e-3, 1e-2),
+    ("uniform", 0.7): (1.3e-3, 1e-2),
     ("plummer", 0.3): (1e-4, 1e-3),
-    ("plummer", 0.5): (5e-4, 3e-3),
-    ("plummer", 0.7): (2e-3, 1.5e-2),
+    ("plummer", 0.5): (5e-5, 3e-4),
+    ("plummer", 0.7): (2e-4, 1e-3),
+    ("polytrope", 0.3): (1e-4, 1e-3),
+    ("polytrope", 0.5): (1e-4, 2e-4),
+    ("polytrope", 0.7): (3e-4, 1e-3),
 }
 
 
 @pytest.mark.parametrize(("kind", "theta"), list(FORCE_BOUNDS))
 def test_tree_force_against_direct_summation(kind, theta):
-    """Tree forces of 2000 particles (uniform sphere, Plummer sphere) against direct summation at
+    """Tree forces of 2000 particles (uniform, Plummer, n = 1.5 polytrope) against direct summation at
     tree_accuracy 0.3, 0.5, 0.7: median and 99th-percentile relative errors within FORCE_BOUNDS,
     the potential to 1e-2 of the force bound, and total momentum change below 1e-4 of sum m|g|."""
     rng = np.random.default_rng(7)
-    x = (_uniform_sphere if kind == "uniform" else _plummer)(2000, rng)
+    x = SETS[kind](2000, rng)
     pmass, h, rhostar, omega = _with_density(x)
     phi_d, g_d = core.gravity(x, h, pmass, rhostar, omega, direct=True)
     core.set_gravity(theta)
@@ -191,3 +206,19 @@ def test_uniform_sphere_potential_energy():
     core.set_gravity(0.5)
     phi, _ = core.gravity(x, h, pmass, rhostar, omega)
     assert 0.5 * pmass * phi.sum() == pytest.approx(-0.6, rel=1e-2)
+
+
+def test_stretched_polytrope_before_relaxation():
+    """A lattice of 2000 stretched onto the n = 1.5 Lane-Emden profile (M = R = 1): SPH density
+    within 2.5 % RMS of rho_c of the profile (measured 1.2 %; relaxation is to take it below 1 %),
+    and E_pot within 1.5 % of -(6/7) G M^2/R (measured -0.8502: the softening of 2000 particles
+    makes it less bound)."""
+    from grsph.analytic.polytrope import lane_emden
+
+    le = lane_emden(1.5)
+    x = _polytrope(2000, None)
+    pmass, h, rhostar, omega = _with_density(x)
+    rho_lane_emden = le.density(np.linalg.norm(x, axis=1))
+    assert np.sqrt(np.mean((rhostar - rho_lane_emden) ** 2)) < 0.025 * le.density(0.0)
+    phi, _ = core.gravity(x, h, pmass, rhostar, omega, direct=True)
+    assert 0.5 * pmass * phi.sum() == pytest.approx(-6 / 7, rel=1.5e-2)

@@ -47,6 +47,15 @@ class LaneEmden:
         dth = np.where(small, _series(inside, self.n)[1], self.solution(np.maximum(inside, XI0))[1])
         return np.where(xi < self.xi1, -(inside**2) * dth / self.omega_n, 1.0)
 
+    def density(self, r: np.ndarray, mass: float = 1.0, radius: float = 1.0) -> np.ndarray:
+        """rho(r) of the star of this index with the given mass and radius (G-free)."""
+        mean = mass / (4 * np.pi / 3 * radius**3)
+        return (
+            mean
+            * self.central_to_mean_density
+            * self.theta(np.asarray(r) * self.xi1 / radius) ** self.n
+        )
+
     @property
     def central_to_mean_density(self) -> float:
         """rho_c / rho_mean = xi1^3 / (3 omega_n)."""
