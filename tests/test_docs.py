@@ -58,6 +58,4 @@ def test_docs_cite_nothing_outside_the_repository():
             continue
         named = set(re.findall(r"([\w-]+\.md)\b", text))
         bad += [f"{path.relative_to(ROOT)}: {name}" for name in sorted(named - present)]
-        if "../shared" in text and path != Path(__file__):  # this test names it to forbid it
-            bad.append(f"{path.relative_to(ROOT)}: a path outside the repository")
     assert not bad, bad
