@@ -36,6 +36,12 @@ module selfgravity
     real(dp), allocatable :: mass(:), com(:,:), quad(:,:), size(:), hmax(:)
  end type node_moments_t
 
+ !> the leaves within kernel reach of one leaf: found by the field pass, reused by the grad-h pass
+ type leaf_list_t
+    integer, allocatable :: nodes(:)
+    integer :: n = 0
+ end type leaf_list_t
+
 contains
 
 !> Set the opening angle (0 <= tree_accuracy <= 1; 0 = direct summation).
@@ -59,6 +65,7 @@ subroutine get_gravity(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
  real(dp), intent(out) :: phi(n), gxyz(3,n)
  integer,  intent(out) :: ierr
  type(node_moments_t) :: nm
+ type(leaf_list_t), allocatable :: near(:)
  real(dp), allocatable :: zeta(:)
  integer :: ileaf
  phi = 0._dp
@@ -68,18 +75,18 @@ subroutine get_gravity(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
  call build_tree(n, xyz, h, ierr)
  if (ierr /= ierr_ok) return
  call node_moments(pmass, nm)
- allocate(zeta(n))
+ allocate(zeta(n), near(leaf_count()))
  zeta = 0._dp
- !$omp parallel do default(none) schedule(dynamic, 4) shared(n, h, pmass, rhostar, nm, phi, gxyz, zeta) &
- !$omp private(ileaf)
+ !$omp parallel do default(none) schedule(dynamic, 4) &
+ !$omp shared(n, h, pmass, rhostar, nm, phi, gxyz, zeta, near) private(ileaf)
  do ileaf = 1, leaf_count()
-    call leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
+    call leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta, near(ileaf))
  enddo
  !$omp end parallel do
- !$omp parallel do default(none) schedule(dynamic, 4) shared(n, h, pmass, omega, nm, gxyz, zeta) &
+ !$omp parallel do default(none) schedule(dynamic, 4) shared(n, h, pmass, omega, nm, gxyz, zeta, near) &
  !$omp private(ileaf)
  do ileaf = 1, leaf_count()
-    call leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta)
+    call leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta, near(ileaf))
  enddo
  !$omp end parallel do
 end subroutine get_gravity
@@ -139,20 +146,20 @@ end subroutine add_quadrupole
 !! particles (far), the leaves beyond every kernel that were not (mid), and the leaves within
 !! kernel reach of the leaf (near). A particle takes a mid leaf's multipole if the leaf alone is
 !! seen under a small enough angle from it, its particles as Newtonian pairs if not; a near leaf
-!! beyond its own kernel reach it treats as a mid one. With kernels_only, the near leaves alone
-!! (the pairs of the grad-h terms).
-subroutine walk(ileaf, nm, kernels_only, far, nfar, mid, nmid, near, nnear)
+!! beyond its own kernel reach it treats as a mid one. The near leaves hold every pair of the
+!! grad-h terms too.
+subroutine walk(ileaf, nm, far, nfar, mid, nmid, near)
  integer,              intent(in)    :: ileaf
  type(node_moments_t), intent(in)    :: nm
- logical,              intent(in)    :: kernels_only
- integer, allocatable, intent(inout) :: far(:), mid(:), near(:)
- integer,              intent(out)   :: nfar, nmid, nnear
+ integer, allocatable, intent(inout) :: far(:), mid(:)
+ integer,              intent(out)   :: nfar, nmid
+ type(leaf_list_t),    intent(inout) :: near
  integer  :: stack(128), nstack, na, nb, left, right
  real(dp) :: d, reach
  na = leaf_node_of(ileaf)
  nfar = 0
  nmid = 0
- nnear = 0
+ near%n = 0
  nstack = 1
  stack(1) = 1
  do while (nstack > 0)
@@ -162,7 +169,6 @@ subroutine walk(ileaf, nm, kernels_only, far, nfar, mid, nmid, near, nnear)
     reach = radkern*max(nm%hmax(na), nm%hmax(nb))
     call node_children(nb, left, right)
     if (nb /= na .and. d - nm%size(na) - nm%size(nb) > reach) then
-       if (kernels_only) cycle
        if (nm%size(na) + nm%size(nb) < tree_accuracy*d) then
           call push(far, nfar, nb)
           cycle
@@ -172,7 +178,7 @@ subroutine walk(ileaf, nm, kernels_only, far, nfar, mid, nmid, near, nnear)
        endif
     endif
     if (left == 0) then
-       call push(near, nnear, nb)
+       call push(near%nodes, near%n, nb)
     else
        stack(nstack + 1) = right
        stack(nstack + 2) = left
@@ -198,15 +204,16 @@ pure subroutine push(list, nlist, v)
 end subroutine push
 
 !> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
-subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
+subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta, near)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
  type(node_moments_t), intent(in)    :: nm
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
- integer, allocatable :: far(:), mid(:), near(:)
- integer  :: nfar, nmid, nnear, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
- real(dp) :: xa(3), dx(3), r, r2, g(3), p, zsum, fa, pa, ia, fb, pb, ib, rinv
- call walk(ileaf, nm, .false., far, nfar, mid, nmid, near, nnear)
+ type(leaf_list_t),    intent(inout) :: near
+ integer, allocatable :: far(:), mid(:)
+ integer  :: nfar, nmid, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
+ real(dp) :: xa(3), dx(3), r2, g(3), p, zsum, fa, pa, ia
+ call walk(ileaf, nm, far, nfar, mid, nmid, near)
  call node_range(leaf_node_of(ileaf), k1, k2)
  do ka = k1, k2
     a = tree_particle(ka)
@@ -222,8 +229,8 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
     call softened(0._dp, fa, pa, ia)     ! the particle's own kernel: potential and dphi/dh
     p = p + pmass*pa/h(a)
     zsum = pmass*ia/h(a)**2
-    do jf = 1, nnear
-       nb = near(jf)
+    do jf = 1, near%n
+       nb = near%nodes(jf)
        if (beyond_kernels(nm, nb, xa, h(a))) then
           call add_leaf_far(nm, nb, xa, pmass, g, p)
           cycle
@@ -231,21 +238,12 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta)
        call node_range(nb, kb1, kb2)
        do kb = kb1, kb2
           if (kb == ka) cycle
-          b = tree_particle(kb)
-          dx = xa - tree_position(kb)
-          r2 = dot_product(dx, dx)
+          call pair_at(kb, xa, b, dx, r2)
           if (r2 >= radkern*radkern*max(h(a), h(b))**2) then  ! outside both kernels: Newtonian
-             rinv = 1._dp/sqrt(r2)
-             g = g - pmass*rinv**3*dx
-             p = p - pmass*rinv
+             call add_newtonian(dx, r2, pmass, g, p)
              cycle
           endif
-          r = sqrt(r2)
-          call softened(r/h(a), fa, pa, ia)
-          call softened(r/h(b), fb, pb, ib)
-          g = g - 0.5_dp*pmass*(fa/h(a)**2 + fb/h(b)**2)*dx/r
-          p = p + 0.5_dp*pmass*(pa/h(a) + pb/h(b))
-          zsum = zsum + pmass*ia/h(a)**2
+          call add_softened_pair(dx, sqrt(r2), h(a), h(b), pmass, g, p, zsum)
        enddo
     enddo
     phi(a) = p
@@ -271,7 +269,7 @@ pure subroutine add_leaf_far(nm, nb, xa, pmass, g, p)
  integer,              intent(in)    :: nb
  real(dp),             intent(in)    :: xa(3), pmass
  real(dp),             intent(inout) :: g(3), p
- real(dp) :: dx(3), rinv
+ real(dp) :: dx(3)
  integer  :: kb, kb1, kb2
  if (2._dp*nm%size(nb) < tree_accuracy*norm2(xa - nm%com(:,nb))) then  ! as if s_A = s_B
     call add_node_field(nm, nb, xa, g, p)
@@ -280,11 +278,42 @@ pure subroutine add_leaf_far(nm, nb, xa, pmass, g, p)
  call node_range(nb, kb1, kb2)
  do kb = kb1, kb2
     dx = xa - tree_position(kb)
-    rinv = 1._dp/norm2(dx)
-    g = g - pmass*rinv**3*dx
-    p = p - pmass*rinv
+    call add_newtonian(dx, dot_product(dx, dx), pmass, g, p)
  enddo
 end subroutine add_leaf_far
+
+!> Add a softened pair at separation dx (|dx| = r) to g, p and the zeta sum (module header).
+pure subroutine add_softened_pair(dx, r, ha, hb, pmass, g, p, zsum)
+ real(dp), intent(in)    :: dx(3), r, ha, hb, pmass
+ real(dp), intent(inout) :: g(3), p, zsum
+ real(dp) :: fa, pa, ia, fb, pb, ib
+ call softened(r/ha, fa, pa, ia)
+ call softened(r/hb, fb, pb, ib)
+ g = g - 0.5_dp*pmass*(fa/ha**2 + fb/hb**2)*dx/r
+ p = p + 0.5_dp*pmass*(pa/ha + pb/hb)
+ zsum = zsum + pmass*ia/ha**2
+end subroutine add_softened_pair
+
+!> Add the Newtonian pull and potential of a mass pmass at separation dx (|dx|^2 = r2).
+pure subroutine add_newtonian(dx, r2, pmass, g, p)
+ real(dp), intent(in)    :: dx(3), r2, pmass
+ real(dp), intent(inout) :: g(3), p
+ real(dp) :: rinv
+ rinv = 1._dp/sqrt(r2)
+ g = g - pmass*rinv**3*dx
+ p = p - pmass*rinv
+end subroutine add_newtonian
+
+!> The particle b at tree position kb, its separation dx = xa - x_b and |dx|^2.
+pure subroutine pair_at(kb, xa, b, dx, r2)
+ integer,  intent(in)  :: kb
+ real(dp), intent(in)  :: xa(3)
+ integer,  intent(out) :: b
+ real(dp), intent(out) :: dx(3), r2
+ b = tree_particle(kb)
+ dx = xa - tree_position(kb)
+ r2 = dot_product(dx, dx)
+end subroutine pair_at
 
 !> Add the monopole and quadrupole field of node nb at xa to g and p (module header).
 pure subroutine add_node_field(nm, nb, xa, g, p)
@@ -305,30 +334,28 @@ pure subroutine add_node_field(nm, nb, xa, g, p)
  g = g - nm%mass(nb)*rinv*rinv2*dx + (qd - 2.5_dp*dqd*rinv2*dx)*rinv5
 end subroutine add_node_field
 
-!> The grad-h terms for the particles of leaf ileaf (zeta of every particle known).
-subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta)
+!> The grad-h terms for the particles of leaf ileaf (zeta of every particle known), over the
+!! near leaves the field pass found for it.
+subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta, near)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, omega(n), zeta(n)
  type(node_moments_t), intent(in)    :: nm
  real(dp),             intent(inout) :: gxyz(3,n)
- integer, allocatable :: far(:), mid(:), near(:)
- integer  :: nfar, nmid, nnear, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
+ type(leaf_list_t),    intent(in)    :: near
+ integer  :: k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
  real(dp) :: xa(3), dx(3), r, r2, g(3)
- call walk(ileaf, nm, .true., far, nfar, mid, nmid, near, nnear)
  call node_range(leaf_node_of(ileaf), k1, k2)
  do ka = k1, k2
     a = tree_particle(ka)
     xa = tree_position(ka)
     g = 0._dp
-    do jf = 1, nnear
-       nb = near(jf)
+    do jf = 1, near%n
+       nb = near%nodes(jf)
        if (beyond_kernels(nm, nb, xa, h(a))) cycle
        call node_range(nb, kb1, kb2)
        do kb = kb1, kb2
           if (kb == ka) cycle
-          b = tree_particle(kb)
-          dx = xa - tree_position(kb)
-          r2 = dot_product(dx, dx)
+          call pair_at(kb, xa, b, dx, r2)
           if (r2 >= radkern*radkern*max(h(a), h(b))**2) cycle
           r = sqrt(r2)
           g = g - gradh_pair(r, h(a), h(b), zeta(a)/omega(a), zeta(b)/omega(b))*pmass*dx/r
@@ -354,7 +381,7 @@ subroutine get_gravity_direct(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
  real(dp), intent(out) :: phi(n), gxyz(3,n)
  integer,  intent(out) :: ierr
  real(dp), allocatable :: zeta(:)
- real(dp) :: dx(3), r, fa, pa, ia, fb, pb, ib, zsum
+ real(dp) :: dx(3), r, fa, pa, ia, zsum
  integer  :: a, b
  phi = 0._dp
  gxyz = 0._dp
@@ -363,7 +390,7 @@ subroutine get_gravity_direct(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
  allocate(zeta(n))
  zeta = 0._dp
  !$omp parallel do default(none) schedule(dynamic, 16) shared(n, xyz, h, pmass, rhostar, phi, gxyz, zeta) &
- !$omp private(a, b, dx, r, fa, pa, ia, fb, pb, ib, zsum)
+ !$omp private(a, b, dx, fa, pa, ia, zsum)
  do a = 1, n
     if (h(a) <= 0._dp) cycle
     call softened(0._dp, fa, pa, ia)
@@ -372,12 +399,7 @@ subroutine get_gravity_direct(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
     do b = 1, n
        if (b == a .or. h(b) <= 0._dp) cycle
        dx = xyz(:,a) - xyz(:,b)
-       r = norm2(dx)
-       call softened(r/h(a), fa, pa, ia)
-       call softened(r/h(b), fb, pb, ib)
-       gxyz(:,a) = gxyz(:,a) - 0.5_dp*pmass*(fa/h(a)**2 + fb/h(b)**2)*dx/r
-       phi(a) = phi(a) + 0.5_dp*pmass*(pa/h(a) + pb/h(b))
-       zsum = zsum + pmass*ia/h(a)**2
+       call add_softened_pair(dx, norm2(dx), h(a), h(b), pmass, gxyz(:,a), phi(a), zsum)
     enddo
     zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum
  enddo
