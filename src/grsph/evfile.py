@@ -85,14 +85,9 @@ def trajectory_columns(n: int) -> tuple[tuple[str, str], ...]:
 
 def trajectory_row(p: Particles, t: float) -> dict[str, float]:
     """One NAME.traj row: every particle's position, momentum and smoothing length at time t."""
-    row = {"time": t}
-    for i in range(p.n):
-        for name, value in zip(
-            ("x", "y", "z", "px", "py", "pz"), (*p.xyz[i], *p.pxyz[i]), strict=True
-        ):
-            row[f"{name}{i}"] = float(value)
-        row[f"h{i}"] = float(p.h[i])
-    return row
+    values = np.column_stack([p.xyz, p.pxyz, p.h]).ravel()
+    names = [name for name, _ in trajectory_columns(p.n)[1:]]
+    return {"time": t, **dict(zip(names, values.tolist(), strict=True))}
 
 
 def read_trajectory(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -20,6 +20,7 @@ import sys
 import time as wallclock
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -277,23 +278,23 @@ def rebuilt_rows(
 ) -> EvFile:
     """``rowfile`` (the .ev or .traj of ``prefix``) prepared to continue from the start dump
     (EvFile.rebuild), a row missing for an earlier dump of the prefix recomputed from that dump;
-    a run from another prefix's dump begins a new file at that dump."""
+    a run from another prefix's dump begins a new file at that dump. The earlier dumps are opened
+    only when rows are missing (fewer rows before the start than outputs since the first dump)."""
     earlier: dict[float, Callable[[], dict[str, float]]] = {}
     own = split_dump_name(start)[0].resolve() == prefix.resolve()
-    if own:
-
-        def row_of(path: Path) -> Callable[[], dict[str, float]]:
-            def make() -> dict[str, float]:
-                d = read_dump(path)
-                return make_row(d.particles, d.time, int(d.header.get("nstep", 0)))
-
-            return make
-
-        dumps = [path for num, path in dump_numbers(prefix).items() if num < idump]
-        earlier = {dump_time(path): row_of(path) for path in dumps}
+    dumps = [path for num, path in dump_numbers(prefix).items() if num < idump] if own else []
+    if dumps:
+        first = split_dump_name(dumps[0])[1]
+        if sum(time < dump.time for time in rowfile.rows()) < idump - first:
+            earlier = {dump_time(path): partial(_row_from_dump, make_row, path) for path in dumps}
     nsteps = int(dump.header.get("nstep", 0))
     rowfile.rebuild(dump.time, make_row(dump.particles, dump.time, nsteps), earlier, keep=own)
     return rowfile
+
+
+def _row_from_dump(make_row: RowMaker, path: Path) -> dict[str, float]:
+    d = read_dump(path)
+    return make_row(d.particles, d.time, int(d.header.get("nstep", 0)))
 
 
 def run(

@@ -49,8 +49,8 @@ class StopRequests:
                 self.interrupt[0] = 1
 
     def _handler(self, signum, frame) -> None:
-        # Python-level handler: the watcher has counted this signal already; only the name of a
-        # signal that arrived while no watcher ran (none does on platforms without one) is new
+        # Python's handler runs in the main thread, between bytecodes: the watcher counts the
+        # signal; this only makes sure its name is there when the loop next looks
         if self.first is None:
             self.first = signal.Signals(signum).name
 

@@ -96,12 +96,14 @@ end subroutine get_gravity
 subroutine node_moments(pmass, nm)
  real(dp),             intent(in)  :: pmass
  type(node_moments_t), intent(out) :: nm
- integer  :: node, nnode, left, right, k1, k2, k, c
+ integer  :: node, nnode, left, right, k1, k2, k, c, children(2)
  real(dp) :: d(3)
  nnode = node_count()
  allocate(nm%mass(nnode), nm%com(3,nnode), nm%quad(6,nnode), nm%size(nnode), nm%hmax(nnode))
  do node = nnode, 1, -1          ! children are created after their parents
-    call node_children(node, left, right)
+    children = node_children(node)
+    left = children(1)
+    right = children(2)
     nm%hmax(node) = node_hmax_of(node)
     nm%quad(:,node) = 0._dp
     nm%size(node) = 0._dp
@@ -154,7 +156,7 @@ subroutine walk(ileaf, nm, far, nfar, mid, nmid, near)
  integer, allocatable, intent(inout) :: far(:), mid(:)
  integer,              intent(out)   :: nfar, nmid
  type(leaf_list_t),    intent(inout) :: near
- integer  :: stack(128), nstack, na, nb, left, right
+ integer  :: stack(128), nstack, na, nb, left, right, children(2)
  real(dp) :: d, reach
  na = leaf_node_of(ileaf)
  nfar = 0
@@ -167,7 +169,9 @@ subroutine walk(ileaf, nm, far, nfar, mid, nmid, near)
     nstack = nstack - 1
     d = norm2(nm%com(:,na) - nm%com(:,nb))
     reach = radkern*max(nm%hmax(na), nm%hmax(nb))
-    call node_children(nb, left, right)
+    children = node_children(nb)
+    left = children(1)
+    right = children(2)
     if (nb /= na .and. d - nm%size(na) - nm%size(nb) > reach) then
        if (nm%size(na) + nm%size(nb) < tree_accuracy*d) then
           call push(far, nfar, nb)

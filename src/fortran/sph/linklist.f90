@@ -180,13 +180,12 @@ pure subroutine node_range(node, k1, k2)
  k2 = node_iend(node)
 end subroutine node_range
 
-!> The two children of node (0, 0 for a leaf).
-pure subroutine node_children(node, left, right)
- integer, intent(in)  :: node
- integer, intent(out) :: left, right
- left = node_left(node)
- right = node_right(node)
-end subroutine node_children
+!> The two children of node, [left, right] ([0, 0] for a leaf).
+pure function node_children(node) result(children)
+ integer, intent(in) :: node
+ integer :: children(2)
+ children = [node_left(node), node_right(node)]
+end function node_children
 
 !> Largest smoothing length in node.
 pure real(dp) function node_hmax_of(node)

@@ -526,7 +526,7 @@ SMALL_RUNS: dict[str, list[str]] = {
 
 
 def _run_walltime(directory: Path, name: str, env: dict[str, str]) -> float:
-    """The wall time grsph-run reports for a fresh run of directory/NAME.in, in a new process
+    """The wall time of a fresh run of directory/NAME.in (RunResult.walltime), in a new process
     (the wait policy is read when libgomp loads)."""
     import subprocess
     import sys
@@ -534,16 +534,19 @@ def _run_walltime(directory: Path, name: str, env: dict[str, str]) -> float:
     environ = {
         k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")
     }
-    code = "import sys; from grsph.apps.cli import run_main; sys.exit(run_main(sys.argv[1:]))"
+    code = (
+        "import sys; from grsph.run import run; "
+        "print(run(sys.argv[1], progress=False, overwrite=True).walltime)"
+    )
     out = subprocess.run(
-        [sys.executable, "-c", code, f"{name}.in", "--quiet", "--overwrite"],
+        [sys.executable, "-c", code, f"{name}.in"],
         cwd=directory,
         env={**environ, **env},
         capture_output=True,
         text=True,
         check=True,
     ).stdout
-    return float(out.split(" s; ")[0].rsplit(" in ", 1)[1])
+    return float(out)
 
 
 def loaded_section(repeats: int = 3) -> str:

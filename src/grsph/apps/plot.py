@@ -48,18 +48,17 @@ def _save(fig, out: str | Path) -> Path:
     return out
 
 
-def trajectories(last_dump: str | Path) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Times (nout,) and positions (nout, npart, 3) up to ``last_dump``, and its header: from the
-    run's NAME.traj (every output) when it has one, else from its dumps 0 to ``last_dump``."""
+def trajectories(last_dump: str | Path, header: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Times (nout,) and positions (nout, npart, 3) up to ``last_dump`` (whose header is
+    ``header``): from the run's NAME.traj (every output) when it has one, else from its dumps."""
     prefix, last = split_dump_name(last_dump)
-    header = read_dump(last_dump).header
     traj = prefix.with_name(prefix.name + ".traj")
     if traj.is_file():
         t, xyz, _, h = read_trajectory(traj)
         keep = t <= float(header["time"])
         xyz = xyz[keep].copy()
         xyz[h[keep] <= 0] = np.nan  # stop drawing a particle once it is accreted
-        return t[keep], xyz, header
+        return t[keep], xyz
     times, positions = [], []
     for num, path in dump_numbers(prefix).items():
         if num > last:
@@ -69,13 +68,14 @@ def trajectories(last_dump: str | Path) -> tuple[np.ndarray, np.ndarray, dict]:
         pos = d.xyz.copy()
         pos[d.h <= 0] = np.nan
         positions.append(pos)
-    return np.array(times), np.array(positions), header
+    return np.array(times), np.array(positions)
 
 
 def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False) -> Path:
     """Draw test-particle paths and conservation errors up to last_dump (d: that dump); returns
     the PNG path."""
-    times, xyz, header = trajectories(last_dump)
+    header = d.header
+    times, xyz = trajectories(last_dump, header)
     prefix, _ = split_dump_name(last_dump)
     ev_path = prefix.with_name(prefix.name + ".ev")
     fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
@@ -87,8 +87,8 @@ def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False)
         if planar and j == 2:  # an equatorial run: show r(t) instead of a flat x-z view
             for k in range(xyz.shape[1]):
                 ax.plot(times, np.linalg.norm(xyz[:, k], axis=1), lw=0.8)
-            ax.set_xlabel("t" + _time_unit(header))
-            ax.set_ylabel("|x|" + _length_unit(header))
+            ax.set_xlabel("t" + _unit(header, 3))
+            ax.set_ylabel("|x|" + _unit(header, 2))
             continue
         for k in range(xyz.shape[1]):
             ax.plot(xyz[:, k, i], xyz[:, k, j], lw=0.8)
@@ -96,8 +96,8 @@ def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False)
         if rh > 0:
             ax.add_patch(plt.Circle((0, 0), rh, color="k"))
         ax.set_aspect("equal")
-        ax.set_xlabel("x" + _length_unit(header))
-        ax.set_ylabel(label + _length_unit(header))
+        ax.set_xlabel("x" + _unit(header, 2))
+        ax.set_ylabel(label + _unit(header, 2))
     axes[0].set_title(
         f"{header.get('metric', '')}, a = {float(header.get('spin', 0)):g}, t = {times[-1]:.6g}"
     )
@@ -109,7 +109,7 @@ def orbit_figure(d, last_dump: str | Path, out: str | Path, exact: bool = False)
                 ref = ev[name][0] if ev[name][0] != 0 else 1.0
                 ax.semilogy(ev["time"], np.abs(ev[name] / ref - 1) + 1e-17, label=f"|Δ{lab}/{lab}|")
             ax.legend()
-    ax.set_xlabel("t" + _time_unit(header))
+    ax.set_xlabel("t" + _unit(header, 3))
     ax.set_title("conservation (from .ev)")
     return _save(fig, out)
 
@@ -214,21 +214,18 @@ def blast_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) 
         ax.set_ylabel(label)
     axes[0, 0].legend(loc="upper right")
     for ax in axes[1]:
-        ax.set_xlabel("distance from the centre r" + _length_unit(d.header))
+        ax.set_xlabel("distance from the centre r" + _unit(d.header, 2))
     fig.suptitle(
         f"{Path(dump_path).name}: t = {d.time:.4g}, {int(live.sum())} particles in 60 shells"
     )
     return _save(fig, out)
 
 
-def _length_unit(header: dict) -> str:
-    """' [GM/c^2]' in curved spacetime; in Minkowski the scene's own code unit (c = 1)."""
-    return " [GM/c$^2$]" if metric(str(header.get("metric", "minkowski"))).curved else ""
-
-
-def _time_unit(header: dict) -> str:
-    """' [GM/c^3]' in curved spacetime; in Minkowski the scene's own code unit (c = 1)."""
-    return " [GM/c$^3$]" if metric(str(header.get("metric", "minkowski"))).curved else ""
+def _unit(header: dict, power: int) -> str:
+    """' [GM/c^power]' (2: length, 3: time) in curved spacetime; none in Minkowski, whose runs
+    are in the scene's own code unit (c = 1)."""
+    curved = metric(str(header.get("metric", "minkowski"))).curved
+    return f" [GM/c$^{power}$]" if curved else ""
 
 
 def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
@@ -349,6 +346,6 @@ def accretion_figure(last_dump: str | Path, out: str | Path) -> Path:
         axes[2].semilogy(t, np.abs(ev["etot"] / ev["etot"][0] - 1) + 1e-17)
         axes[2].set_ylabel("|dE/E|, accreted gas included")
     for ax in axes:
-        ax.set_xlabel("t" + _time_unit(header))
+        ax.set_xlabel("t" + _unit(header, 3))
     fig.suptitle(f"{prefix.name}.ev: {int(ev['nalive'][-1])} particles alive at t = {t[-1]:.4g}")
     return _save(fig, out)
