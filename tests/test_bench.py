@@ -3,20 +3,23 @@ test of each kind of row, no speed asserted."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from grsph import params
 from grsph.apps import bench, cli
 from grsph.dump import read_dump
 
 
 def test_benchmark_rows_run(tmp_path, monkeypatch):
-    """An SPH throughput row, a step-cost split and a timed run in a new process each give a
-    positive number on tiny problems."""
+    """An SPH throughput row, a step-cost split and a timed run in a new process each run on tiny
+    problems and give finite numbers (the split's timings are differences of wall times, which
+    noise can make negative on a problem this small; only the sub-step count must be positive)."""
     n, rate = bench.hydro_throughput(6, 1, nsteps=1)
     assert n == 216 and rate > 0
     monkeypatch.chdir(tmp_path)
     assert cli.setup_main(["bondi", "--set", "solution=michel", "--set", "nfreq=3"]) == 0
     values = params.read("bondi.in", params.RUN_SCHEMA)
     split = bench.step_split(read_dump("bondi_00000.h5"), values)
-    assert all(x >= 0 for x in split) and split[0] > 0
+    assert np.all(np.isfinite(split)) and split[0] > 0
     assert cli.setup_main(["sinewave", "--set", "nx=16", "--set", "ndumps=1", "--dir", "w"]) == 0
     assert bench._run_walltime(tmp_path / "w", "sinewave", {}) > 0
