@@ -16,7 +16,7 @@ from types import ModuleType
 
 from grsph.particles import Particles
 
-SCENES: tuple[str, ...] = ("orbit", "shocktube", "sinewave", "blastwave", "bondi", "torus")
+SCENES: tuple[str, ...] = ("orbit", "shocktube", "sinewave", "blastwave", "bondi", "torus", "star")
 DEFAULT_SCENE = "orbit"
 
 

@@ -7,4 +7,5 @@ py.install_sources(
   'blastwave.py',
   'bondi.py',
   'torus.py',
+  'star.py',
   subdir: 'grsph/setups')

@@ -141,7 +141,7 @@ def test_tree_force_against_direct_summation(kind, theta):
     x = SETS[kind](2000, rng)
     pmass, h, rhostar, omega = _with_density(x)
     phi_d, g_d = core.gravity(x, h, pmass, rhostar, omega, direct=True)
-    core.set_gravity(theta)
+    core.set_gravity(tree_accuracy=theta)
     phi_t, g_t = core.gravity(x, h, pmass, rhostar, omega)
     err = np.linalg.norm(g_t - g_d, axis=1) / np.linalg.norm(g_d, axis=1)
     median, p99 = np.median(err), np.percentile(err, 99)
@@ -157,7 +157,7 @@ def test_tree_accuracy_zero_is_direct_summation():
     x = _plummer(1500, np.random.default_rng(2))
     pmass, h, rhostar, omega = _with_density(x)
     phi_d, g_d = core.gravity(x, h, pmass, rhostar, omega, direct=True)
-    core.set_gravity(0.0)
+    core.set_gravity(tree_accuracy=0.0)
     phi_t, g_t = core.gravity(x, h, pmass, rhostar, omega)
     np.testing.assert_allclose(g_t, g_d, rtol=1e-11, atol=1e-12 * np.abs(g_d).max())
     np.testing.assert_allclose(phi_t, phi_d, rtol=1e-12)
@@ -203,7 +203,7 @@ def test_uniform_sphere_potential_energy():
     and the noise of random positions make it a little less bound: measured -0.5996)."""
     x = _uniform_sphere(20000, np.random.default_rng(1))
     pmass, h, rhostar, omega = _with_density(x)
-    core.set_gravity(0.5)
+    core.set_gravity(tree_accuracy=0.5)
     phi, _ = core.gravity(x, h, pmass, rhostar, omega)
     assert 0.5 * pmass * phi.sum() == pytest.approx(-0.6, rel=1e-2)
 

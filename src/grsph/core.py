@@ -361,10 +361,13 @@ def set_viscosity(
     _record("viscosity", alpha=alpha, alphau=alphau, beta=beta, viscosity=viscosity)
 
 
-def set_gravity(tree_accuracy: float = 0.5) -> None:
-    """Opening angle of the self-gravity tree (gravity/selfgravity.f90); 0 = direct summation."""
-    check(api.api_set_gravity(float(tree_accuracy)), 0, f"set_gravity({tree_accuracy})")
-    _record("gravity", tree_accuracy=tree_accuracy)
+def set_gravity(selfgravity: bool = False, tree_accuracy: float = 0.5) -> None:
+    """Self-gravity of the gas in the SPH step on or off, and the opening angle of its tree
+    (gravity/selfgravity.f90); tree_accuracy = 0 is direct summation."""
+    where = f"set_gravity(selfgravity={selfgravity}, tree_accuracy={tree_accuracy})"
+    _require_finite("set_gravity", tree_accuracy=tree_accuracy)
+    check(api.api_set_gravity(int(bool(selfgravity)), float(tree_accuracy)), 0, where)
+    _record("gravity", selfgravity=bool(selfgravity), tree_accuracy=tree_accuracy)
 
 
 def softening(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -422,7 +425,7 @@ _DEFAULTS: dict[str, dict] = {
     "boundaries": {"periodic": (False, False, False), "xmin": (0.0,) * 3, "xmax": (1.0,) * 3},
     "density": {"hfact": 1.2, "tolh": 1e-4},
     "viscosity": {"alpha": 1.0, "alphau": 0.1, "beta": 1.0, "viscosity": "standard"},
-    "gravity": {"tree_accuracy": 0.5},
+    "gravity": {"selfgravity": False, "tree_accuracy": 0.5},
 }
 _SETTERS: dict[str, Callable[..., None]] = {
     "metric": set_metric,

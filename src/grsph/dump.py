@@ -224,6 +224,8 @@ def read_dump(path: str | Path) -> Dump:
 #: header keys and particle datasets every dump must hold (the fluid's: particles.FLUID, if any)
 REQUIRED_HEADER = ("time", "nparttot", "massoftype")
 BASE_ARRAYS = (*VECTORS, "h", "itype")
+#: fluid fields a dump may lack (dumps written before the field existed): read as zeros
+OPTIONAL_FLUID = ("phi",)
 
 
 def _particles(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Particles:
@@ -232,6 +234,9 @@ def _particles(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Parti
     if n <= 0:
         raise DumpError(f"{path}: holds no particles (header/nparttot = {n})")
     fluid_names = [name for name in FLUID if name in arrays]
+    if fluid_names:
+        for name in OPTIONAL_FLUID:
+            arrays.setdefault(name, np.zeros(n))
     needed = [*BASE_ARRAYS, *(FLUID if fluid_names else ())]
     for name in needed:
         if name not in arrays:

@@ -22,7 +22,9 @@ from grsph.particles import Particles
 
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("time", "simulation time [GM/c^3]"),
-    ("etot", "conserved energy sum m e (e = -p_0), accreted particles included"),
+    ("etot", "conserved energy sum m e (e = -p_0) + epot, accreted particles included"),
+    ("epot", "self-gravity potential energy (1/2) sum m phi of live particles (0 without it)"),
+    ("etherm", "thermal energy sum m u of live particles"),
     ("angmomz", "conserved angular momentum sum m (x p_y - y p_x), accreted included"),
     ("totmom", "|sum m p_i| of live particles"),
     ("mass", "rest mass of live particles"),
@@ -55,9 +57,13 @@ def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
     lz = p.xyz[:, 0] * p.pxyz[:, 1] - p.xyz[:, 1] * p.pxyz[:, 0]
     live = p.alive
     dead = ~live
+    epot = 0.5 * float(np.sum(m[live] * p.fluid["phi"][live])) if p.is_fluid else 0.0
+    etherm = float(np.sum(m[live] * p.fluid["u"][live])) if p.is_fluid else 0.0
     return {
         "time": t,
-        "etot": float(np.sum(m * energy)),
+        "etot": float(np.sum(m * energy)) + epot,
+        "epot": epot,
+        "etherm": etherm,
         "angmomz": float(np.sum(m * lz)),
         "totmom": float(np.linalg.norm((m[live, None] * p.pxyz[live]).sum(axis=0))),
         "mass": float(m[live].sum()),

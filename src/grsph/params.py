@@ -195,6 +195,21 @@ RUN_SCHEMA: Schema = {
         ),
         "itsmax": Key(50, "maximum iterations of each implicit step", "", lo=1, hi=1000),
     },
+    "gravity": {
+        "selfgravity": Key(
+            False,
+            "Newtonian self-gravity of the gas, added to the SPH forces in any metric (3D, no "
+            "periodic directions)",
+        ),
+        "tree_accuracy": Key(
+            0.5,
+            "opening angle of the gravity tree (PHANTOM's name); smaller is more accurate and "
+            "dearer, 0 = direct summation",
+            "",
+            lo=0.0,
+            hi=1.0,
+        ),
+    },
     "accretion": {
         "accradius1": Key(
             0.0,
@@ -219,6 +234,7 @@ GROUP_DOCS: dict[str, str] = {
     "viscosity": "artificial viscosity and conductivity (sph/viscosity.f90)",
     "timestep": "timestep control (integrate/timestep.f90)",
     "leapfrog": "the implicit leapfrog of the metric force (integrate/step_leapfrog.f90)",
+    "gravity": "self-gravity of the gas (gravity/selfgravity.f90)",
     "accretion": "accretion onto the black hole (integrate/evolve.f90)",
 }
 
@@ -479,6 +495,10 @@ def parse_settings(settings: list[str], schema: Schema, base: Values) -> Values:
             if len(owners) > 1:
                 raise ParamError(f"--set {item!r}: '{name}' is in several groups; write group.key")
             group, key = owners[0], name
+        g, k = _find(schema, group, key, f"--set {item!r}")
+        quoted = text[:1] in ("'", '"')
+        if schema[g][k].kind is str and not schema[g][k].multi and not quoted:
+            text = repr(text)  # a string key takes the text as it is (a path, a word with digits)
         nml = f90nml.reads(f"&g\n v = {_as_namelist_text(text)}\n/\n")
         raw.setdefault(group, {})[key] = nml["g"]["v"]
     return validate(raw, schema, "command line", base)

@@ -1,5 +1,8 @@
-"""Relaxation of equal-mass particles onto a target density (in the way of PHANTOM's relax_star,
-Lucas & Price; Diehl et al. 2015, PASA 32, e048).
+"""Relaxation of particle arrangements: onto a target density without gravity (relax), and of
+stars into hydrostatic equilibrium under their own gravity (relax_star, at the end).
+
+Onto a target density (in the way of PHANTOM's relax_star, Lucas & Price; Diehl et al. 2015,
+PASA 32, e048):
 
 Particles placed on a thinned lattice follow a density only on average: the SPH density of
 such an arrangement is noisy, and the noise becomes pressure waves and heat once the run starts.
@@ -21,8 +24,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from grsph import core
+from grsph.analytic.polytrope import PolytropicStar
 from grsph.particles import Particles
 
 Target = Callable[[np.ndarray], np.ndarray]
@@ -111,3 +116,105 @@ def _relax(p, target, kernel, hfact, gamma, niter, courant, metric, ndim) -> Rel
     p.h[:] = state.h
     f["rhostar"][:] = state.fluid["rhostar"]
     return RelaxResult(before, after, niter)
+
+
+# --- stars: relaxation into hydrostatic equilibrium under self-gravity -------------------------
+
+
+@dataclass
+class StarRelaxResult:
+    """How a star's relaxation went: iterations taken, whether E_kin/|E_pot| fell below the
+    tolerance (False: the iteration cap ended it), the RMS density error (star_density_error)
+    before and after, the last E_kin/|E_pot|, and the history (iteration, density error,
+    E_kin/|E_pot|) of every iteration."""
+
+    iterations: int
+    converged: bool
+    error_before: float
+    density_error: float
+    ekin_epot: float
+    history: np.ndarray
+
+
+def mass_coordinates(xyz: np.ndarray, pmass: float) -> np.ndarray:
+    """The mass inside each particle's radius from the centre of mass (half its own included)."""
+    r = np.linalg.norm(xyz - xyz.mean(axis=0), axis=1)
+    m = np.empty(len(r))
+    m[np.argsort(r, kind="stable")] = (np.arange(len(r)) + 0.5) * pmass
+    return m
+
+
+def star_density_error(rho: np.ndarray, m: np.ndarray, star: PolytropicStar) -> float:
+    """RMS over particles of (rho_star(m_i) - rho_i)/rho_c: the SPH density rho_i against the
+    profile's at the particle's mass coordinate (PHANTOM's measure, Lau et al. 2022)."""
+    return float(np.sqrt(np.mean((star.density_at_mass(m) - rho) ** 2)) / star.central_density)
+
+
+def relax_star(
+    p: Particles,
+    star: PolytropicStar,
+    kernel: str,
+    hfact: float,
+    tree_accuracy: float = 0.5,
+    tol_ekin: float = 1e-7,
+    maxits: int = 1000,
+    courant: float = 0.3,
+    progress: bool = False,
+) -> StarRelaxResult:
+    """Relax the gas particles of p (equal mass, at rest, in flat space: the star's own frame)
+    into hydrostatic equilibrium under their pressure and self-gravity, the relax-o-matic way
+    (Lau et al. 2022, MNRAS 512, 5462, appendix C): each iteration shifts every particle by
+    dx_i = a_i dt_i^2/2, dt_i = C h_i/c_s,i (C = courant), at most h_i, where a_i is its SPH
+    pressure + gravity acceleration, then resets its entropy to the star's at its mass
+    coordinate, so that the profile is held while the particles find their places. It stops
+    when E_kin/|E_pot| < tol_ekin, E_kin from the shifts' fake velocities dx_i/dt_i, or after
+    maxits iterations. p's positions, h and fluid arrays are left relaxed (forces and potential
+    of the final state); the core's settings are restored when it returns."""
+    with core.saved_settings():
+        core.set_metric("minkowski")
+        core.set_eos(2, star.gamma)
+        core.set_kernel(kernel, 3)
+        core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
+        core.set_density_params(hfact, 1e-4)
+        core.set_viscosity(alpha=0.0, alphau=0.0)
+        core.set_gravity(True, tree_accuracy)
+        return _relax_star(p, star, tol_ekin, maxits, courant, progress)
+
+
+def _relax_star(p, star, tol_ekin, maxits, courant, progress) -> StarRelaxResult:
+    pmass = float(p.massoftype[0])
+    f = p.fluid
+    p.vxyz[:] = 0.0
+    p.pxyz[:] = 0.0
+    f["w"][:] = 1.0
+
+    def forces() -> tuple[float, float]:
+        m = mass_coordinates(p.xyz, pmass)
+        f["en"][:] = star.entropy_at_mass(m)
+        core.derivs_hydro(p, pmass, "entropy")
+        return star_density_error(f["dens"], m, star), 0.5 * pmass * float(np.sum(f["phi"]))
+
+    error, epot = forces()
+    history = [(0, error, np.nan)]
+    before = error
+    ratio = np.inf
+    bar = tqdm(total=maxits, desc="relaxing star", unit="it", disable=not progress, leave=False)
+    try:
+        while ratio >= tol_ekin and len(history) <= maxits:
+            dt = courant * p.h / np.sqrt(star.gamma * f["pr"] / f["dens"])
+            dx = 0.5 * f["fxyz"] * (dt**2)[:, None]
+            step = np.linalg.norm(dx, axis=1)
+            big = step > p.h
+            dx[big] *= (p.h[big] / step[big])[:, None]
+            p.xyz += dx
+            ekin = 0.5 * pmass * float(np.sum((dx / dt[:, None]) ** 2))
+            error, epot = forces()
+            ratio = ekin / abs(epot)
+            history.append((len(history), error, ratio))
+            bar.update()
+            bar.set_postfix_str(f"density error {100 * error:.2f}%, Ekin/|Epot| {ratio:.2e}")
+    finally:
+        bar.close()
+    return StarRelaxResult(
+        len(history) - 1, ratio < tol_ekin, before, error, ratio, np.array(history)
+    )

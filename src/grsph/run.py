@@ -94,6 +94,8 @@ def configure_core(values: params.Values, header: dict | None = None) -> None:
         core.set_density_params(values["density"]["hfact"], values["density"]["tolh"])
         v = values["viscosity"]
         core.set_viscosity(v["alpha"], v["alphau"], v["beta"], v["viscosity"])
+        g = values["gravity"]
+        core.set_gravity(g["selfgravity"], g["tree_accuracy"])
 
 
 class DustStepper:
@@ -222,6 +224,22 @@ def check_physics(values: params.Values, dump: Dump, infile: Path, start: Path) 
     if fluid:
         checks += [("eos", "ieos", eos["ieos"]), ("eos", "gamma", eos["gamma"])]
         checks.append(("cons2prim", "ien_type", values["cons2prim"]["ien_type"]))
+    if values["gravity"]["selfgravity"]:
+        ndim = int(hdr.get("ndim", 0))
+        periodic = bool(np.any(np.asarray(hdr.get("periodic", 0)) != 0))
+        if not fluid or ndim != 3 or periodic:
+            has = (
+                "test particles"
+                if not fluid
+                else f"a {ndim}D fluid"
+                if ndim != 3
+                else "a periodic box"
+            )
+            raise params.ParamError(
+                f"{infile}: &gravity selfgravity = .true. needs a 3D fluid without periodic "
+                f"directions (softened by the 3D kernel, no periodic images), but {start} holds "
+                f"{has}: set it to .false."
+            )
     for group, key, value in checks:
         if key not in hdr and group == "metric":
             raise DumpError(f"{start}: header/{key} is missing (a run needs the dump's spacetime)")

@@ -326,12 +326,14 @@ subroutine api_set_viscosity(alpha, alphau, beta, ivisc, ierr)
  call set_viscosity_params(alpha, alphau, beta, ivisc, ierr)
 end subroutine api_set_viscosity
 
-!> Opening angle of the self-gravity tree (0 <= tree_accuracy <= 1; 0: direct summation).
-subroutine api_set_gravity(tree_accuracy, ierr)
+!> Self-gravity in the SPH step on (iself = 1) or off (0), and the opening angle of its tree
+!! (0 <= tree_accuracy <= 1; 0: direct summation).
+subroutine api_set_gravity(iself, tree_accuracy, ierr)
  use selfgravity, only: set_gravity_params
+ integer,  intent(in)  :: iself
  real(dp), intent(in)  :: tree_accuracy
  integer,  intent(out) :: ierr
- call set_gravity_params(tree_accuracy, ierr)
+ call set_gravity_params(iself, tree_accuracy, ierr)
 end subroutine api_set_gravity
 
 !> Kernel-softened gravity of the chosen (3D) kernel at n values of q (softening.f90): fsoft =
@@ -385,7 +387,7 @@ end subroutine api_fluid_fields
 !! and particle-sub-steps of the metric force. interrupt(1) may be set non-zero by another
 !! thread during task 2 (the GIL is released) to stop it at the next step (evolve.f90).
 subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, ifixed, &
-                     en, rhostar, omega, dens, u, pr, w, fxyz, den, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
+                     en, rhostar, omega, dens, u, pr, w, fxyz, den, phi, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
  use fluid_state, only: fluid_t
  use evolve,      only: evolve_hydro, derivs_fluid
  use errors,      only: ierr_bad_param
@@ -396,7 +398,8 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  real(dp),    intent(in)            :: tout, pmass
  real(dp),    intent(inout), target :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
  integer(i1), intent(inout), target :: ifixed(n)
- real(dp),    intent(inout), target :: en(n), rhostar(n), omega(n), dens(n), u(n), pr(n), w(n), fxyz(3,n), den(n)
+ real(dp),    intent(inout), target :: en(n), rhostar(n), omega(n), dens(n), u(n), pr(n), w(n), fxyz(3,n), den(n), &
+                                      phi(n)
  integer(i8), intent(out)           :: nsteps, nupdates, nsubsteps
  integer,     intent(out)           :: ierr, ibad
  type(fluid_t) :: fl
@@ -421,6 +424,7 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  fl%w => w
  fl%fxyz => fxyz
  fl%den => den
+ fl%phi => phi
  select case(task)
  case(1)
     call derivs_fluid(fl, clock(2), ierr, ibad)

@@ -10,12 +10,13 @@ module fluid_state
  use grsph_kinds, only: dp, i1
  implicit none
  private
- character(len=*), parameter, public :: fluid_fields = 'en rhostar omega dens u pr w fxyz:3 den'
+ character(len=*), parameter, public :: fluid_fields = 'en rhostar omega dens u pr w fxyz:3 den phi'
 
  !> n particles of mass pmass evolving the energy variable ien_type (cons2prim:ien_*):
  !! positions, canonical momenta p_i, coordinate velocities, smoothing lengths (< 0: accreted),
  !! wall flags (/= 0: not moved), then the fluid fields: entropy K or energy e, rho*, Omega,
- !! rho, u, P, the enthalpy w (also the next cons2prim guess), dp_i/dt and d(en)/dt.
+ !! rho, u, P, the enthalpy w (also the next cons2prim guess), dp_i/dt and d(en)/dt, and the
+!! self-gravity potential phi (0 without self-gravity).
  type, public :: fluid_t
     integer  :: n = 0
     real(dp) :: pmass = 0._dp
@@ -25,7 +26,7 @@ module fluid_state
     integer(i1), pointer, contiguous :: ifixed(:) => null()
     real(dp),    pointer, contiguous :: en(:) => null(), rhostar(:) => null(), omega(:) => null()
     real(dp),    pointer, contiguous :: dens(:) => null(), u(:) => null(), pr(:) => null(), w(:) => null()
-    real(dp),    pointer, contiguous :: fxyz(:,:) => null(), den(:) => null()
+    real(dp),    pointer, contiguous :: fxyz(:,:) => null(), den(:) => null(), phi(:) => null()
  end type fluid_t
 
 end module fluid_state

@@ -24,12 +24,13 @@ module selfgravity
  use errors,      only: ierr_ok, ierr_bad_param
  use kernel,      only: radkern, get_kernel, cnormk
  use softening,   only: build_softening, softened
- use linklist,    only: build_tree, leaf_count, leaf_node_of, node_count, node_range, node_children, &
-                        node_hmax_of, tree_particle, tree_position
+ use linklist,    only: build_tree, update_hmax, leaf_count, leaf_node_of, node_count, node_range, &
+                        node_children, node_hmax_of, tree_particle, tree_position
  implicit none
  private
- real(dp), public, protected :: tree_accuracy = 0.5_dp  !< opening angle (PHANTOM's name)
- public :: set_gravity_params, get_gravity, get_gravity_direct
+ logical,  public, protected :: use_selfgravity = .false.  !< the SPH step adds self-gravity
+ real(dp), public, protected :: tree_accuracy = 0.5_dp     !< opening angle (PHANTOM's name)
+ public :: set_gravity_params, get_gravity, gravity_on_tree, get_gravity_direct
 
  !> what the walk needs of every node (filled by node_moments)
  type node_moments_t
@@ -44,24 +45,42 @@ module selfgravity
 
 contains
 
-!> Set the opening angle (0 <= tree_accuracy <= 1; 0 = direct summation).
-subroutine set_gravity_params(tree_accuracy_in, ierr)
+!> Switch self-gravity in the SPH step on (iself = 1) or off (0), and set the opening angle
+!! (0 <= tree_accuracy <= 1; 0 = direct summation).
+subroutine set_gravity_params(iself, tree_accuracy_in, ierr)
+ integer,  intent(in)  :: iself
  real(dp), intent(in)  :: tree_accuracy_in
  integer,  intent(out) :: ierr
  ierr = ierr_ok
- if (.not. (tree_accuracy_in >= 0._dp .and. tree_accuracy_in <= 1._dp)) then
+ if (.not. (tree_accuracy_in >= 0._dp .and. tree_accuracy_in <= 1._dp) .or. iself < 0 .or. iself > 1) then
     ierr = ierr_bad_param
     return
  endif
+ use_selfgravity = (iself == 1)
  tree_accuracy = tree_accuracy_in
 end subroutine set_gravity_params
 
-!> Potential phi and acceleration gxyz of every live particle (h > 0) of mass pmass, from the
-!! tree (module header); rhostar and omega are those the density gave with these h. Dead
-!! particles get zero.
+!> Potential phi and acceleration gxyz of every live particle (h > 0) of mass pmass, from a
+!! tree built here (module header); rhostar and omega are those the density gave with these h.
+!! Dead particles get zero.
 subroutine get_gravity(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
  integer,  intent(in)  :: n
  real(dp), intent(in)  :: xyz(3,n), h(n), pmass, rhostar(n), omega(n)
+ real(dp), intent(out) :: phi(n), gxyz(3,n)
+ integer,  intent(out) :: ierr
+ phi = 0._dp
+ gxyz = 0._dp
+ call build_tree(n, xyz, h, ierr)
+ if (ierr /= ierr_ok) return
+ call gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr)
+end subroutine get_gravity
+
+!> The same on the current tree (that of the last density call: the particles have not moved
+!! since), whose node h are refreshed here. ierr: the kernel is not three-dimensional (the
+!! softening is the 3D kernel's own potential).
+subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr)
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: h(n), pmass, rhostar(n), omega(n)
  real(dp), intent(out) :: phi(n), gxyz(3,n)
  integer,  intent(out) :: ierr
  type(node_moments_t) :: nm
@@ -72,8 +91,7 @@ subroutine get_gravity(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
  gxyz = 0._dp
  call build_softening(ierr)
  if (ierr /= ierr_ok) return
- call build_tree(n, xyz, h, ierr)
- if (ierr /= ierr_ok) return
+ call update_hmax(n, h)
  call node_moments(pmass, nm)
  allocate(zeta(n), near(leaf_count()))
  zeta = 0._dp
@@ -89,7 +107,7 @@ subroutine get_gravity(n, xyz, h, pmass, rhostar, omega, phi, gxyz, ierr)
     call leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta, near(ileaf))
  enddo
  !$omp end parallel do
-end subroutine get_gravity
+end subroutine gravity_on_tree
 
 !> Mass, centre of mass, quadrupole (xx, xy, xz, yy, yz, zz), size and hmax of every node,
 !! leaves from their particles, parents from their children (shifted to the parent's centre).

@@ -11,6 +11,8 @@
 !!   (Minkowski: the drift x^{n+1} = x^n + dt v(p^{n+1/2}, en^{n+1/2}; rho*^n) is exact.)
 !!   accretion: particles now inside accradius (metric radius) are removed, their state frozen
 !!   rho*^{n+1}, h, Omega at x^{n+1}                                           (density)
+!!   with self-gravity, its potential and acceleration g^{n+1} at x^{n+1}, once (it depends on
+!!   the positions and h alone, so the corrector's force evaluations reuse it)
 !!   p* = p^{n+1/2} + dt/2 f^n, en* likewise -> primitives -> f^{n+1}, den^{n+1}   (predictor, force)
 !!   p^{n+1} = p^{n+1/2} + dt/2 f^{n+1}, en^{n+1} likewise                     (corrector)
 !! The force is evaluated again from the corrected state while max_a |p_a - p*_a|^2 > tolv <p^2>
@@ -37,6 +39,7 @@ module step_sph
  use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
  use timestep,     only: dt_metric_substep, c_cour, c_force, tolv
  use extern_gr,    only: get_grforce
+ use selfgravity,  only: use_selfgravity, gravity_on_tree
  implicit none
  private
  integer, parameter :: itsmax_corr = 10
@@ -52,15 +55,29 @@ subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad)
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: ierr, ibad
  integer, allocatable :: ierrs(:)
- call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad)
+ real(dp), allocatable :: gself(:,:)
+ allocate(gself(3,fl%n))
+ call density_and_gravity(fl, gself, ierr, ibad)
  if (ierr /= ierr_ok) return
  allocate(ierrs(fl%n))
  call cons2prim_fluid(fl%n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                       fl%pr, ierrs)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
- call get_force(fl, mc, c_cour, c_force, dtcourant, ierr, ibad)
+ call get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
 end subroutine derivs_hydro
+
+!> Density at the current positions (which builds the tree the pair loops use) and, with
+!! self-gravity on, the potential fl%phi and acceleration gself on that tree (zero otherwise).
+subroutine density_and_gravity(fl, gself, ierr, ibad)
+ type(fluid_t), intent(inout) :: fl
+ real(dp),      intent(out)   :: gself(:,:)
+ integer,       intent(out)   :: ierr, ibad
+ gself = 0._dp
+ call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad)
+ if (ierr /= ierr_ok .or. .not. use_selfgravity) return
+ call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr)
+end subroutine density_and_gravity
 
 !> Advance every live particle by dt (module header). On entry fl%fxyz, fl%den are the forces of
 !! the current state and mc the metric at the current positions; on exit those of the new one,
@@ -75,7 +92,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
  real(dp),             intent(in)    :: dt, accradius
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: nsub, ierr, ibad
- real(dp), allocatable :: phalf(:,:), enhalf(:), ppred(:,:), enpred(:)
+ real(dp), allocatable :: phalf(:,:), enhalf(:), ppred(:,:), enpred(:), gself(:,:)
  integer, allocatable  :: ierrs(:)
  real(dp) :: errmax, p2sum
  integer  :: i, its, n
@@ -84,7 +101,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
  ibad = 0
  nsub = 0
  n = fl%n
- allocate(phalf(3,n), enhalf(n), ppred(3,n), enpred(n), ierrs(n), moving(n))
+ allocate(phalf(3,n), enhalf(n), ppred(3,n), enpred(n), ierrs(n), moving(n), gself(3,n))
  moving = (fl%h > 0._dp .and. fl%ifixed == 0)
  call half_kick(fl%pxyz, fl%en, phalf, enhalf)
  ! drift: under the metric force in sub-steps, or straight in flat spacetime (old rho*)
@@ -114,7 +131,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
        if (moving(i) .and. metric_radius(fl%xyz(:,i)) < accradius) call accrete(i)
     enddo
  endif
- call get_density(n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad)
+ call density_and_gravity(fl, gself, ierr, ibad)
  if (ierr /= ierr_ok) return
  ! predictor (the old forces), force, corrector
  call half_kick(phalf, enhalf, ppred, enpred)
@@ -126,7 +143,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
        call show_failure(ppred(:,ibad), enpred(ibad))
        return
     endif
-    call get_force(fl, mc, c_cour, c_force, dtcourant, ierr, ibad)
+    call get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
     if (ierr /= ierr_ok) return
     errmax = 0._dp
     p2sum = 0._dp

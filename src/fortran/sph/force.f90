@@ -12,6 +12,11 @@
 !! F_ab(h_a)/Omega_a >= 0 its heating (viscosity.f90: the variants and their signal speeds), and
 !! the conductivity of e~ = alpha u/Gamma,
 !!   L^cond_a = sum_b alpha_u v_sig^u (e~_a - e~_b) 1/2 m [F_ab(h_a)/(Omega_a rho*_a) + F_ab(h_b)/(Omega_b rho*_b)].
+!! Self-gravity (selfgravity.f90), when switched on, adds its Newtonian acceleration g_a to
+!! dp_a/dt and v_a.g_a to de_a/dt: the Newtonian force of the gas on itself in the coordinates
+!! of the fixed metric, the approach of Tejeda et al. (2017, MNRAS 469, 4483), fair where the
+!! gas's own field is weak (G M_*/(R_* c^2) ~ 1e-6 for a star) and the star small against the
+!! scale on which the metric varies.
 !! The per-particle quantities come from the metric cache and the equation of state (eos.f90), and
 !! the neighbours from the neighbour loop's blocks (neighbours.f90).
 !! The step is min_a of the Courant condition
@@ -25,6 +30,7 @@ module force
  use kernel,       only: ndim, radkern, cnormk, get_kernel
  use eos,          only: sound_speed, entropy_factor
  use metric,       only: has_gravity
+ use selfgravity,  only: use_selfgravity
  use metric_tools, only: unpack_metric
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: ien_entropy
@@ -56,25 +62,28 @@ contains
 
 !> Forces fl%fxyz = dp/dt and fl%den = d(en)/dt of every live, unfixed particle, from the primitive
 !! variables (dens = rho, u, pr, w) and the density results (rhostar, omega, h), with the metric of
-!! the cache mc. The tree of the last density call is reused (its h are refreshed). dtcourant is
-!! min_a of c_cour h_a/v_sig,a and c_force sqrt(h_a/|f_a|) (module header).
-subroutine get_force(fl, mc, c_cour, c_force, dtcourant, ierr, ibad)
+!! the cache mc, plus the self-gravity acceleration gself (zero without it; module header). The tree
+!! of the last density call is reused (its h are refreshed). dtcourant is min_a of c_cour h_a/v_sig,a
+!! and c_force sqrt(h_a/|f_a|) (module header), f_a with gravity.
+subroutine get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(in)    :: mc
- real(dp),             intent(in)    :: c_cour, c_force
+ real(dp),             intent(in)    :: gself(:,:), c_cour, c_force
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: ierr, ibad
  real(dp), allocatable :: pj(:,:), entfac(:), dvn(:,:,:)
  real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz, dtmin
  integer  :: i, k, m, n, ntree
- logical  :: curved
+ logical  :: gravitating
 
  ierr = ierr_ok
  ibad = 0
  n = fl%n
  fl%fxyz = 0._dp
  fl%den = 0._dp
- curved = has_gravity()
+ ! in a gravitational field (the hole's or the gas's own) pressure gradients are hydrostatic:
+ ! the conductivity must then see motion, not pressure jumps (viscosity.f90:conduction_speed)
+ gravitating = has_gravity() .or. use_selfgravity
  ntree = tree_size()
  ! per-particle quantities, once, in tree order (column k is particle tree_particle(k))
  allocate(pj(nj,max(ntree, 1)), entfac(n))
@@ -105,30 +114,52 @@ subroutine get_force(fl, mc, c_cour, c_force, dtcourant, ierr, ibad)
  dtmin = huge(1._dp)
  if (reconstructing()) then
     allocate(dvn(3,3,max(ntree, 1)))
-    call pair_pass(pass_gradient, fl, curved, pj, entfac, dvn, c_cour, c_force, dtmin)
+    call pair_pass(pass_gradient, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
  else
     allocate(dvn(3,3,1))   ! not read by the standard viscosity
  endif
- call pair_pass(pass_force, fl, curved, pj, entfac, dvn, c_cour, c_force, dtmin)
+ call pair_pass(pass_force, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
+ call add_gravity_and_force_step(fl, gself, c_force, dtmin)
  where (fl%h <= 0._dp) fl%den = 0._dp
  dtcourant = dtmin
 end subroutine get_force
 
+!> Add the self-gravity acceleration g to dp_i/dt of every live, unfixed particle, and v.g to
+!! de/dt when the energy is evolved (e = -p_0 changes by v^i dp_i under a force on p_i: the
+!! total sum m e + E_pot is then conserved; the entropy does not change), then fold the force
+!! condition c_force sqrt(h/|dp/dt|) of the total into dtmin.
+subroutine add_gravity_and_force_step(fl, gself, c_force, dtmin)
+ type(fluid_t), intent(inout) :: fl
+ real(dp),      intent(in)    :: gself(:,:), c_force
+ real(dp),      intent(inout) :: dtmin
+ real(dp) :: fnorm
+ integer  :: i
+ !$omp parallel do default(none) shared(fl, gself, c_force) private(i, fnorm) reduction(min:dtmin)
+ do i = 1, fl%n
+    if (fl%h(i) <= 0._dp .or. fl%ifixed(i) /= 0) cycle
+    fl%fxyz(:,i) = fl%fxyz(:,i) + gself(:,i)
+    if (fl%ien_type /= ien_entropy) fl%den(i) = fl%den(i) + dot_product(fl%vxyz(:,i), gself(:,i))
+    fnorm = norm2(fl%fxyz(:,i))
+    if (fnorm > 1.e-300_dp*fl%h(i)) dtmin = min(dtmin, c_force*sqrt(fl%h(i)/fnorm))   ! h/|f| stays finite
+ enddo
+ !$omp end parallel do
+end subroutine add_gravity_and_force_step
+
 !> One pass over the particles, leaf by leaf (OpenMP): pass_gradient fills dvn with the velocity
-!! gradients (neighbours inside h_i), pass_force the forces, den and dtmin (neighbours inside
-!! either kernel). Columns of pj and dvn are tree positions.
-subroutine pair_pass(pass, fl, curved, pj, entfac, dvn, c_cour, c_force, dtmin)
+!! gradients (neighbours inside h_i), pass_force the forces, den and the Courant step in dtmin
+!! (neighbours inside either kernel). Columns of pj and dvn are tree positions.
+subroutine pair_pass(pass, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
  integer,       intent(in)    :: pass
  type(fluid_t), intent(inout) :: fl
- logical,       intent(in)    :: curved
- real(dp),      intent(in)    :: pj(:,:), entfac(:), c_cour, c_force
+ logical,       intent(in)    :: gravitating
+ real(dp),      intent(in)    :: pj(:,:), entfac(:), c_cour
  real(dp),      intent(inout) :: dvn(:,:,:), dtmin
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:)
  integer,  allocatable :: cand(:), jnb(:)
  integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree
  logical  :: exact
  ntree = tree_size()
- !$omp parallel default(none) shared(pass, fl, pj, entfac, dvn, radkern, curved, ntree, c_cour, c_force) &
+ !$omp parallel default(none) shared(pass, fl, pj, entfac, dvn, radkern, gravitating, ntree, c_cour) &
  !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, nnb, k, k1, k2, i, exact) &
  !$omp reduction(min:dtmin)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096))
@@ -153,7 +184,7 @@ subroutine pair_pass(pass, fl, curved, pj, entfac, dvn, c_cour, c_force, dtmin)
        call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
        if (pass == pass_force) then
           call force_on(k, ntree, fl%pmass, fl%h(i), entfac(i), pj, size(dvn, 3), dvn, jnb(1:nnb), dxnb(:,1:nnb), &
-                        fl%ien_type, curved, c_cour, c_force, fl%fxyz(:,i), fl%den(i), dtmin)
+                        fl%ien_type, gravitating, c_cour, fl%fxyz(:,i), fl%den(i), dtmin)
        else
           call velocity_gradient(k, pj(jh1,k), nj, ntree, pj, jvn, jnb(1:nnb), dxnb(:,1:nnb), dvn(:,:,k))
        endif
@@ -165,17 +196,17 @@ subroutine pair_pass(pass, fl, curved, pj, entfac, dvn, c_cour, c_force, dtmin)
 end subroutine pair_pass
 
 !> The pair sums for the particle in tree position i over its neighbours jnb (tree positions)
-!! at separations dxnb (module header equations), and its Courant and force steps folded into dtmin;
+!! at separations dxnb (module header equations), and its Courant step folded into dtmin;
 !! dvn holds the velocity gradients of the reconstructed viscosity (nd = 1, unread, with the standard one).
-pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_type, curved, c_cour, c_force, &
+pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_type, gravitating, c_cour, &
                          fi, deni, dtmin)
  integer,  intent(in)    :: i, n, nd, jnb(:), ien_type
- real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dvn(3,3,nd), dxnb(:,:), c_cour, c_force
- logical,  intent(in)    :: curved
+ real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dvn(3,3,nd), dxnb(:,:), c_cour
+ logical,  intent(in)    :: gravitating
  real(dp), intent(out)   :: fi(3), deni
  real(dp), intent(inout) :: dtmin
  real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, vab
- real(dp) :: vsiga, vsigb, vsigmax, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, fnorm, csi, qfaca
+ real(dp) :: vsiga, vsigb, vsigmax, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, csi, qfaca
  real(dp) :: vra, vrb, vvis, gsa, gsb, dmom
  integer  :: kk, j
  logical  :: recon
@@ -243,7 +274,7 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
     if (ien_type /= ien_entropy) then
        de = de - pmass*(aterm*dot_product(pj(jv:jv+2,j), rhat)*fa + bterm*dot_product(vi, rhat)*fb)
     endif
-    vsigu = conduction_speed(curved, vab, pj(jpr,i), pj(jpr,j), pj(jwrho,i), pj(jwrho,j))
+    vsigu = conduction_speed(gravitating, vab, pj(jpr,i), pj(jpr,j), pj(jwrho,i), pj(jwrho,j))
     lcond = lcond + alphau*vsigu*(pj(jetil,i) - pj(jetil,j))*0.5_dp*pmass*(fa*pj(jorho,i) + fb*pj(jorho,j))
  enddo
  if (ien_type == ien_entropy) then
@@ -252,8 +283,6 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
     deni = de + lcond
  endif
  if (vsigmax > 0._dp) dtmin = min(dtmin, c_cour*hi/vsigmax)   ! cold gas at rest: no signal
- fnorm = norm2(fi)
- if (fnorm > 1.e-300_dp*hi) dtmin = min(dtmin, c_force*sqrt(hi/fnorm))   ! h/|f| stays finite
 end subroutine force_on
 
 end module force

@@ -88,12 +88,15 @@ pure subroutine reconstruct_to_midpoint(vstara, vstarb, r, rhat, nd, dvn, ia, ib
  vvis = abs(vra - vrb)/(1._dp - vra*vrb)
 end subroutine reconstruct_to_midpoint
 
-!> Signal speed of the conductivity: LP19 eq. 60 in Minkowski (pra, prb: pressures, wrhoa, wrhob:
-!! w rho), eq. 61 (the relative speed vab) in curved spacetime.
-pure real(dp) function conduction_speed(curved, vab, pra, prb, wrhoa, wrhob)
- logical,  intent(in) :: curved
+!> Signal speed of the conductivity: LP19 eq. 60 without gravity (pra, prb: pressures, wrhoa,
+!! wrhob: w rho), eq. 61 (the relative speed vab) in a gravitational field, curved spacetime or
+!! self-gravity: there a pressure jump is the hydrostatic gradient, and eq. 60 would conduct heat
+!! out of a star in equilibrium (its core contracts, its envelope swells; Price et al. 2018,
+!! PASA 35, e031, Sec. 2.2.9, after Wadsley et al. 2008).
+pure real(dp) function conduction_speed(gravitating, vab, pra, prb, wrhoa, wrhob)
+ logical,  intent(in) :: gravitating
  real(dp), intent(in) :: vab, pra, prb, wrhoa, wrhob
- if (curved) then
+ if (gravitating) then
     conduction_speed = vab
  else
     conduction_speed = min(1._dp, sqrt(2._dp*abs(pra - prb)/(wrhoa + wrhob)))

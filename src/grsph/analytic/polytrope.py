@@ -14,6 +14,7 @@ dense output: xi_1 to 1e-12 where it is known exactly (n = 0, 1; tests/test_poly
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,3 +105,68 @@ def lane_emden(n: float) -> LaneEmden:
     xi1 = float(sol.t_events[0][0])
     dtheta1 = float(sol.sol(xi1)[1])
     return LaneEmden(n, xi1, -(xi1**2) * dtheta1, sol.sol)
+
+
+@dataclass(frozen=True)
+class PolytropicStar:
+    """A polytrope of index n, mass M and radius R (G = 1) made of gas of adiabatic index gamma:
+    its structure as functions of radius and of the mass coordinate m (the mass inside r), and
+    the gas entropy K = P/rho^gamma at each m (constant when gamma = 1 + 1/n; when not, the star
+    is the n-polytrope's structure held by an entropy profile, as for n = 3 stars of 5/3 gas)."""
+
+    n: float
+    mass: float
+    radius: float
+    gamma: float
+
+    @property
+    def structure(self) -> LaneEmden:
+        return _lane_emden_cached(self.n)
+
+    @property
+    def central_density(self) -> float:
+        return self.mass / (4 * np.pi / 3 * self.radius**3) * self.structure.central_to_mean_density
+
+    @property
+    def polytropic_constant(self) -> float:
+        """K_n of P = K_n rho^(1 + 1/n): 4 pi G alpha^2 rho_c^(1 - 1/n)/(n + 1), alpha = R/xi1."""
+        alpha = self.radius / self.structure.xi1
+        return 4 * np.pi * alpha**2 * self.central_density ** (1 - 1 / self.n) / (self.n + 1)
+
+    @property
+    def dynamical_time(self) -> float:
+        """sqrt(R^3/(G M))."""
+        return float(np.sqrt(self.radius**3 / self.mass))
+
+    def density(self, r: np.ndarray) -> np.ndarray:
+        return self.structure.density(r, self.mass, self.radius)
+
+    @functools.cached_property
+    def _mass_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """m(r)/M and rho on 4001 radii (the profile is smooth): what the mass-coordinate
+        functions interpolate, computed once."""
+        grid = np.linspace(0.0, self.radius, 4001)
+        frac = self.structure.mass_fraction(grid * self.structure.xi1 / self.radius)
+        return grid, frac, self.density(grid)
+
+    def radius_of_mass(self, m: np.ndarray) -> np.ndarray:
+        """r(m) for 0 <= m <= M."""
+        grid, frac, _ = self._mass_table
+        return np.interp(np.asarray(m) / self.mass, frac, grid)
+
+    def density_at_mass(self, m: np.ndarray) -> np.ndarray:
+        """rho at mass coordinate m (interpolated in m: rho(r(m)) near the surface without the
+        steep r(m) there)."""
+        _, frac, rho = self._mass_table
+        return np.interp(np.asarray(m) / self.mass, frac, rho)
+
+    def entropy_at_mass(self, m: np.ndarray) -> np.ndarray:
+        """K = P/rho^gamma of the gas at mass coordinate m: K_n rho^(1 + 1/n - gamma)."""
+        rho = self.density_at_mass(m)
+        expo = 1 + 1 / self.n - self.gamma
+        return self.polytropic_constant * (rho**expo if expo else np.ones_like(rho))
+
+
+@functools.lru_cache(maxsize=16)
+def _lane_emden_cached(n: float) -> LaneEmden:
+    return lane_emden(n)

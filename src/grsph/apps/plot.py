@@ -265,12 +265,39 @@ def torus_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) 
     return _save(fig, out)
 
 
+def star_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """The star scene: density and pressure of every particle against its distance from the
+    star's centre of mass, with the polytrope's equilibrium density as a line."""
+    from grsph.setups import star
+
+    f = d.particles.fluid
+    live = d.particles.alive
+    x = d.xyz[live]
+    r = np.linalg.norm(x - x.mean(axis=0), axis=1)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), constrained_layout=True)
+    for ax, (values, label) in zip(axes, ((f["dens"], r"$\rho$"), (f["pr"], "$P$")), strict=True):
+        ax.plot(r, values[live], ".", ms=1.5, label="grsph")
+        ax.set_xlabel("distance from the centre of mass r" + _unit(d.header, 2))
+        ax.set_ylabel(label)
+    if exact:
+        rs = np.linspace(0.0, float(d.header["star_radius"]), 400)
+        axes[0].plot(rs, star.exact_solution(d.header, rs, d.time), "k-", lw=0.8, label="polytrope")
+    axes[0].legend()
+    tdyn = float(d.header["star_tdyn"])
+    fig.suptitle(
+        f"{Path(dump_path).name}: n = {float(d.header['star_n']):g} polytrope, t = {d.time:.4g} "
+        f"({d.time / tdyn:.2f} dynamical times), {int(live.sum())} particles"
+    )
+    return _save(fig, out)
+
+
 FIGURES = {
     "orbit": orbit_figure,
     "profile": profile_figure,
     "radial": radial_figure,
     "blast": blast_figure,
     "torus": torus_figure,
+    "star": star_figure,
 }
 
 
