@@ -23,3 +23,14 @@ def test_benchmark_rows_run(tmp_path, monkeypatch):
     assert np.all(np.isfinite(split)) and split[0] > 0
     assert cli.setup_main(["sinewave", "--set", "nx=16", "--set", "ndumps=1", "--dir", "w"]) == 0
     assert bench._run_walltime(tmp_path / "w", "sinewave", {}) > 0
+
+
+def test_gravity_and_star_rows_run():
+    """The gravity cost and error rows and the star rows run on tiny problems and give finite numbers."""
+    args = bench.gravity_set(500, "polytrope")
+    _, reference = bench.core.gravity(*args, direct=True)
+    assert np.all(np.isfinite(bench.force_errors(args, reference)))
+    assert np.all(np.isfinite(bench.gravity_cost(args, repeats=1)))
+    rows, p = bench.star_relaxation(300, 5)
+    assert len(rows) == 2 and rows[-1][1].startswith("5")
+    assert np.isfinite(bench.star_step_cost(p, nsteps=1))

@@ -222,3 +222,29 @@ def test_stretched_polytrope_before_relaxation():
     assert np.sqrt(np.mean((rhostar - rho_lane_emden) ** 2)) < 0.025 * le.density(0.0)
     phi, _ = core.gravity(x, h, pmass, rhostar, omega, direct=True)
     assert 0.5 * pmass * phi.sum() == pytest.approx(-6 / 7, rel=1.5e-2)
+
+
+def test_step_forces_add_the_tree_gravity():
+    """In the SPH step the grad-h terms of the gravity are summed in the pressure-force pass (the same pairs): on a
+    polytrope at rest, dp/dt with self-gravity minus dp/dt without equals the tree's acceleration (grad-h terms
+    included) to 1e-12 of |g|, and the potential in the fluid record is the tree's."""
+    from grsph.particles import Particles
+
+    x = _polytrope(2000, None)
+    pmass, h, _, _ = _with_density(x)
+    n = len(x)
+    core.set_eos(2, 5.0 / 3.0)
+    p = Particles(x, np.zeros((n, 3)), np.zeros((n, 3)), h, np.ones(n, dtype=np.int8))
+    p.massoftype[0] = pmass
+    p.add_fluid()
+    p.fluid["en"][:] = 0.4
+    p.fluid["w"][:] = 1.0
+    forces = {}
+    for selfgravity in (False, True):
+        core.set_gravity(selfgravity, 0.5)
+        core.derivs_hydro(p, pmass, "entropy")
+        forces[selfgravity] = p.fluid["fxyz"].copy()
+    phi, g = core.gravity(p.xyz, p.h, pmass, p.fluid["rhostar"], p.fluid["omega"])
+    scale = np.linalg.norm(g, axis=1).max()
+    assert np.abs(forces[True] - forces[False] - g).max() < 1e-12 * scale
+    np.testing.assert_allclose(p.fluid["phi"], phi, rtol=1e-13)

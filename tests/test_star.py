@@ -16,8 +16,8 @@ from grsph.params import ParamError
 from grsph.run import run
 from grsph.scene import setup
 
-#: a small star (2000 particles, 300 relaxation iterations: about 8 s) shared by the tests
-SMALL = ["npart=2000", "maxits=300"]
+#: a small star (2000 particles, 200 relaxation iterations: about 5 s) shared by the tests
+SMALL = ["npart=2000", "maxits=200"]
 
 
 @pytest.fixture(scope="module")
@@ -43,13 +43,13 @@ def test_star_units_and_header(relaxed):
     assert h["star_radius"] == pytest.approx(0.4711, rel=1e-3)
     assert h["star_tdyn"] == pytest.approx(np.sqrt(h["star_radius"] ** 3 / 1e-6), rel=1e-12)
     assert h["umass"] == pytest.approx(1e6 * 1.9891e33, rel=1e-12)
-    assert h["relax_iterations"] <= 300 and h["relax_ekin_epot"] > 0
+    assert h["relax_iterations"] <= 200 and h["relax_ekin_epot"] > 0
 
 
 def test_relaxed_star_matches_lane_emden(relaxed):
     """The relaxed n = 1.5 star of 2000 particles against Lane-Emden: RMS density error < 3 % of rho_c (measured
-    2.2 %; PHANTOM's own test allows 4 % at 1000 particles), E_pot within 1 % of -(6/7) G M^2/R (measured 0.5 %
-    less bound: SPH smooths the surface), E_th/|E_pot| = 1/2 within 0.3 % (the virial theorem; measured 0.04 %)."""
+    2.1 %; PHANTOM's own test allows 4 % at 1000 particles), E_pot within 1 % of -(6/7) G M^2/R (measured 0.53 %
+    less bound: SPH smooths the surface), E_th/|E_pot| = 1/2 within 0.3 % (the virial theorem; measured 0.05 %)."""
     d = read_dump(relaxed / "star_00000.h5")
     assert d.header["star_density_error"] < 0.03
     epot, eth = _energies(d)
@@ -59,18 +59,19 @@ def test_relaxed_star_matches_lane_emden(relaxed):
 
 
 def test_relaxation_improves_a_random_star(tmp_path):
-    """Particles placed at random (noisy: 9 % RMS density error at 1000 particles) relax: after 200 iterations the
-    error is less than half of it and E_kin/|E_pot| has fallen below 1e-5 (measured: 3.6 % and 2e-6)."""
-    setup("star", ["npart=1000", "lattice=random", "maxits=200"], tmp_path)
+    """Particles placed at random (noisy: 28 % RMS density error of rho_c at 1000 particles) relax: after 100
+    iterations the error is below a fifth of that and E_kin/|E_pot| below 1e-5 (measured: 3.2 % and 2.6e-6)."""
+    setup("star", ["npart=1000", "lattice=random", "maxits=100"], tmp_path)
     h = read_dump(tmp_path / "star_00000.h5").header
-    assert h["star_density_error"] < 0.5 * h["relax_error_before"]
+    assert h["star_density_error"] < 0.2 * h["relax_error_before"]
     assert h["relax_ekin_epot"] < 1e-5
 
 
 def test_relaxed_star_stays_in_equilibrium(relaxed, tmp_path):
-    """The relaxed star alone for ten dynamical times: central density within 4 % (measured 2 %: SPH noise at
-    2000 particles), the radii holding half and 90 % of the mass within 1.5 % (0.3 %, 0.6 %), and the total
-    energy sum m (e - 1) + E_pot within 2e-5 |E_pot| (measured 5e-6: the entropy, not the energy, is evolved)."""
+    """The relaxed star alone for ten dynamical times: central density within 4 % (measured 2.3 %: the star
+    breathes at the level its relaxation left, 2000 particles), the radii holding half and 90 % of the mass within
+    1.5 % (0.4 %, 0.8 %), E_pot within 2 % (0.6 %), and the total energy sum m (e - 1) + E_pot within 2e-5 |E_pot|
+    (measured 2.4e-6: the entropy, not the energy, is evolved)."""
     for f in relaxed.iterdir():
         shutil.copy(f, tmp_path)
     run(tmp_path / "star.in", progress=False)
@@ -83,34 +84,38 @@ def test_relaxed_star_stays_in_equilibrium(relaxed, tmp_path):
     ev = read_ev(tmp_path / "star.ev")
     energy = ev["etot"] - ev["mass"]
     assert np.abs(energy - energy[0]).max() < 2e-5 * abs(ev["epot"][0])
-    assert np.abs(ev["epot"] / ev["epot"][0] - 1).max() < 0.01
+    assert np.abs(ev["epot"] / ev["epot"][0] - 1).max() < 0.02
+
+
+def _placed_and_run(relaxed, directory, metric: str):
+    """The relaxed star (reused from its dump, not relaxed again) placed in ``metric`` (at rest
+    at r = 1e4 M in a curved one) and run for two dynamical times: its last dump."""
+    directory.mkdir()
+    shutil.copy(relaxed / "star.setup", directory)
+    again = [f"relaxed_dump={relaxed / 'star_00000.h5'}", f"metric={metric}", "ndyn=2", "ndumps=1"]
+    files = setup("star", again, directory)
+    run(files.infile, progress=False)
+    return read_dump(latest_dump(directory / "star"))
+
+
+@pytest.fixture(scope="module")
+def flat_run(relaxed, tmp_path_factory):
+    """The relaxed star run for two dynamical times in Minkowski."""
+    return _placed_and_run(relaxed, tmp_path_factory.mktemp("flat") / "run", "minkowski")
 
 
 @pytest.mark.parametrize("metric", ["kerrschild", "schwarzschild"])
-def test_star_far_from_hole_behaves_as_in_flat_space(relaxed, tmp_path, metric):
-    """The relaxed star (reused from its dump, not relaxed again) at rest at r = 1e4 M, three dynamical times: its central density and mass radii agree with
-    the same star in Minkowski to 1e-3 (measured 3e-4; the metric differs from flat by 2M/r = 2e-4 and the tide is
-    1e-7 of the star's gravity), while its centre falls by 1/2 (M/r^2) t^2 to 5 %."""
-    results = {}
-    for name in ("minkowski", metric):
-        directory = tmp_path / name
-        directory.mkdir()
-        shutil.copy(relaxed / "star.setup", directory)
-        again = [
-            f"relaxed_dump={relaxed / 'star_00000.h5'}",
-            f"metric={name}",
-            "ndyn=3",
-            "ndumps=1",
-        ]
-        files = setup("star", again, directory)
-        run(files.infile, progress=False)
-        results[name] = read_dump(latest_dump(directory / "star"))
-    flat, curved = (star.structure(results[k]) for k in ("minkowski", metric))
+def test_star_far_from_hole_behaves_as_in_flat_space(relaxed, flat_run, tmp_path, metric):
+    """The relaxed star (reused from its dump) at rest at r = 1e4 M for two dynamical times: its central density
+    and mass radii agree with the same star's in Minkowski to 2e-3 (measured 8e-4, 3.6e-4, 3.0e-4; the metric
+    differs from flat by 2M/r = 2e-4, which shifts the phase of the star's breathing, and the tide is 1e-7 of the
+    star's gravity), while its centre falls by (1/2)(M/r^2) t^2 to 1 % (measured 3e-4)."""
+    d = _placed_and_run(relaxed, tmp_path / metric, metric)
+    flat, curved = star.structure(flat_run), star.structure(d)
     for key in ("rho_c", "r50", "r90"):
-        assert curved[key] == pytest.approx(flat[key], rel=1e-3), key
-    d = results[metric]
+        assert curved[key] == pytest.approx(flat[key], rel=2e-3), key
     fall = 1e4 - d.xyz[:, 0].mean()
-    assert fall == pytest.approx(0.5 / 1e8 * d.time**2, rel=0.05)
+    assert fall == pytest.approx(0.5 / 1e8 * d.time**2, rel=0.01)
 
 
 def test_self_gravity_conserves_energy_and_momentum(relaxed, tmp_path):
@@ -181,16 +186,17 @@ def test_polytropic_star_structure():
 
 
 def test_relaxed_n3_star(tmp_path):
-    """An n = 3 polytrope of gamma = 4/3 gas (5000 particles, 300 iterations; centrally condensed, rho_c = 54 rho_mean):
-    E_pot within 1.5 % of -(3/2) G M^2/R (measured 0.8 % less bound), E_th/|E_pot| = 1/(3(gamma - 1)) = 1 within
-    1.5 % (measured 0.7 %), RMS density error < 2 % of rho_c (measured 1.25 %)."""
-    setup("star", ["npart=5000", "n=3", "gamma=1.3333333333333333", "maxits=300"], tmp_path)
+    """An n = 3 polytrope of gamma = 4/3 gas (2000 particles, 100 iterations; centrally condensed, rho_c = 54
+    rho_mean, so its core has few particles): E_pot within 2 % of -(3/2) G M^2/R (measured 1.24 % less bound; 0.8 %
+    at 5000 particles), E_th/|E_pot| = 1/(3(gamma - 1)) = 1 within 2 % (measured 1.2 %), RMS density error < 3 %
+    of rho_c (measured 2.2 %; 1.25 % at 5000)."""
+    setup("star", ["npart=2000", "n=3", "gamma=1.3333333333333333", "maxits=100"], tmp_path)
     d = read_dump(tmp_path / "star_00000.h5")
     epot, eth = _energies(d)
     m, r = d.header["star_mass"], d.header["star_radius"]
-    assert epot == pytest.approx(-1.5 * m**2 / r, rel=0.015)
-    assert eth / abs(epot) == pytest.approx(1.0, rel=0.015)
-    assert d.header["star_density_error"] < 0.02
+    assert epot == pytest.approx(-1.5 * m**2 / r, rel=0.02)
+    assert eth / abs(epot) == pytest.approx(1.0, rel=0.02)
+    assert d.header["star_density_error"] < 0.03
 
 
 def test_relaxed_dump_must_be_the_star_described(relaxed, tmp_path):

@@ -55,28 +55,30 @@ subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad)
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: ierr, ibad
  integer, allocatable :: ierrs(:)
- real(dp), allocatable :: gself(:,:)
- allocate(gself(3,fl%n))
- call density_and_gravity(fl, gself, ierr, ibad)
+ real(dp), allocatable :: gself(:,:), gradh(:)
+ allocate(gself(3,fl%n), gradh(fl%n))
+ call density_and_gravity(fl, gself, gradh, ierr, ibad)
  if (ierr /= ierr_ok) return
  allocate(ierrs(fl%n))
  call cons2prim_fluid(fl%n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                       fl%pr, ierrs)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
- call get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
+ call get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad)
 end subroutine derivs_hydro
 
 !> Density at the current positions (which builds the tree the pair loops use) and, with
-!! self-gravity on, the potential fl%phi and acceleration gself on that tree (zero otherwise).
-subroutine density_and_gravity(fl, gself, ierr, ibad)
+!! self-gravity on, the potential fl%phi, the acceleration gself on that tree and the
+!! coefficients gradh of its grad-h terms, which the force pass adds (zero without gravity).
+subroutine density_and_gravity(fl, gself, gradh, ierr, ibad)
  type(fluid_t), intent(inout) :: fl
- real(dp),      intent(out)   :: gself(:,:)
+ real(dp),      intent(out)   :: gself(:,:), gradh(:)
  integer,       intent(out)   :: ierr, ibad
  gself = 0._dp
+ gradh = 0._dp
  call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad)
  if (ierr /= ierr_ok .or. .not. use_selfgravity) return
- call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr)
+ call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh)
 end subroutine density_and_gravity
 
 !> Advance every live particle by dt (module header). On entry fl%fxyz, fl%den are the forces of
@@ -92,7 +94,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
  real(dp),             intent(in)    :: dt, accradius
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: nsub, ierr, ibad
- real(dp), allocatable :: phalf(:,:), enhalf(:), ppred(:,:), enpred(:), gself(:,:)
+ real(dp), allocatable :: phalf(:,:), enhalf(:), ppred(:,:), enpred(:), gself(:,:), gradh(:)
  integer, allocatable  :: ierrs(:)
  real(dp) :: errmax, p2sum
  integer  :: i, its, n
@@ -101,7 +103,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
  ibad = 0
  nsub = 0
  n = fl%n
- allocate(phalf(3,n), enhalf(n), ppred(3,n), enpred(n), ierrs(n), moving(n), gself(3,n))
+ allocate(phalf(3,n), enhalf(n), ppred(3,n), enpred(n), ierrs(n), moving(n), gself(3,n), gradh(n))
  moving = (fl%h > 0._dp .and. fl%ifixed == 0)
  call half_kick(fl%pxyz, fl%en, phalf, enhalf)
  ! drift: under the metric force in sub-steps, or straight in flat spacetime (old rho*)
@@ -131,7 +133,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
        if (moving(i) .and. metric_radius(fl%xyz(:,i)) < accradius) call accrete(i)
     enddo
  endif
- call density_and_gravity(fl, gself, ierr, ibad)
+ call density_and_gravity(fl, gself, gradh, ierr, ibad)
  if (ierr /= ierr_ok) return
  ! predictor (the old forces), force, corrector
  call half_kick(phalf, enhalf, ppred, enpred)
@@ -143,7 +145,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
        call show_failure(ppred(:,ibad), enpred(ibad))
        return
     endif
-    call get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
+    call get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad)
     if (ierr /= ierr_ok) return
     errmax = 0._dp
     p2sum = 0._dp

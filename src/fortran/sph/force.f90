@@ -16,7 +16,8 @@
 !! dp_a/dt and v_a.g_a to de_a/dt: the Newtonian force of the gas on itself in the coordinates
 !! of the fixed metric, the approach of Tejeda et al. (2017, MNRAS 469, 4483), fair where the
 !! gas's own field is weak (G M_*/(R_* c^2) ~ 1e-6 for a star) and the star small against the
-!! scale on which the metric varies.
+!! scale on which the metric varies. Its grad-h terms, -sum_b m [c_a F_ab(h_a) + c_b F_ab(h_b)] rhat
+!! with c = zeta/(2 Omega), are summed here with the pressure force, over the same pairs.
 !! The per-particle quantities come from the metric cache and the equation of state (eos.f90), and
 !! the neighbours from the neighbour loop's blocks (neighbours.f90).
 !! The step is min_a of the Courant condition
@@ -54,7 +55,8 @@ module force
  integer, parameter :: jpr = 13       !< P
  integer, parameter :: jgrad = 14     !< C_d/h^(d+1): F_ab = jgrad f'(q)
  integer, parameter :: jh1 = 15       !< 1/h
- integer, parameter :: nj = 15
+ integer, parameter :: jgh = 16       !< c = zeta/(2 Omega) of the self-gravity's grad-h terms
+ integer, parameter :: nj = 16
  integer, parameter :: pass_gradient = 1, pass_force = 2
  public :: get_force
 
@@ -62,13 +64,14 @@ contains
 
 !> Forces fl%fxyz = dp/dt and fl%den = d(en)/dt of every live, unfixed particle, from the primitive
 !! variables (dens = rho, u, pr, w) and the density results (rhostar, omega, h), with the metric of
-!! the cache mc, plus the self-gravity acceleration gself (zero without it; module header). The tree
+!! the cache mc, plus the self-gravity acceleration gself and its grad-h terms of coefficients
+!! gradh (zero without it; module header). The tree
 !! of the last density call is reused (its h are refreshed). dtcourant is min_a of c_cour h_a/v_sig,a
 !! and c_force sqrt(h_a/|f_a|) (module header), f_a with gravity.
-subroutine get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
+subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(in)    :: mc
- real(dp),             intent(in)    :: gself(:,:), c_cour, c_force
+ real(dp),             intent(in)    :: gself(:,:), gradh(:), c_cour, c_force
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: ierr, ibad
  real(dp), allocatable :: pj(:,:), entfac(:), dvn(:,:,:)
@@ -88,7 +91,7 @@ subroutine get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
  ! per-particle quantities, once, in tree order (column k is particle tree_particle(k))
  allocate(pj(nj,max(ntree, 1)), entfac(n))
  entfac = 0._dp
- !$omp parallel do default(none) shared(ntree, fl, mc, pj, entfac, ndim, cnormk) &
+ !$omp parallel do default(none) shared(ntree, fl, mc, gradh, pj, entfac, ndim, cnormk) &
  !$omp private(k, i, m, alpha, betaup, gammaup, lorentz)
  do k = 1, ntree
     i = tree_particle(k)
@@ -106,6 +109,7 @@ subroutine get_force(fl, mc, gself, c_cour, c_force, dtcourant, ierr, ibad)
     pj(jpr,k) = fl%pr(i)
     pj(jgrad,k) = cnormk/fl%h(i)**(ndim + 1)
     pj(jh1,k) = 1._dp/fl%h(i)
+    pj(jgh,k) = gradh(i)
     ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha
     entfac(i) = entropy_factor(fl%dens(i))*lorentz/alpha
  enddo
@@ -207,11 +211,12 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
  real(dp), intent(inout) :: dtmin
  real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, vab
  real(dp) :: vsiga, vsigb, vsigmax, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, csi, qfaca
- real(dp) :: vra, vrb, vvis, gsa, gsb, dmom
+ real(dp) :: vra, vrb, vvis, gsa, gsb, dmom, gh(3)
  integer  :: kk, j
  logical  :: recon
 
  fi = 0._dp
+ gh = 0._dp
  lvisc = 0._dp
  lcond = 0._dp
  de = 0._dp
@@ -271,12 +276,17 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
        endif
     endif
     fi = fi - pmass*(aterm*fa + bterm*fb)*rhat
+    if (use_selfgravity) gh = gh - pmass*(pj(jgh,i)*fa + pj(jgh,j)*fb)*rhat
     if (ien_type /= ien_entropy) then
        de = de - pmass*(aterm*dot_product(pj(jv:jv+2,j), rhat)*fa + bterm*dot_product(vi, rhat)*fb)
     endif
     vsigu = conduction_speed(gravitating, vab, pj(jpr,i), pj(jpr,j), pj(jwrho,i), pj(jwrho,j))
     lcond = lcond + alphau*vsigu*(pj(jetil,i) - pj(jetil,j))*0.5_dp*pmass*(fa*pj(jorho,i) + fb*pj(jorho,j))
  enddo
+ if (use_selfgravity) then     ! the grad-h part of g: in dp/dt, and v.g in de/dt (see get_force)
+    fi = fi + gh
+    if (ien_type /= ien_entropy) de = de + dot_product(vi, gh)
+ endif
  if (ien_type == ien_entropy) then
     deni = entfaci*(lvisc + lcond)
  else

@@ -33,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from grsph import core
+from grsph import core, params
 from grsph.analytic import coordinates, kerr
 from grsph.analytic import schwarzschild as sw
+from grsph.analytic.polytrope import lane_emden
 
 
 def _phantom_orbit():
@@ -284,6 +285,166 @@ def density_cost(n: int, kind: str) -> float:
     t0 = time.perf_counter()
     core.density(x, 1.0 / n, h, rho, omega)
     return (time.perf_counter() - t0) / n * 1e6
+
+
+def gravity_set(n: int, kind: str) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+    """(x, h, pmass, rho*, Omega) of about n particles of mass 1/n with their density (cubic kernel,
+    hfact 1.2): a uniform random sphere of radius 1, or an n = 1.5 polytrope (M = R = 1) stretched
+    from a lattice."""
+    from grsph.spheres import stretched_shell
+
+    core.set_metric("minkowski")
+    core.set_kernel("cubic", 3)
+    core.set_density_params(1.2, 1e-4)
+    core.set_boundaries((False, False, False), (-1, -1, -1), (1, 1, 1))
+    if kind == "uniform":
+        rng = np.random.default_rng(5)
+        x = rng.uniform(-1.0, 1.0, (2 * n, 3))
+        x = np.ascontiguousarray(x[np.linalg.norm(x, axis=1) < 1.0][:n])
+    else:
+        x = np.ascontiguousarray(stretched_shell(0.0, 1.0, lane_emden(1.5).density, n))
+    m = len(x)
+    h = np.full(m, 1.2 * (4.0 / 3.0 * np.pi / m) ** (1 / 3))
+    rho, omega = np.zeros(m), np.zeros(m)
+    core.density(x, 1.0 / m, h, rho, omega)
+    return x, h, 1.0 / m, rho, omega
+
+
+def gravity_cost(args: tuple, repeats: int = 3) -> tuple[float, float]:
+    """(wall, core) microseconds per particle of one tree gravity call (tree build included), best
+    of ``repeats``; core time is the process's CPU time over all threads."""
+    x = args[0]
+    best = (np.inf, np.inf)
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        core.gravity(*args)
+        best = min(best, (time.perf_counter() - w0, time.process_time() - c0))
+    return 1e6 * best[0] / len(x), 1e6 * best[1] / len(x)
+
+
+def force_errors(args: tuple, reference: np.ndarray) -> tuple[float, float, float]:
+    """(median, 99th percentile, RMS) of the tree's relative force error against ``reference``."""
+    _, g = core.gravity(*args)
+    err = np.linalg.norm(g - reference, axis=1) / np.linalg.norm(reference, axis=1)
+    return float(np.median(err)), float(np.percentile(err, 99)), float(np.sqrt(np.mean(err**2)))
+
+
+def gravity_section() -> str:
+    """Section 11: self-gravity cost per particle against N, and force error against cost."""
+    rows = []
+    for n in (10_000, 100_000, 1_000_000):
+        row = [f"{n:.0e}"]
+        for kind in ("uniform", "polytrope"):
+            core.set_gravity(tree_accuracy=0.5)
+            wall, cpu = gravity_cost(gravity_set(n, kind), repeats=3 if n < 1_000_000 else 1)
+            row += [f"{wall:.1f}", f"{cpu:.1f}"]
+        rows.append(row)
+    cost = _table(
+        [
+            "particles",
+            "uniform wall [us]",
+            "uniform core [us]",
+            "polytrope wall [us]",
+            "polytrope core [us]",
+        ],
+        rows,
+    )
+    rows = []
+    for kind in ("uniform", "polytrope"):
+        args = gravity_set(20_000, kind)
+        _, reference = core.gravity(*args, direct=True)
+        for theta in (0.3, 0.5, 0.7, 0.9):
+            core.set_gravity(tree_accuracy=theta)
+            med, p99, rms = force_errors(args, reference)
+            wall, cpu = gravity_cost(args)
+            rows.append(
+                [
+                    kind,
+                    f"{theta:g}",
+                    f"{med:.1e}",
+                    f"{p99:.1e}",
+                    f"{rms:.1e}",
+                    f"{wall:.1f}",
+                    f"{cpu:.1f}",
+                ]
+            )
+    core.set_gravity(tree_accuracy=0.5)
+    errors = _table(
+        ["set", "tree_accuracy", "median", "99th pct", "RMS", "wall [us]", "core [us]"], rows
+    )
+    return cost + "\n\nForce error against direct summation and cost, 2e4 particles:\n\n" + errors
+
+
+def star_relaxation(npart: int, maxits: int) -> tuple[list[list[str]], object]:
+    """Rows (iteration, density error, E_kin/|E_pot|, core-seconds so far) of relaxing an n = 1.5
+    star of npart particles (the star scene's solver), and the relaxed star's particles."""
+    from grsph.analytic.polytrope import PolytropicStar
+    from grsph.relax import relax_star
+    from grsph.setups import star as scene
+
+    star = PolytropicStar(1.5, 1.0, 1.0, 5.0 / 3.0)
+    p = scene._particles(star, npart, "cubic", 1, "cubic", 1.2)
+    c0, w0 = time.process_time(), time.perf_counter()
+    res = relax_star(p, star, "cubic", 1.2, maxits=maxits)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    hist = res.history
+    epot = 0.5 * float(p.massoftype[0] * p.fluid["phi"].sum())
+    eth = float(p.massoftype[0] * p.fluid["u"].sum())
+    marks = [k for k in (0, 50, 100, 200, 400) if k < res.iterations] + [res.iterations]
+    rows = [
+        [
+            str(p.n),
+            str(int(hist[k, 0])),
+            f"{100 * hist[k, 1]:.2f}",
+            "-" if k == 0 else f"{hist[k, 2]:.1e}",
+            f"{cpu * k / max(res.iterations, 1):.0f}",
+        ]
+        for k in marks
+    ]
+    last = rows[-1]
+    last[1] += " (converged)" if res.converged else " (maxits)"
+    last.append(
+        f"E_pot {epot / (-6 / 7):.4f} of -(6/7)GM^2/R, E_th/E_pot {eth / abs(epot):.4f}, wall {wall:.0f} s"
+    )
+    return rows, p
+
+
+def star_step_cost(p, nsteps: int = 3) -> float:
+    """Core microseconds per particle-step of the self-gravitating SPH step (Minkowski, cubic
+    kernel, entropy form) of the star p, over nsteps steps after the first force evaluation."""
+    from grsph import run
+    from grsph.dump import Dump
+
+    values = params.defaults(params.RUN_SCHEMA)
+    values["metric"]["metric"] = "minkowski"
+    values["eos"]["ieos"] = 2
+    values["kernel"]["kernel"] = "cubic"
+    values["density"]["hfact"] = 1.2
+    values["gravity"]["selfgravity"] = True
+    header = {"ndim": 3, "periodic": np.zeros(3), "xmin": -np.ones(3), "xmax": np.ones(3)}
+    run.configure_core(values, header)
+    stepper = run.HydroStepper(Dump(header, p, {}), values)
+    c0, t, updates = time.process_time(), 0.0, 0
+    for _ in range(nsteps):
+        tout = t + 0.999 * stepper.dtnext
+        updates += stepper.advance(t, tout)
+        t = tout
+    return 1e6 * (time.process_time() - c0) / updates
+
+
+def star_section() -> str:
+    """Section 12: relaxing n = 1.5 stars (2e4 particles to the stopping rule, 1e5 for 200
+    iterations) and the self-gravitating step at 1e5 particles."""
+    rows, _ = star_relaxation(20_000, 1000)
+    big, p = star_relaxation(100_000, 200)
+    table = _table(
+        ["particles", "iteration", "density error [%]", "E_kin/|E_pot|", "core-s", "end state"],
+        [r + [""] * (6 - len(r)) for r in rows + big],
+    )
+    return (
+        table
+        + f"\n\nSelf-gravitating SPH step of the 1e5-particle star: {star_step_cost(p):.1f} us of core time per particle-step."
+    )
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -621,6 +782,8 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "torus": torus_section,
     "memory": lambda: f"{memory_per_particle():.0f}",
     "loaded": loaded_section,
+    "gravity": gravity_section,
+    "stars": star_section,
 }
 
 
