@@ -124,23 +124,28 @@ def make(values: Values) -> Scene:
             "self-gravity (a star of mstar M_sun and rstar R_sun, in units of munit_msun)"
         )
     header: dict = {}
+    warnings: list[str] = []
     if rl["relaxed_dump"]:
         p, header = _relaxed_star(rl["relaxed_dump"], star, s["munit_msun"])
     else:
-        p = _particles(star, s["npart"], s["lattice"], s["seed"], run["kernel"], run["hfact"])
+        p = _particles(star, s["npart"], s["lattice"], s["seed"], run["hfact"])
+        res = relax_star(
+            p, star, run["kernel"], run["hfact"], run["tree_accuracy"], rl["tol_ekin"],
+            rl["maxits"] if rl["relax"] else 0, progress=sys.stderr.isatty(),
+        )  # fmt: skip
         if rl["relax"]:
-            res = relax_star(
-                p, star, run["kernel"], run["hfact"], run["tree_accuracy"], rl["tol_ekin"],
-                rl["maxits"], progress=sys.stderr.isatty(),
-            )  # fmt: skip
+            if not res.converged:
+                warnings.append(
+                    f"the relaxation stopped at maxits = {rl['maxits']} with E_kin/|E_pot| = "
+                    f"{res.ekin_epot:.2e} (tol_ekin = {rl['tol_ekin']:g}; density error "
+                    f"{100 * res.density_error:.2f} %): raise maxits for a quieter star"
+                )
             header.update(
                 relax_iterations=res.iterations,
                 relax_converged=int(res.converged),
                 relax_ekin_epot=res.ekin_epot,
                 relax_error_before=res.error_before,
             )
-        else:
-            _unrelaxed_state(p, star, run["kernel"], run["hfact"])
     pmass = float(p.massoftype[0])
     header["star_density_error"] = star_density_error(
         p.fluid["dens"], mass_coordinates(p.xyz, pmass), star
@@ -176,11 +181,11 @@ def make(values: Values) -> Scene:
         "gravity": {"selfgravity": True, "tree_accuracy": run["tree_accuracy"]},
         "accretion": {"accradius1": spacetime(metric).default_accradius(pl["spin"])},
     }
-    return Scene(p, header, run_values)
+    return Scene(p, header, run_values, warnings)
 
 
 def _particles(
-    star: PolytropicStar, npart: int, lattice: str, seed: int, kernel: str, hfact: float
+    star: PolytropicStar, npart: int, lattice: str, seed: int, hfact: float
 ) -> Particles:
     """About npart equal-mass particles at rest stretched onto the star's profile (module header),
     h from the profile's density."""
@@ -233,30 +238,18 @@ def _relaxed_star(path: str, star: PolytropicStar, munit_msun: float) -> tuple[P
     return p, {k: h[k] for k in RELAX_KEYS if k in h}
 
 
-def _unrelaxed_state(p: Particles, star: PolytropicStar, kernel: str, hfact: float) -> None:
-    """The SPH density and the profile's entropy of the particles as placed (relax = .false.)."""
-    pmass = float(p.massoftype[0])
-    with core.saved_settings():
-        core.set_metric("minkowski")
-        core.set_eos(2, star.gamma)
-        core.set_kernel(kernel, 3)
-        core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
-        core.set_density_params(hfact, 1e-4)
-        p.fluid["en"][:] = star.entropy_at_mass(mass_coordinates(p.xyz, pmass))
-        p.fluid["w"][:] = 1.0
-        core.derivs_hydro(p, pmass, "entropy")
-
-
 def _place(p: Particles, centre: np.ndarray, metric: str, spin: float, gamma: float) -> None:
     """Move the star (at rest, its flat-space state) so that its centre of mass is at ``centre``
-    in ``metric`` (the relaxation's shifts need not keep it in place): the conserved variables
-    from rho, u and v = 0 there."""
+    in ``metric`` (the relaxation's shifts need not keep it in place): rho* and p_i from rho, u
+    and v = 0 there, the entropy kept."""
     f = p.fluid
     p.xyz += centre - p.xyz.mean(axis=0)
     p.vxyz[:] = 0.0
     core.set_metric(metric, 1.0, spin)
     core.set_eos(2, gamma)
+    entropy = f["en"].copy()
     core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
+    f["en"][:] = entropy  # K itself: through u (~1e-6 of the rest mass) it comes back to 1e-10 only
 
 
 def exact_solution(header: dict, r: np.ndarray, t: float) -> np.ndarray:

@@ -136,7 +136,9 @@ FORCE_BOUNDS = {
 def test_tree_force_against_direct_summation(kind, theta):
     """Tree forces of 2000 particles (uniform, Plummer, n = 1.5 polytrope) against direct summation at
     tree_accuracy 0.3, 0.5, 0.7: median and 99th-percentile relative errors within FORCE_BOUNDS,
-    the potential to 1e-2 of the force bound, and total momentum change below 1e-4 of sum m|g|."""
+    the potential to 1e-2 of the force bound, and the total force and torque (the rate of change of
+    momentum and angular momentum) below 1e-4 of sum m|g| and sum m|x||g| (measured at most 5.1e-5
+    and 3.7e-5, uniform at 0.7; 8e-6 at 0.5; the tree's forces are not pairwise symmetric)."""
     rng = np.random.default_rng(7)
     x = SETS[kind](2000, rng)
     pmass, h, rhostar, omega = _with_density(x)
@@ -150,6 +152,8 @@ def test_tree_force_against_direct_summation(kind, theta):
     assert np.max(np.abs(phi_t / phi_d - 1)) < bound_p99
     momentum = np.linalg.norm(g_t.sum(axis=0)) / np.abs(g_t).sum()
     assert momentum < 1e-4
+    torque = np.linalg.norm(np.cross(x, g_t).sum(axis=0))
+    assert torque < 1e-4 * np.sum(np.linalg.norm(x, axis=1) * np.linalg.norm(g_t, axis=1))
 
 
 def test_tree_accuracy_zero_is_direct_summation():

@@ -213,3 +213,28 @@ def test_self_gravity_needs_a_3d_isolated_fluid(tmp_path):
     params.write(files.infile, values, params.RUN_SCHEMA, "shock tube with self-gravity")
     with pytest.raises(ParamError, match=r"selfgravity = \.true\. needs a 3D fluid"):
         run(files.infile, progress=False)
+
+
+def test_star_from_the_command_line(tmp_path, monkeypatch, capsys):
+    """grsph-setup star warns when the relaxation ends at maxits (naming E_kin/|E_pot| and the key to raise),
+    and grsph-plot draws the star with the polytrope's density (--exact draws it: no note)."""
+    from grsph.apps import cli, plot
+
+    monkeypatch.chdir(tmp_path)
+    assert cli.setup_main(["star", "--set", "npart=300", "--set", "maxits=5"]) == 0
+    assert "stopped at maxits = 5" in capsys.readouterr().err
+    assert plot.exact_note("star_00000.h5") is None
+    assert cli.plot_main(["star_00000.h5", "--exact", "-o", "s.png"]) == 0
+    assert (tmp_path / "s.png").stat().st_size > 10_000
+
+
+def test_unrelaxed_star_has_its_state(tmp_path):
+    """relax = .false.: the stretched star as placed, with its SPH density, the profile's entropy and its potential
+    (E_pot within 3 % of -(6/7) G M^2/R at 300 particles, measured 1.9 %), and no relaxation entries in the header."""
+    setup("star", ["npart=300", "relax=.false."], tmp_path)
+    d = read_dump(tmp_path / "star_00000.h5")
+    assert "relax_iterations" not in d.header
+    epot, _ = _energies(d)
+    m, r = d.header["star_mass"], d.header["star_radius"]
+    assert epot == pytest.approx(-6 / 7 * m**2 / r, rel=0.03)
+    np.testing.assert_allclose(d.particles.fluid["en"], d.particles.fluid["en"][0], rtol=1e-12)

@@ -42,6 +42,22 @@ class RelaxResult:
     iterations: int
 
 
+def flat_space_solver(
+    gamma: float, kernel: str, hfact: float, ndim: int, tree_accuracy: float | None = None
+) -> None:
+    """The core's settings of a relaxation: flat space, P = K rho^gamma, the kernel in ndim
+    dimensions, no box, no dissipation (the particles are at rest), and self-gravity with this
+    opening angle unless tree_accuracy is None."""
+    core.set_metric("minkowski")
+    core.set_eos(2, gamma)
+    core.set_kernel(kernel, ndim)
+    core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
+    core.set_density_params(hfact, 1e-4)
+    core.set_viscosity(alpha=0.0, alphau=0.0)
+    if tree_accuracy is not None:
+        core.set_gravity(True, tree_accuracy)
+
+
 def _target_gradient(target: Target, x: np.ndarray, dx: np.ndarray, ndim: int) -> np.ndarray:
     grad = np.zeros_like(x)
     for k in range(ndim):
@@ -83,12 +99,7 @@ def _relax(p, target, kernel, hfact, gamma, niter, courant, metric, ndim) -> Rel
 
     pmass = float(p.massoftype[0])
     f = p.fluid
-    core.set_metric("minkowski")
-    core.set_eos(2, gamma)
-    core.set_kernel(kernel, ndim)
-    core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
-    core.set_density_params(hfact, 1e-4)
-    core.set_viscosity(alpha=0.0, alphau=0.0)
+    flat_space_solver(gamma, kernel, hfact, ndim)
     state = Particles(
         p.xyz.copy(), np.zeros((n, 3)), np.zeros((n, 3)), p.h.copy(), p.itype, p.massoftype
     )
@@ -169,15 +180,10 @@ def relax_star(
     coordinate, so that the profile is held while the particles find their places. It stops
     when E_kin/|E_pot| < tol_ekin, E_kin from the shifts' fake velocities dx_i/dt_i, or after
     maxits iterations. p's positions, h and fluid arrays are left relaxed (forces and potential
-    of the final state); the core's settings are restored when it returns."""
+    of the final state; maxits = 0 gives those of the particles as placed); the core's settings
+    are restored when it returns."""
     with core.saved_settings():
-        core.set_metric("minkowski")
-        core.set_eos(2, star.gamma)
-        core.set_kernel(kernel, 3)
-        core.set_boundaries(np.zeros(3, dtype=bool), -np.ones(3), np.ones(3))
-        core.set_density_params(hfact, 1e-4)
-        core.set_viscosity(alpha=0.0, alphau=0.0)
-        core.set_gravity(True, tree_accuracy)
+        flat_space_solver(star.gamma, kernel, hfact, 3, tree_accuracy)
         return _relax_star(p, star, tol_ekin, maxits, courant, progress)
 
 

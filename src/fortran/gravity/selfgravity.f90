@@ -15,7 +15,7 @@
 !! 2 s_B < tree_accuracy |x_a - com_B| (the leaf-leaf test with A as large as B), its particles
 !! (Newtonian pairs) otherwise. (With s_B alone, the usual per-particle test, the RMS force error
 !! at 0.5 on 2e4 particles rises from 5.6e-4 to 1.25e-3, uniform, and 2.2e-4 to 1.0e-3, polytrope,
-!! for a third less time on the uniform set, little on the polytrope.) Its
+!! for a fifth less time: the same trade as a larger tree_accuracy.) Its
 !! field is the monopole and the traceless quadrupole Q = sum m (3 x x - |x|^2 1) about its
 !! centre of mass, evaluated at each particle of A:
 !!   phi = -M/r - (r.Q.r)/(2 r^5),   g = -M r/r^3 + Q.r/r^5 - (5/2) (r.Q.r) r/r^7.
@@ -27,7 +27,7 @@ module selfgravity
  use errors,      only: ierr_ok, ierr_bad_param
  use kernel,      only: radkern, get_kernel, cnormk
  use softening,   only: build_softening, softened
- use linklist,    only: nleafmax, build_tree, update_hmax, leaf_count, leaf_node_of, node_count, node_range, &
+ use linklist,    only: build_tree, update_hmax, leaf_count, leaf_node_of, node_count, node_range, &
                         node_children, node_hmax_of, tree_particle, tree_position
  implicit none
  private
@@ -248,18 +248,17 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta, near)
  type(leaf_list_t),    intent(inout) :: near
  integer, allocatable :: far(:), mid(:)
  integer  :: nfar, nmid, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
- real(dp) :: xa(3), dx(3), r2, g(3), p, zsum, fa, pa, ia, xl(3,nleafmax), gl(3,nleafmax), pl(nleafmax)
+ real(dp) :: xa(3), dx(3), r2, g(3), p, zsum, fa, pa, ia
  call walk(ileaf, nm, far, nfar, mid, nmid, near)
  call node_range(leaf_node_of(ileaf), k1, k2)
  do ka = k1, k2
-    xl(:,ka-k1+1) = tree_position(ka)
- enddo
- call add_far_nodes(nm, far, nfar, k2 - k1 + 1, xl, gl, pl)
- do ka = k1, k2
     a = tree_particle(ka)
-    xa = xl(:,ka-k1+1)
-    g = gl(:,ka-k1+1)
-    p = pl(ka-k1+1)
+    xa = tree_position(ka)
+    g = 0._dp
+    p = 0._dp
+    do jf = 1, nfar
+       call add_node_field(nm, far(jf), xa, g, p)
+    enddo
     do jf = 1, nmid
        call add_leaf_far(nm, mid(jf), xa, pmass, g, p)
     enddo
@@ -288,43 +287,6 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta, near)
     zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum
  enddo
 end subroutine leaf_field
-
-!> The monopole and quadrupole field of the nodes far(1:nfar) at the np particles xl of one leaf
-!! (add_node_field's formulas): gl, pl start from zero. The node loop is outside and the particle
-!! loop inside, over the leaf's contiguous positions, so that the particle loop vectorises.
-pure subroutine add_far_nodes(nm, far, nfar, np, xl, gl, pl)
- type(node_moments_t), intent(in)  :: nm
- integer,              intent(in)  :: far(:), nfar, np
- real(dp),             intent(in)  :: xl(:,:)
- real(dp),             intent(out) :: gl(:,:), pl(:)
- real(dp) :: m, c(3), q(6), d1, d2, d3, qd1, qd2, qd3, dqd, rinv, rinv2, rinv5, t
- integer  :: jf, ia
- gl(:,1:np) = 0._dp
- pl(1:np) = 0._dp
- do jf = 1, nfar
-    m = nm%mass(far(jf))
-    c = nm%com(:,far(jf))
-    q = nm%quad(:,far(jf))
-    !$omp simd private(d1, d2, d3, qd1, qd2, qd3, dqd, rinv, rinv2, rinv5, t)
-    do ia = 1, np
-       d1 = xl(1,ia) - c(1)
-       d2 = xl(2,ia) - c(2)
-       d3 = xl(3,ia) - c(3)
-       rinv = 1._dp/sqrt(d1*d1 + d2*d2 + d3*d3)
-       rinv2 = rinv*rinv
-       rinv5 = rinv2*rinv2*rinv
-       qd1 = q(1)*d1 + q(2)*d2 + q(3)*d3
-       qd2 = q(2)*d1 + q(4)*d2 + q(5)*d3
-       qd3 = q(3)*d1 + q(5)*d2 + q(6)*d3
-       dqd = d1*qd1 + d2*qd2 + d3*qd3
-       pl(ia) = pl(ia) - m*rinv - 0.5_dp*dqd*rinv5
-       t = m*rinv*rinv2 + 2.5_dp*dqd*rinv2*rinv5
-       gl(1,ia) = gl(1,ia) - t*d1 + qd1*rinv5
-       gl(2,ia) = gl(2,ia) - t*d2 + qd2*rinv5
-       gl(3,ia) = gl(3,ia) - t*d3 + qd3*rinv5
-    enddo
- enddo
-end subroutine add_far_nodes
 
 !> True if no particle of node nb is within kernel reach of a particle at xa with smoothing
 !! length ha (R max(ha, hmax of the node)).

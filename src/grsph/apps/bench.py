@@ -383,7 +383,7 @@ def star_relaxation(npart: int, maxits: int) -> tuple[list[list[str]], object]:
     from grsph.setups import star as scene
 
     star = PolytropicStar(1.5, 1.0, 1.0, 5.0 / 3.0)
-    p = scene._particles(star, npart, "cubic", 1, "cubic", 1.2)
+    p = scene._particles(star, npart, "cubic", 1, 1.2)
     c0, w0 = time.process_time(), time.perf_counter()
     res = relax_star(p, star, "cubic", 1.2, maxits=maxits)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
