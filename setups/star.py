@@ -126,7 +126,9 @@ def make(values: Values) -> Scene:
     header: dict = {}
     warnings: list[str] = []
     if rl["relaxed_dump"]:
-        p, header = _relaxed_star(rl["relaxed_dump"], star, s["munit_msun"])
+        p, header = _relaxed_star(
+            rl["relaxed_dump"], star, s["munit_msun"], run["kernel"], run["hfact"]
+        )
     else:
         p = _particles(star, s["npart"], s["lattice"], s["seed"], run["hfact"])
         res = relax_star(
@@ -210,10 +212,12 @@ def _particles(
 RELAX_KEYS = ("relax_iterations", "relax_converged", "relax_ekin_epot", "relax_error_before")
 
 
-def _relaxed_star(path: str, star: PolytropicStar, munit_msun: float) -> tuple[Particles, dict]:
+def _relaxed_star(
+    path: str, star: PolytropicStar, munit_msun: float, kernel: str, hfact: float
+) -> tuple[Particles, dict]:
     """The particles of the star in dump ``path`` about their centre of mass, at rest, with their
     flat-space state, and the header entries of its relaxation; ParamError if it is not the star
-    &star describes."""
+    &star describes, or was relaxed with another kernel or hfact (its equilibrium is that SPH's)."""
     d = read_dump(path)
     h = d.header
     if h.get("scene") != "star":
@@ -227,6 +231,13 @@ def _relaxed_star(path: str, star: PolytropicStar, munit_msun: float) -> tuple[P
             raise ParamError(
                 f"&relax relaxed_dump = '{path}': its {key} = {h.get(key)}, but &star gives {value:.10g}: "
                 "relax the star you mean, or set &star to the dump's"
+            )
+    solver = {"kernel": d.params.get("kernel", {}).get("kernel"), "hfact": h.get("hfact")}
+    for key, value in {"kernel": kernel, "hfact": hfact}.items():
+        if solver[key] != value:
+            raise ParamError(
+                f"&relax relaxed_dump = '{path}': relaxed with {key} = {solver[key]!r}, but &run gives "
+                f"{value!r}: a star is in equilibrium for the SPH it was relaxed with"
             )
     p = d.particles
     if METRICS[str(h["metric"])].curved or d.time != 0.0:

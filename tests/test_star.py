@@ -200,9 +200,12 @@ def test_relaxed_n3_star(tmp_path):
 
 
 def test_relaxed_dump_must_be_the_star_described(relaxed, tmp_path):
-    """Reusing a relaxed star whose mass differs from &star's is refused, naming the key and both values."""
+    """Reusing a relaxed star whose mass differs from &star's, or with another kernel, is refused, naming the key."""
+    dump = relaxed / "star_00000.h5"
     with pytest.raises(ParamError, match="star_mass"):
-        setup("star", [f"relaxed_dump={relaxed / 'star_00000.h5'}", "mstar=2.0"], tmp_path)
+        setup("star", [f"relaxed_dump={dump}", "mstar=2.0"], tmp_path / "a")
+    with pytest.raises(ParamError, match="relaxed with kernel = 'cubic'"):
+        setup("star", [f"relaxed_dump={dump}", "kernel=quintic"], tmp_path / "b")
 
 
 def test_self_gravity_needs_a_3d_isolated_fluid(tmp_path):
