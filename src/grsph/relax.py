@@ -58,6 +58,15 @@ def flat_space_solver(
         core.set_gravity(True, tree_accuracy)
 
 
+def shift(acc: np.ndarray, dt: np.ndarray, cap: np.ndarray) -> np.ndarray:
+    """The relaxation shifts dx_i = a_i dt_i^2/2 (n, 3), each at most cap_i long."""
+    dx = 0.5 * acc * (dt**2)[:, None]
+    length = np.linalg.norm(dx, axis=1)
+    big = length > cap
+    dx[big] *= (cap[big] / length[big])[:, None]
+    return dx
+
+
 def _target_gradient(target: Target, x: np.ndarray, dx: np.ndarray, ndim: int) -> np.ndarray:
     grad = np.zeros_like(x)
     for k in range(ndim):
@@ -112,11 +121,8 @@ def _relax(p, target, kernel, hfact, gamma, niter, courant, metric, ndim) -> Rel
     for _ in range(niter):
         grad = _target_gradient(rho_target, state.xyz, 1e-3 * state.h, ndim)
         acc = state.fluid["fxyz"] + gamma * rho_t[:, None] ** (gamma - 2) * grad
-        dt2 = (courant * state.h) ** 2 / (gamma * rho_t ** (gamma - 1))  # (C h/c_s)^2
-        dx = 0.5 * acc * dt2[:, None]
-        big = np.linalg.norm(dx, axis=1) > 0.1 * state.h
-        dx[big] *= (0.1 * state.h[big] / np.linalg.norm(dx[big], axis=1))[:, None]
-        xnew = state.xyz + dx
+        dt = courant * state.h / np.sqrt(gamma * rho_t ** (gamma - 1))  # C h/c_s
+        xnew = state.xyz + shift(acc, dt, 0.1 * state.h)
         rho_new = rho_target(xnew)
         stay = rho_new > 0
         state.xyz[stay] = xnew[stay]
@@ -208,10 +214,7 @@ def _relax_star(p, star, tol_ekin, maxits, courant, progress) -> StarRelaxResult
     try:
         while ratio >= tol_ekin and len(history) <= maxits:
             dt = courant * p.h / np.sqrt(star.gamma * f["pr"] / f["dens"])
-            dx = 0.5 * f["fxyz"] * (dt**2)[:, None]
-            step = np.linalg.norm(dx, axis=1)
-            big = step > p.h
-            dx[big] *= (p.h[big] / step[big])[:, None]
+            dx = shift(f["fxyz"], dt, p.h)
             p.xyz += dx
             ekin = 0.5 * pmass * float(np.sum((dx / dt[:, None]) ** 2))
             error, epot = forces()

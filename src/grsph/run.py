@@ -227,14 +227,9 @@ def check_physics(values: params.Values, dump: Dump, infile: Path, start: Path) 
     if values["gravity"]["selfgravity"]:
         ndim = int(hdr.get("ndim", 0))
         periodic = bool(np.any(np.asarray(hdr.get("periodic", 0)) != 0))
-        if not fluid or ndim != 3 or periodic:
-            has = (
-                "test particles"
-                if not fluid
-                else f"a {ndim}D fluid"
-                if ndim != 3
-                else "a periodic box"
-            )
+        has = "test particles" if not fluid else f"a {ndim}D fluid" if ndim != 3 else ""
+        has = has or ("a periodic box" if periodic else "")
+        if has:
             raise params.ParamError(
                 f"{infile}: &gravity selfgravity = .true. needs a 3D fluid without periodic "
                 f"directions (softened by the 3D kernel, no periodic images), but {start} holds "

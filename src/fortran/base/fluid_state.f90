@@ -16,7 +16,7 @@ module fluid_state
  !! positions, canonical momenta p_i, coordinate velocities, smoothing lengths (< 0: accreted),
  !! wall flags (/= 0: not moved), then the fluid fields: entropy K or energy e, rho*, Omega,
  !! rho, u, P, the enthalpy w (also the next cons2prim guess), dp_i/dt and d(en)/dt, and the
-!! self-gravity potential phi (0 without self-gravity).
+ !! self-gravity potential phi (0 without self-gravity).
  type, public :: fluid_t
     integer  :: n = 0
     real(dp) :: pmass = 0._dp

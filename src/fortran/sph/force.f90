@@ -65,9 +65,9 @@ contains
 !> Forces fl%fxyz = dp/dt and fl%den = d(en)/dt of every live, unfixed particle, from the primitive
 !! variables (dens = rho, u, pr, w) and the density results (rhostar, omega, h), with the metric of
 !! the cache mc, plus the self-gravity acceleration gself and its grad-h terms of coefficients
-!! gradh (zero without it; module header). The tree
-!! of the last density call is reused (its h are refreshed). dtcourant is min_a of c_cour h_a/v_sig,a
-!! and c_force sqrt(h_a/|f_a|) (module header), f_a with gravity.
+!! gradh (zero without it; module header). The tree of the last density call is reused (its h
+!! are refreshed). dtcourant is min_a of c_cour h_a/v_sig,a and c_force sqrt(h_a/|f_a|), f_a
+!! with gravity (module header).
 subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(in)    :: mc
