@@ -72,6 +72,7 @@ core_sources = files(
   'src/fortran/integrate/step_leapfrog.f90',
   'src/fortran/integrate/timestep.f90',
   'src/fortran/integrate/step_sph.f90',
+  'src/fortran/integrate/block_steps.f90',
   'src/fortran/integrate/evolve.f90',
 )
 core_lib = static_library('grsphcore', [core_sources, build_config],

@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from grsph import _core
-from grsph.particles import FLUID
+from grsph.particles import FLUID, FLUID_DTYPE
 from grsph.variants import ENERGY_VARIABLES, VISCOSITIES, kernel, metric
 
 api = _core.api
@@ -34,6 +34,7 @@ ERROR_MESSAGES: dict[int, str] = {
     10: "inconsistent array sizes",
     11: "smoothing-length iteration did not converge",
     12: "interrupted on request",
+    13: "the particle's step is below the finest timestep bin (dtmax/2^30): shorten dtmax",
 }
 IERR_INTERRUPTED = 12
 
@@ -52,11 +53,12 @@ class GrsphError(RuntimeError):
 class Interrupted(Exception):  # noqa: N818 (a request, not an error)
     """An evolution stopped because its interrupt flag was set; ``time`` is the time reached
     (the fluid: a step boundary, with the next Courant step ``dtnext`` and the particle-updates
-    done) or None (test particles: the arrays are partly advanced)."""
+    done; with individual timesteps a synchronisation point, ``tick`` on the interval's grid) or
+    None (test particles: the arrays are partly advanced)."""
 
-    def __init__(self, time: float | None, dtnext: float = 0.0, nupdates: int = 0):
+    def __init__(self, time: float | None, dtnext: float = 0.0, nupdates: int = 0, tick: int = 0):
         super().__init__("interrupted on request")
-        self.time, self.dtnext, self.nupdates = time, dtnext, nupdates
+        self.time, self.dtnext, self.nupdates, self.tick = time, dtnext, nupdates, tick
 
 
 def no_interrupt() -> np.ndarray:
@@ -145,17 +147,21 @@ def set_metric(name: str, mass: float = 1.0, spin: float = 0.0) -> None:
 
 
 def set_timestep(
-    c_cour: float = 0.3, c_force: float = 0.25, dtfixed: float = 0.0, tolv: float = 1e-2
+    c_cour: float = 0.3,
+    c_force: float = 0.25,
+    dtfixed: float = 0.0,
+    tolv: float = 1e-2,
+    limiter: bool = True,
 ) -> None:
-    """Courant and force factors, fixed step (0 = off) and the SPH predictor tolerance
-    (integrate/timestep.f90)."""
+    """Courant and force factors, fixed step (0 = off), the SPH predictor tolerance and the
+    limiter of individual timesteps (integrate/timestep.f90)."""
     _require_finite("set_timestep", c_cour=c_cour, c_force=c_force, dtfixed=dtfixed, tolv=tolv)
     with fortran_call():
-        ierr = api.api_set_timestep(c_cour, c_force, dtfixed, tolv)
+        ierr = api.api_set_timestep(c_cour, c_force, dtfixed, tolv, int(limiter))
     check(
         ierr, 0, f"set_timestep(C_cour={c_cour}, C_force={c_force}, dtfixed={dtfixed}, tolv={tolv})"
     )
-    _record("timestep", c_cour=c_cour, c_force=c_force, dtfixed=dtfixed, tolv=tolv)
+    _record("timestep", c_cour=c_cour, c_force=c_force, dtfixed=dtfixed, tolv=tolv, limiter=limiter)
 
 
 def set_leapfrog(
@@ -411,13 +417,13 @@ def set_hydro_params(
     set_density_params(hfact, tolh)
     set_viscosity(alpha, alphau, beta, viscosity)
     step = {**_DEFAULTS["timestep"], **_settings.get("timestep", {})}
-    set_timestep(c_cour, step["c_force"], step["dtfixed"], tolv)
+    set_timestep(c_cour, step["c_force"], step["dtfixed"], tolv, step["limiter"])
 
 
 #: the core's settings at start-up (the initial values of the Fortran modules)
 _DEFAULTS: dict[str, dict] = {
     "metric": {"name": "minkowski", "mass": 1.0, "spin": 0.0},
-    "timestep": {"c_cour": 0.3, "c_force": 0.25, "dtfixed": 0.0, "tolv": 1e-2},
+    "timestep": {"c_cour": 0.3, "c_force": 0.25, "dtfixed": 0.0, "tolv": 1e-2, "limiter": True},
     "leapfrog": {"ptol": 1e-13, "xtol": 1e-13, "itsmax": 50, "iorder": 2},
     "accretion": {"accradius1": 0.0},
     "eos": {"ieos": 2, "gamma": 5.0 / 3.0},
@@ -493,8 +499,9 @@ def _hydro(
 ):
     interrupt = no_interrupt() if interrupt is None else interrupt
     for name, arr in (("h", p.h), *p.fluid.items()):
-        if arr.dtype != np.float64 or not arr.flags.c_contiguous:
-            raise TypeError(f"fluid array {name} must be a contiguous float64 array")
+        want = np.dtype(FLUID_DTYPE.get(name, np.float64))
+        if arr.dtype != want or not arr.flags.c_contiguous:
+            raise TypeError(f"fluid array {name} must be a contiguous {want} array")
     with fortran_call():
         return api.api_hydro(
             task,
@@ -507,10 +514,11 @@ def _hydro(
         )
 
 
-def derivs_hydro(p, pmass: float, ien_type: str) -> float:
-    """Density, primitives and forces of the current state in place; returns the next Courant step."""
-    clock = np.zeros(2)
-    *_, ierr, ibad = _hydro(1, p, clock, 0.0, pmass, ien_type)
+def derivs_hydro(p, pmass: float, ien_type: str, dtmax: float = 0.0) -> float:
+    """Density, primitives and forces of the current state in place; returns the next Courant
+    step. With dtmax > 0, p.fluid["ibin"] gets each particle's timestep bin in intervals dtmax."""
+    clock = np.zeros(3)
+    *_, ierr, ibad = _hydro(1, p, clock, dtmax, pmass, ien_type)
     check(ierr, ibad, "derivs", _fluid_describer(p, ien_type))
     return float(clock[1])
 
@@ -527,7 +535,7 @@ def evolve_hydro(
     """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates,
     particle-sub-steps of the metric force). If ``interrupt`` (no_interrupt()) is set meanwhile,
     raises Interrupted at the next step boundary, with the time reached."""
-    clock = np.array([t, dtnext])
+    clock = np.array([t, dtnext, 0.0])
     nsteps, nupdates, nsub, ierr, ibad = _hydro(2, p, clock, tout, pmass, ien_type, interrupt)
     if ierr == IERR_INTERRUPTED:
         raise Interrupted(float(clock[0]), float(clock[1]), int(nupdates))
@@ -538,3 +546,53 @@ def evolve_hydro(
         _fluid_describer(p, ien_type),
     )
     return float(clock[1]), int(nsteps), int(nupdates), int(nsub)
+
+
+#: the finest bin of individual timesteps (block_steps.f90: maxbin), and the ticks of a grid
+#: interval (2^maxbin)
+BIN_MAX = 30
+TICKS = 2**BIN_MAX
+
+
+def timestep_bins(
+    dt: np.ndarray, dtmax: float, bold: np.ndarray, bwant: np.ndarray, tick: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The core's bin rules (block_steps.f90): the bin of each step dt in an interval dtmax, and the
+    bin of the next step of a particle whose step of bin bold ended at tick and that asks for
+    bwant (longer steps only from a grid point of their own bin)."""
+    with fortran_call():
+        return api.api_timestep_bins(
+            np.asarray(dt, dtype=np.float64),
+            float(dtmax),
+            np.asarray(bold, dtype=np.int32),
+            np.asarray(bwant, dtype=np.int32),
+            np.asarray(tick, dtype=np.int64),
+        )
+
+
+def evolve_hydro_blocks(
+    p,
+    t0: float,
+    tout: float,
+    tick: int,
+    pmass: float,
+    ien_type: str,
+    interrupt: np.ndarray | None = None,
+) -> tuple[float, int, int, int, int]:
+    """Advance the fluid with individual timesteps (block_steps.f90) over the grid interval
+    [t0, tout] from tick ``tick`` (0 at t0; TICKS at tout) to its end, with the bins in
+    p.fluid["ibin"]; returns (time reached, tick reached, substeps, particle-updates,
+    particle-sub-steps of the metric force). If ``interrupt`` is set meanwhile, raises
+    Interrupted at the next synchronisation point (every particle's step ended), its time and
+    ``tick`` the tick reached."""
+    clock = np.array([t0, float(tick), t0])
+    nsteps, nupdates, nsub, ierr, ibad = _hydro(3, p, clock, tout, pmass, ien_type, interrupt)
+    if ierr == IERR_INTERRUPTED:
+        raise Interrupted(float(clock[2]), 0.0, int(nupdates), int(clock[1]))
+    check(
+        ierr,
+        ibad,
+        f"evolve from t={t0} to {tout} with individual timesteps (stopped at t={clock[2]})",
+        _fluid_describer(p, ien_type),
+    )
+    return float(clock[2]), int(clock[1]), int(nsteps), int(nupdates), int(nsub)

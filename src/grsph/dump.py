@@ -21,7 +21,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from grsph.particles import FLUID, NTYPES, VECTORS, Particles
+from grsph.particles import FLUID, FLUID_DTYPE, NTYPES, VECTORS, Particles
 
 FORMAT_VERSION = 2  #: 2: the run parameters as attributes of params/GROUP (1: as datasets)
 READABLE_VERSIONS = (1, 2)
@@ -225,7 +225,7 @@ def read_dump(path: str | Path) -> Dump:
 REQUIRED_HEADER = ("time", "nparttot", "massoftype")
 BASE_ARRAYS = (*VECTORS, "h", "itype")
 #: fluid fields a dump may lack (dumps written before the field existed): read as zeros
-OPTIONAL_FLUID = ("phi",)
+OPTIONAL_FLUID = ("phi", "ibin")
 
 
 def _particles(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Particles:
@@ -236,7 +236,7 @@ def _particles(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Parti
     fluid_names = [name for name in FLUID if name in arrays]
     if fluid_names:
         for name in OPTIONAL_FLUID:
-            arrays.setdefault(name, np.zeros(n))
+            arrays.setdefault(name, np.zeros(n, dtype=FLUID_DTYPE[name]))
     needed = [*BASE_ARRAYS, *(FLUID if fluid_names else ())]
     for name in needed:
         if name not in arrays:
@@ -279,7 +279,11 @@ def _particles(path: Path, header: dict, arrays: dict[str, np.ndarray]) -> Parti
         )
     live = h > 0
     if fluid_names:
-        checks = [("rhostar", "rho*", "> 0", arrays["rhostar"] > 0)]
+        ibin = arrays["ibin"]
+        checks = [
+            ("rhostar", "rho*", "> 0", arrays["rhostar"] > 0),
+            ("ibin", "the timestep bin", "in 0..30", (ibin >= 0) & (ibin <= 30)),
+        ]
         if header.get("ien_type") == "entropy":
             # K = 0 is cold gas; K < 0 has no meaning, except at round-off: a cold particle's K
             # takes sums of terms that cancel (measured -1e-20 in the cold gas of the blast wave)

@@ -33,6 +33,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("lzacc", "angular momentum carried into the hole"),
     ("nalive", "number of live particles"),
     ("lorentzmax", "largest normal-frame Lorentz factor of live particles"),
+    ("ibinmin", "longest step's bin among live particles, dtmax/2^ibin (0 with global steps)"),
+    ("ibinmax", "shortest step's bin among live particles (individual timesteps)"),
     ("nsteps", "particle-steps (test particles) or particle-updates (SPH) since the start"),
 )
 
@@ -58,6 +60,7 @@ def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
     live = p.alive
     dead = ~live
     epot = 0.5 * float(np.sum(m[live] * p.fluid["phi"][live])) if p.is_fluid else 0.0
+    ibin = p.fluid["ibin"][live] if p.is_fluid and live.any() else np.zeros(1, dtype=np.int8)
     etherm = float(np.sum(m[live] * p.fluid["u"][live])) if p.is_fluid else 0.0
     return {
         "time": t,
@@ -72,6 +75,8 @@ def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
         "lzacc": float(np.sum(m[dead] * lz[dead])),
         "nalive": int(live.sum()),
         "lorentzmax": float(lorentz[live].max()) if live.any() else 0.0,
+        "ibinmin": int(ibin.min()),
+        "ibinmax": int(ibin.max()),
         "nsteps": nsteps,
     }
 

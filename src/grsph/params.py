@@ -164,6 +164,14 @@ RUN_SCHEMA: Schema = {
             lo_open=True,
         ),
         "dtfixed": Key(0.0, "fixed timestep instead of C_force (0 = off)", "GM/c^3", lo=0.0),
+        "ind_timesteps": Key(
+            False,
+            "individual timesteps: each particle on its own step dtmax/2^n (SPH fluids)",
+        ),
+        "limiter": Key(
+            True,
+            "individual timesteps: wake particles whose step is > 2x a neighbour's (Saitoh & Makino 2009)",
+        ),
         "tolv": Key(
             1e-2,
             "predictor-corrector of the SPH step: force again while max|p - p_pred|^2 > tolv <p^2> (PHANTOM's)",
@@ -232,7 +240,7 @@ GROUP_DOCS: dict[str, str] = {
     "density": "density and smoothing length (sph/density.f90)",
     "cons2prim": "evolved energy variable (matter/cons2prim.f90)",
     "viscosity": "artificial viscosity and conductivity (sph/viscosity.f90)",
-    "timestep": "timestep control (integrate/timestep.f90)",
+    "timestep": "timestep control (integrate/timestep.f90, integrate/block_steps.f90)",
     "leapfrog": "the implicit leapfrog of the metric force (integrate/step_leapfrog.f90)",
     "gravity": "self-gravity of the gas (gravity/selfgravity.f90)",
     "accretion": "accretion onto the black hole (integrate/evolve.f90)",

@@ -20,16 +20,23 @@ VECTORS = ("xyz", "vxyz", "pxyz")
 SCALARS = ("h",)
 
 
-def _core_fields() -> dict[str, int]:
-    """The fluid fields of the core's record (fluid_state.f90), in its order: name -> components."""
-    names = _core.api.api_fluid_fields().decode().split()
-    return {n.split(":")[0]: int(n.split(":")[1]) if ":" in n else 1 for n in names}
+def _core_fields() -> tuple[dict[str, int], dict[str, type]]:
+    """The fluid fields of the core's record (fluid_state.f90), in its order: name -> components,
+    and name -> numpy type ("name:3" a vector, "name@i1" a 1-byte integer, the others reals)."""
+    ncomp: dict[str, int] = {}
+    dtype: dict[str, type] = {}
+    for entry in _core.api.api_fluid_fields().decode().split():
+        name, _, kind = entry.partition("@")
+        name, _, comps = name.partition(":")
+        ncomp[name] = int(comps) if comps else 1
+        dtype[name] = np.int8 if kind == "i1" else np.float64
+    return ncomp, dtype
 
 
 #: fluid arrays (None for test particles): name -> number of components (1 or 3), as the core
 #: names them (en = entropy K or energy e, rhostar = rho*, omega = Omega, dens = rho, u, pr = P,
-#: w = enthalpy, fxyz = dp/dt, den = d(en)/dt)
-FLUID: dict[str, int] = _core_fields()
+#: w = enthalpy, fxyz = dp/dt, den = d(en)/dt, phi = self-gravity potential, ibin = timestep bin)
+FLUID, FLUID_DTYPE = _core_fields()
 
 
 @dataclass
@@ -63,7 +70,9 @@ class Particles:
         if self.fluid is not None:
             for name, ncomp in FLUID.items():
                 shape = (n, 3) if ncomp == 3 else (n,)
-                arr = np.ascontiguousarray(self.fluid.get(name, np.zeros(shape)), dtype=np.float64)
+                arr = np.ascontiguousarray(
+                    self.fluid.get(name, np.zeros(shape)), dtype=FLUID_DTYPE[name]
+                )
                 if arr.shape != shape:
                     raise ValueError(f"fluid array {name} has shape {arr.shape}, expected {shape}")
                 self.fluid[name] = arr

@@ -39,7 +39,7 @@ from grsph.dump import (
 )
 from grsph.evfile import EvFile, diagnostics, trajectory_columns, trajectory_row
 from grsph.inject import MichelInflow
-from grsph.particles import Particles
+from grsph.particles import ITYPE_BOUNDARY, Particles
 from grsph.runlock import PrefixLock
 from grsph.stopsignals import StopRequests
 from grsph.variants import EOS, metric
@@ -84,7 +84,7 @@ def configure_core(values: params.Values, header: dict | None = None) -> None:
     header = header or {}
     m, ts, lf = values["metric"], values["timestep"], values["leapfrog"]
     core.set_metric(m["metric"], m["mass1"], m["spin"])
-    core.set_timestep(ts["C_cour"], ts["C_force"], ts["dtfixed"], ts["tolv"])
+    core.set_timestep(ts["C_cour"], ts["C_force"], ts["dtfixed"], ts["tolv"], ts["limiter"])
     core.set_leapfrog(lf["ptol"], lf["xtol"], lf["itsmax"], lf["iorder"])
     core.set_accretion(values["accretion"]["accradius1"])
     core.set_eos(values["eos"]["ieos"], values["eos"]["gamma"])
@@ -123,9 +123,17 @@ class DustStepper:
     def header(self) -> dict:
         return {}
 
+    def progress(self) -> str:
+        return ""
+
 
 class HydroStepper:
-    """Advances an SPH fluid (ieos = 2) with global steps (step_sph.f90)."""
+    """Advances an SPH fluid (ieos = 2) with global steps (step_sph.f90), or with individual
+    ones (&timestep ind_timesteps; block_steps.f90) on a grid of power-of-two bins below the
+    output interval: the bins are in the fluid's ``ibin``, and the header records the grid they
+    refer to (``bins_t0``, ``bins_dt``, and ``bins_tick``, the tick of a synchronisation point
+    where an interrupted run stopped inside it), so that a run restarts from any dump in the
+    same steps."""
 
     def __init__(self, dump: Dump, values: params.Values):
         p, hdr = dump.particles, dump.header
@@ -133,16 +141,28 @@ class HydroStepper:
         self.pmass = float(p.massoftype[0])
         self.nsubsteps = 0
         self.inflow = MichelInflow.from_header(hdr) if hdr.get("inject") == "michel" else None
+        self.individual = bool(values["timestep"]["ind_timesteps"])
+        self.bins_t0 = float(hdr.get("bins_t0", dump.time))
+        self.bins_dt = float(hdr.get("bins_dt", 0.0)) if self.individual else 0.0
+        self.bins_tick = int(hdr.get("bins_tick", 0)) if self.individual else 0
         self.dtnext = float(hdr.get("dtnext", 0.0))
         if not self.dtnext > 0:  # a fresh initial dump: forces of the starting state
-            self.dtnext = core.derivs_hydro(p, self.pmass, self.ien)
+            run_group = values["run"]
+            times = output_times(dump.time, run_group["tmax"], run_group["dtmax"])
+            tout = next(times, dump.time + run_group["dtmax"])
+            self.bins_dt = tout - dump.time if self.individual else 0.0
+            # with individual steps, each particle in the bin of its own step
+            self.dtnext = core.derivs_hydro(p, self.pmass, self.ien, self.bins_dt)
+        self.substeps = self.updates = 0  #: substeps and particle-updates of the last interval
 
     def advance(self, t: float, tout: float, interrupt: np.ndarray | None = None) -> int:
         """Evolve to tout; returns particle-updates (metric sub-steps are counted in nsubsteps).
         With an inflow boundary, one step at a time, the inflow updated after each. Raises
-        core.Interrupted at a step boundary when ``interrupt`` (core.no_interrupt()) is set
-        meanwhile."""
+        core.Interrupted at a step boundary (individual timesteps: a synchronisation point) when
+        ``interrupt`` (core.no_interrupt()) is set meanwhile."""
         interrupt = core.no_interrupt() if interrupt is None else interrupt
+        if self.individual:
+            return self._evolve_blocks(t, tout, interrupt)
         if self.inflow is None:
             return self._evolve(t, tout, interrupt)
         nupdates = 0
@@ -168,8 +188,58 @@ class HydroStepper:
         self.nsubsteps += nsub
         return nupdates
 
+    def _evolve_blocks(self, t: float, tout: float, interrupt: np.ndarray) -> int:
+        """One grid interval [t, tout] (or the rest of the one an interrupted run stopped in)."""
+        ibin = self.p.fluid["ibin"]
+        if self.bins_tick:  # resume inside the grid of the interval the run stopped in
+            t0 = self.bins_t0
+            if not math.isclose(tout - t0, self.bins_dt, rel_tol=1e-9):
+                raise DumpError(
+                    f"the dump stopped at tick {self.bins_tick} of the timestep grid "
+                    f"[{t0}, {t0 + self.bins_dt}], but the run's next output is at {tout}: "
+                    "restart with the dtmax it was run with"
+                )
+        else:
+            t0 = t
+            if self.bins_dt > 0:  # the bins of the last interval, on this one's grid
+                shift = math.ceil(math.log2((tout - t0) / self.bins_dt) - 1e-12)
+                ibin[:] = np.clip(ibin.astype(int) + shift, 0, core.BIN_MAX)
+            else:  # a dump of global steps: each particle in the bin of its own step
+                core.derivs_hydro(self.p, self.pmass, self.ien, tout - t0)
+        try:
+            _, _, nsteps, nupdates, nsub = core.evolve_hydro_blocks(
+                self.p, t0, tout, self.bins_tick, self.pmass, self.ien, interrupt
+            )
+        except core.Interrupted as exc:
+            self.bins_t0, self.bins_dt, self.bins_tick = t0, tout - t0, exc.tick
+            raise
+        self.bins_t0, self.bins_dt, self.bins_tick = tout, tout - t0, 0
+        live = self.p.alive & (self.p.itype != ITYPE_BOUNDARY)
+        if live.any():  # the smallest step in use, for a switch back to global steps
+            self.dtnext = self.bins_dt / 2.0 ** int(ibin[live].max())
+        self.nsubsteps += nsub
+        self.substeps, self.updates = nsteps, nupdates
+        return nupdates
+
+    def progress(self) -> str:
+        """The bins in use and the mean fraction of particles updated per substep (individual
+        timesteps; empty otherwise), for the progress display."""
+        live = self.p.alive & (self.p.itype != ITYPE_BOUNDARY)
+        if not self.individual or not live.any() or not self.substeps:
+            return ""
+        ibin = self.p.fluid["ibin"][live]
+        active = self.updates / (self.substeps * int(live.sum()))
+        return f", bins {int(ibin.min())}-{int(ibin.max())}, {active:.2%} active per substep"
+
     def header(self) -> dict:
-        return {"dtnext": self.dtnext}
+        if not self.individual:
+            return {"dtnext": self.dtnext}
+        return {
+            "dtnext": self.dtnext,
+            "bins_t0": self.bins_t0,
+            "bins_dt": self.bins_dt,
+            "bins_tick": self.bins_tick,
+        }
 
 
 def output_times(t: float, tmax: float, dtmax: float) -> Iterator[float]:
@@ -445,6 +515,7 @@ def _evolve(
                 rate = (nsteps - result.nsteps) / max(wallclock.perf_counter() - t0, 1e-9)
                 bar.set_postfix_str(
                     f"{last_good.name}, {rate:.3g} particle-steps/s, {int(p.alive.sum())} alive"
+                    + stepper.progress()
                 )
                 if stop.first:
                     break

@@ -105,11 +105,12 @@ subroutine api_set_metric(imet, mass, spin, ierr)
 end subroutine api_set_metric
 
 !> Timestep control (timestep.f90): C_cour, C_force, dtfixed and the SPH predictor tolerance tolv.
-subroutine api_set_timestep(c_cour, c_force, dtfixed, tolv, ierr)
+subroutine api_set_timestep(c_cour, c_force, dtfixed, tolv, ilimiter, ierr)
  use timestep, only: set_timestep_params
  real(dp), intent(in)  :: c_cour, c_force, dtfixed, tolv
+ integer,  intent(in)  :: ilimiter
  integer,  intent(out) :: ierr
- call set_timestep_params(c_cour, c_force, dtfixed, tolv, ierr)
+ call set_timestep_params(c_cour, c_force, dtfixed, tolv, ilimiter, ierr)
 end subroutine api_set_timestep
 
 !> The implicit leapfrog (step_leapfrog.f90): tolerances, iteration cap and order.
@@ -372,6 +373,23 @@ subroutine api_gravity(idirect, n, xyz, h, pmass, rhostar, omega, phi, gxyz, ier
  endif
 end subroutine api_gravity
 
+!> The bins of individual timesteps (block_steps.f90): ibin(k) = the bin of a step dt(k) in an
+!! interval dtmax, and inext(k) = the bin of the next step at tick itick(k) of a particle whose step
+!! of bin bold(k) just ended and that asks for bin bwant(k).
+subroutine api_timestep_bins(n, dt, dtmax, ibin, bold, bwant, itick, inext)
+ use block_steps, only: bin_of_step, next_bin
+ integer,     intent(in)  :: n
+ real(dp),    intent(in)  :: dt(n), dtmax
+ integer,     intent(in)  :: bold(n), bwant(n)
+ integer(i8), intent(in)  :: itick(n)
+ integer,     intent(out) :: ibin(n), inext(n)
+ integer :: k
+ do k = 1, n
+    ibin(k) = bin_of_step(dt(k), dtmax)
+    inext(k) = next_bin(bold(k), bwant(k), itick(k))
+ enddo
+end subroutine api_timestep_bins
+
 !> The fluid arrays api_hydro takes after xyz, pxyz, vxyz, h and ifixed, in order, separated by
 !! spaces (":3" marks a vector): grsph.particles builds its fluid record from this list.
 subroutine api_fluid_fields(names)
@@ -382,27 +400,35 @@ end subroutine api_fluid_fields
 
 !> The one entry point that sees an SPH fluid's arrays, bound here into the core's record
 !! (fluid_state): task 1 computes the density, primitives and forces of the current state (the
-!! Courant step they allow in clock(2)); task 2 evolves the fluid from clock(1) to tout (clock(2):
+!! Courant step they allow in clock(2); with tout > 0, the bins of each particle's own step in
+!! intervals of length tout in ibin); task 2 evolves the fluid from clock(1) to tout (clock(2):
 !! the Courant step in and out), nsteps, nupdates and nsubsteps counting steps, particle-updates
-!! and particle-sub-steps of the metric force. interrupt(1) may be set non-zero by another
-!! thread during task 2 (the GIL is released) to stop it at the next step (evolve.f90).
+!! and particle-sub-steps of the metric force. Task 3 evolves it with individual timesteps over the
+!! grid interval [clock(1), tout] from the tick clock(2) (0: its start) to its end, clock(2) then
+!! the tick reached and clock(3) its time (ibin: the particles' bins; block_steps.f90).
+!! interrupt(1) may be set non-zero by another thread during tasks 2 and 3 (the GIL is released)
+!! to stop them at the next step (task 3: synchronisation point; evolve.f90).
 subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, ifixed, &
-                     en, rhostar, omega, dens, u, pr, w, fxyz, den, phi, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
+                     en, rhostar, omega, dens, u, pr, w, fxyz, den, phi, ibin, interrupt, nsteps, nupdates, nsubsteps, &
+                     ierr, ibad)
  use fluid_state, only: fluid_t
- use evolve,      only: evolve_hydro, derivs_fluid
+ use evolve,      only: evolve_hydro, evolve_hydro_blocks, derivs_fluid
+ use block_steps, only: maxbin
  use errors,      only: ierr_bad_param
  !f2py threadsafe
  integer,     intent(in)            :: task, n, ien_type
  integer,     intent(inout)         :: interrupt(1)
- real(dp),    intent(inout)         :: clock(2)
+ real(dp),    intent(inout)         :: clock(3)
  real(dp),    intent(in)            :: tout, pmass
  real(dp),    intent(inout), target :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
  integer(i1), intent(inout), target :: ifixed(n)
  real(dp),    intent(inout), target :: en(n), rhostar(n), omega(n), dens(n), u(n), pr(n), w(n), fxyz(3,n), den(n), &
                                       phi(n)
+ integer(i1), intent(inout), target :: ibin(n)
  integer(i8), intent(out)           :: nsteps, nupdates, nsubsteps
  integer,     intent(out)           :: ierr, ibad
  type(fluid_t) :: fl
+ integer(i8)   :: itick
  nsteps = 0
  nupdates = 0
  nsubsteps = 0
@@ -425,11 +451,18 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  fl%fxyz => fxyz
  fl%den => den
  fl%phi => phi
+ fl%ibin => ibin
  select case(task)
  case(1)
-    call derivs_fluid(fl, clock(2), ierr, ibad)
+    call derivs_fluid(fl, tout, clock(2), ierr, ibad)
  case(2)
-    call evolve_hydro(fl, clock, tout, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
+    call evolve_hydro(fl, clock(1:2), tout, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
+ case(3)
+    itick = nint(clock(2), i8)
+    call evolve_hydro_blocks(fl, clock(1), tout, itick, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
+    clock(2) = real(itick, dp)
+    clock(3) = clock(1) + real(itick, dp)*((tout - clock(1))/real(2_i8**maxbin, dp))
+    if (itick == 2_i8**maxbin) clock(3) = tout
  case default
     ierr = ierr_bad_param
  end select

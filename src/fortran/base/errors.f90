@@ -19,7 +19,8 @@ module errors
  integer, parameter, public :: ierr_bad_size        = 10 !< inconsistent array sizes
  integer, parameter, public :: ierr_h_noconv        = 11 !< smoothing-length iteration did not converge
  integer, parameter, public :: ierr_interrupted     = 12 !< the caller asked the evolution to stop (interrupt flag)
- integer, parameter, public :: nerr = 12
+ integer, parameter, public :: ierr_dt_too_small    = 13 !< a particle's step is below the finest timestep bin
+ integer, parameter, public :: nerr = 13
  public :: first_error
 
 contains

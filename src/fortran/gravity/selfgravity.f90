@@ -86,18 +86,25 @@ end subroutine get_gravity
 !! left out of gxyz and gradh_coeff returns zeta_a/(2 Omega_a) instead: the caller's SPH force
 !! pass, which visits the same pairs with the same kernel gradients, adds them as
 !! -sum_b m [c_a dW/dr(h_a) + c_b dW/dr(h_b)] rhat_ab (force.f90), saving a neighbour pass.
-subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_coeff)
- integer,  intent(in)  :: n
- real(dp), intent(in)  :: h(n), pmass, rhostar(n), omega(n)
- real(dp), intent(out) :: phi(n), gxyz(3,n)
- integer,  intent(out) :: ierr
- real(dp), intent(out), optional :: gradh_coeff(n)
+!! With active present (individual timesteps), only the active particles' phi, gxyz and
+!! gradh_coeff are computed (from the whole tree); the others keep theirs.
+subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_coeff, active)
+ integer,  intent(in)    :: n
+ real(dp), intent(in)    :: h(n), pmass, rhostar(n), omega(n)
+ real(dp), intent(inout) :: phi(n), gxyz(3,n)
+ integer,  intent(out)   :: ierr
+ real(dp), intent(inout), optional :: gradh_coeff(n)
+ logical,  intent(in),    optional :: active(n)
  type(node_moments_t) :: nm
  type(leaf_list_t), allocatable :: near(:)
  real(dp), allocatable :: zeta(:)
+ logical, allocatable :: solve(:)
  integer :: ileaf
- phi = 0._dp
- gxyz = 0._dp
+ allocate(solve(n))
+ solve = (h > 0._dp)
+ if (present(active)) solve = solve .and. active
+ where (h <= 0._dp) phi = 0._dp        ! dead particles: no field
+ gxyz = merge(gxyz, 0._dp, spread(h > 0._dp, 1, 3))
  call build_softening(ierr)
  if (ierr /= ierr_ok) return
  call update_hmax(n, h)
@@ -105,20 +112,20 @@ subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_c
  allocate(zeta(n), near(leaf_count()))
  zeta = 0._dp
  !$omp parallel do default(none) schedule(dynamic, 4) &
- !$omp shared(n, h, pmass, rhostar, nm, phi, gxyz, zeta, near) private(ileaf)
+ !$omp shared(n, h, pmass, rhostar, nm, phi, gxyz, zeta, near, solve) private(ileaf)
  do ileaf = 1, leaf_count()
-    call leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta, near(ileaf))
+    call leaf_field(ileaf, n, h, pmass, rhostar, nm, solve, phi, gxyz, zeta, near(ileaf))
  enddo
  !$omp end parallel do
  if (present(gradh_coeff)) then
-    gradh_coeff = 0._dp
-    where (h > 0._dp) gradh_coeff = 0.5_dp*zeta/omega
+    where (h <= 0._dp) gradh_coeff = 0._dp
+    where (solve) gradh_coeff = 0.5_dp*zeta/omega
     return
  endif
- !$omp parallel do default(none) schedule(dynamic, 4) shared(n, h, pmass, omega, nm, gxyz, zeta, near) &
+ !$omp parallel do default(none) schedule(dynamic, 4) shared(n, h, pmass, omega, nm, gxyz, zeta, near, solve) &
  !$omp private(ileaf)
  do ileaf = 1, leaf_count()
-    call leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta, near(ileaf))
+    call leaf_gradh(ileaf, n, h, pmass, omega, nm, solve, gxyz, zeta, near(ileaf))
  enddo
  !$omp end parallel do
 end subroutine gravity_on_tree
@@ -240,19 +247,23 @@ pure subroutine push(list, nlist, v)
 end subroutine push
 
 !> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
-subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, phi, gxyz, zeta, near)
+subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, solve, phi, gxyz, zeta, near)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
  type(node_moments_t), intent(in)    :: nm
+ logical,              intent(in)    :: solve(n)
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near
  integer, allocatable :: far(:), mid(:)
  integer  :: nfar, nmid, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
  real(dp) :: xa(3), dx(3), r2, g(3), p, zsum, fa, pa, ia
- call walk(ileaf, nm, far, nfar, mid, nmid, near)
  call node_range(leaf_node_of(ileaf), k1, k2)
+ near%n = 0
+ if (.not. any([(solve(tree_particle(ka)), ka = k1, k2)])) return
+ call walk(ileaf, nm, far, nfar, mid, nmid, near)
  do ka = k1, k2
     a = tree_particle(ka)
+    if (.not. solve(a)) cycle
     xa = tree_position(ka)
     g = 0._dp
     p = 0._dp
@@ -372,10 +383,11 @@ end subroutine add_node_field
 
 !> The grad-h terms for the particles of leaf ileaf (zeta of every particle known), over the
 !! near leaves the field pass found for it.
-subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta, near)
+subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, solve, gxyz, zeta, near)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, omega(n), zeta(n)
  type(node_moments_t), intent(in)    :: nm
+ logical,              intent(in)    :: solve(n)
  real(dp),             intent(inout) :: gxyz(3,n)
  type(leaf_list_t),    intent(in)    :: near
  integer  :: k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
@@ -383,6 +395,7 @@ subroutine leaf_gradh(ileaf, n, h, pmass, omega, nm, gxyz, zeta, near)
  call node_range(leaf_node_of(ileaf), k1, k2)
  do ka = k1, k2
     a = tree_particle(ka)
+    if (.not. solve(a)) cycle
     xa = tree_position(ka)
     g = 0._dp
     do jf = 1, near%n

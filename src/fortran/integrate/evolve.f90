@@ -12,18 +12,19 @@
 !! boundary, a consistent state; test particles stop within one step and report
 !! ierr_interrupted, their arrays then partly advanced (the caller restores the last output).
 module evolve
- use grsph_kinds,   only: dp, i8
+ use grsph_kinds,   only: dp, i8, i1
  use errors,        only: ierr_ok, ierr_bad_param, ierr_interrupted, first_error
  use metric,        only: metric_radius
- use timestep,      only: get_dt_geodesic, land_on_output, time_after
+ use timestep,      only: get_dt_geodesic, land_on_output, time_after, dtfixed
  use step_leapfrog, only: geo_state, init_geo_state, step_geodesic
  use step_sph,      only: step_hydro, derivs_hydro
+ use block_steps,   only: evolve_blocks
  use fluid_state,   only: fluid_t
  use metric_cache,  only: metric_cache_t, allocate_metric_cache, fill_metric_cache
  implicit none
  private
  real(dp), public, protected :: accradius1 = 0._dp  !< accretion radius (metric r, code units)
- public :: set_accretion_params, evolve_testparticles, evolve_hydro, derivs_fluid
+ public :: set_accretion_params, evolve_testparticles, evolve_hydro, evolve_hydro_blocks, derivs_fluid
 
 contains
 
@@ -116,7 +117,8 @@ subroutine evolve_one(t, tout, x, p, v, h, interrupt, nstep, ierr)
 end subroutine evolve_one
 
 !> Advance the SPH fluid fl from clock(1) = t to tout with global steps; clock(2) holds the
-!! Courant step of the last force evaluation (in: for the first step, out: for the next call).
+!! Courant step of the last force evaluation (in: for the first step, out: for the next call);
+!! the step is that, or dtfixed if set.
 !! nsteps counts the steps taken, nupdates the particle-updates, nsubsteps the particle-sub-steps
 !! of the metric force (step_sph). Particles inside accradius1 are accreted (step_sph). The metric
 !! cache is filled here, once per call (Python may have moved particles between calls: the
@@ -154,7 +156,9 @@ subroutine evolve_hydro(fl, clock, tout, interrupt, nsteps, nupdates, nsubsteps,
        t = tout
        exit
     endif
-    dt = land_on_output(dtnext, t, tout)
+    dt = dtnext
+    if (dtfixed > 0._dp) dt = dtfixed     ! a fixed step (convergence studies), as for test particles
+    dt = land_on_output(dt, t, tout)
     call step_hydro(fl, mc, dt, accradius1, dtnext, nsub, ierr, ibad)
     nsubsteps = nsubsteps + nsub
     if (ierr /= ierr_ok) exit
@@ -165,16 +169,47 @@ subroutine evolve_hydro(fl, clock, tout, interrupt, nsteps, nupdates, nsubsteps,
  clock = [t, dtnext]
 end subroutine evolve_hydro
 
-!> Density, primitives and forces of the current state of fl (before the first step); dtcourant
-!! is the Courant step they allow.
-subroutine derivs_fluid(fl, dtcourant, ierr, ibad)
+!> Advance the SPH fluid fl with individual timesteps (block_steps.f90) over the grid interval
+!! [t0, tout] from tick itick (0 at t0) to its end, or to the synchronisation point where
+!! interrupt(1) /= 0 stopped it (ierr_interrupted, itick the tick reached); fl%ibin holds the bins.
+!! Counters and accretion as evolve_hydro (nsteps: substeps); the metric cache is filled here.
+subroutine evolve_hydro_blocks(fl, t0, tout, itick, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
  type(fluid_t), intent(inout) :: fl
+ real(dp),      intent(in)    :: t0, tout
+ integer(i8),   intent(inout) :: itick
+ integer,       intent(inout), volatile :: interrupt(1)
+ integer(i8),   intent(out)   :: nsteps, nupdates, nsubsteps
+ integer,       intent(out)   :: ierr, ibad
+ type(metric_cache_t) :: mc
+ nsteps = 0
+ nupdates = 0
+ nsubsteps = 0
+ call cached_metric(fl, mc, ierr, ibad)
+ if (ierr /= ierr_ok) return
+ call evolve_blocks(fl, mc, t0, tout, itick, accradius1, interrupt, nsteps, nupdates, nsubsteps, ierr, ibad)
+end subroutine evolve_hydro_blocks
+
+!> Density, primitives and forces of the current state of fl (before the first step); dtcourant
+!! is the Courant step they allow. With dtmax > 0 (individual timesteps), fl%ibin is set too: each
+!! moving particle's bin of its own allowed step (or of dtfixed) in intervals of length dtmax.
+subroutine derivs_fluid(fl, dtmax, dtcourant, ierr, ibad)
+ use block_steps, only: bin_of_step, maxbin
+ type(fluid_t), intent(inout) :: fl
+ real(dp),      intent(in)    :: dtmax
  real(dp),      intent(out)   :: dtcourant
  integer,       intent(out)   :: ierr, ibad
  type(metric_cache_t) :: mc
+ real(dp), allocatable :: dtpart(:)
+ integer :: i
  dtcourant = 0._dp
+ allocate(dtpart(fl%n))
  call cached_metric(fl, mc, ierr, ibad)
- if (ierr == ierr_ok) call derivs_hydro(fl, mc, dtcourant, ierr, ibad)
+ if (ierr == ierr_ok) call derivs_hydro(fl, mc, dtcourant, ierr, ibad, dtpart)
+ if (ierr /= ierr_ok .or. .not. (dtmax > 0._dp)) return
+ if (dtfixed > 0._dp) dtpart = dtfixed
+ do i = 1, fl%n
+    if (fl%h(i) > 0._dp .and. fl%ifixed(i) == 0) fl%ibin(i) = int(min(bin_of_step(dtpart(i), dtmax), maxbin), i1)
+ enddo
 end subroutine derivs_fluid
 
 !> The metric cache of the live particles of fl; ierr, ibad name a particle where it is singular.

@@ -26,11 +26,24 @@
 !! positions of the start of the step; the sub-steps leave the metric at the new positions in it
 !! (their last evaluation), and in flat spacetime it does not change, so a step evaluates no metric
 !! at a position where it is already known.
+!!
+!! Individual timesteps (docs/theory.md; PHANTOM's block scheme, Saitoh & Makino 2009): each
+!! particle a takes the step above over its own Delta_a, on a grid of power-of-two bins
+!! (block_steps.f90), and the routine here is one substep of that grid, from t to t + dt_sub,
+!! the smallest step in use. A particle that begins a step at t gets its half kick and the whole
+!! metric part of its step at once (begin_steps: x^{n+1}_a, p after the sub-steps), and is then
+!! carried to each substep's end on the straight line x_a(t) = x^n_a + (t - t^n_a) v_drift,a,
+!! v_drift = (x^{n+1} - x^n)/Delta (in Minkowski the velocity of the half-step state, as in a
+!! Newtonian leapfrog's drift). Its state at an intermediate time is predicted to first order,
+!! p_a(t) = p^n + tau f^n + (tau/Delta) dp_metric, en_a(t) = en^n + tau den^n (tau = t - t^n_a),
+!! and these are the states its active neighbours see; its density, forces and closing kick come
+!! only at the end of its own step, as above with the predictor p* = p^{n+1/2} + Delta/2 f^n.
+!! With every particle beginning and ending its step in the same substep this is the global step.
 module step_sph
  use grsph_kinds,  only: dp
  use errors,       only: ierr_ok, first_error
  use boundary,     only: wrap_position
- use metric,       only: has_gravity, metric_radius
+ use metric,       only: has_gravity, metric_radius, get_metric, get_metric_derivs
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: cons2prim_fluid, conservative_to_primitive
  use density,      only: get_density
@@ -43,20 +56,59 @@ module step_sph
  implicit none
  private
  integer, parameter :: itsmax_corr = 10
- public :: derivs_hydro, step_hydro
+
+ !> What a particle's step keeps while it spans several substeps (individual timesteps): its
+ !! state at the start of the step (x0, p0, en0), the momentum after the half kick and the metric
+ !! part (pm) and the energy variable after the half kick (enhalf), the position at the end of
+ !! the step (xend, wrapped into a periodic box) and the drift velocity (module header), and its
+ !! self-gravity from the last time it was computed (gself, the grad-h coefficients gradh).
+ type, public :: step_state_t
+    real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), pm(:,:), enhalf(:), xend(:,:), vdrift(:,:)
+    real(dp), allocatable :: gself(:,:), gradh(:)
+ end type step_state_t
+
+ !> The limiter's data of one substep (block_steps.f90): the particles' bins, and what the force
+ !! pass gathers, the largest bin among each active particle's neighbours and the bin each
+ !! particle must at least be woken to.
+ type, public :: limiter_t
+    integer, allocatable :: ibin(:), ibin_neigh(:), ibin_wake(:)
+ end type limiter_t
+
+ public :: derivs_hydro, step_hydro, step_block, begin_steps, allocate_step_state
 
 contains
 
+!> Space for the step state of n particles (zero self-gravity until it is computed).
+subroutine allocate_step_state(st, n)
+ type(step_state_t), intent(out) :: st
+ integer,            intent(in)  :: n
+ allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%vdrift(3,n), &
+          st%gself(3,n), st%gradh(n))
+ st%x0 = 0._dp
+ st%p0 = 0._dp
+ st%en0 = 0._dp
+ st%pm = 0._dp
+ st%enhalf = 0._dp
+ st%xend = 0._dp
+ st%vdrift = 0._dp
+ st%gself = 0._dp
+ st%gradh = 0._dp
+end subroutine allocate_step_state
+
 !> Density, primitives and forces for the current state of fl: what a step needs to start (the
-!! metric cache mc holds the metric at the particles).
-subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad)
+!! metric cache mc holds the metric at the particles). dtpart, if present, gets each particle's
+!! own allowed step.
+subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad, dtpart)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(in)    :: mc
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: ierr, ibad
+ real(dp), intent(out), optional     :: dtpart(:)
  integer, allocatable :: ierrs(:)
  real(dp), allocatable :: gself(:,:), gradh(:)
  allocate(gself(3,fl%n), gradh(fl%n))
+ gself = 0._dp
+ gradh = 0._dp
  call density_and_gravity(fl, gself, gradh, ierr, ibad)
  if (ierr /= ierr_ok) return
  allocate(ierrs(fl%n))
@@ -64,186 +116,302 @@ subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad)
                       fl%pr, ierrs)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
- call get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad)
+ call get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad, dtpart=dtpart)
 end subroutine derivs_hydro
 
-!> Density at the current positions (which builds the tree the pair loops use) and, with
-!! self-gravity on, the potential fl%phi, the acceleration gself on that tree and the
-!! coefficients gradh of its grad-h terms, which the force pass adds (zero without gravity).
-subroutine density_and_gravity(fl, gself, gradh, ierr, ibad)
+!> Density at the current positions (which builds the tree the pair loops use) of the particles
+!! with active set (all, if absent) and, with self-gravity on, their potential fl%phi,
+!! acceleration gself on that tree and the coefficients gradh of its grad-h terms, which the
+!! force pass adds (the others keep theirs; zero without gravity).
+subroutine density_and_gravity(fl, gself, gradh, ierr, ibad, active)
  type(fluid_t), intent(inout) :: fl
- real(dp),      intent(out)   :: gself(:,:), gradh(:)
+ real(dp),      intent(inout) :: gself(:,:), gradh(:)
  integer,       intent(out)   :: ierr, ibad
- gself = 0._dp
- gradh = 0._dp
- call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad)
+ logical,       intent(in), optional :: active(:)
+ call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active)
  if (ierr /= ierr_ok .or. .not. use_selfgravity) return
- call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh)
+ call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh, active)
 end subroutine density_and_gravity
 
-!> Advance every live particle by dt (module header). On entry fl%fxyz, fl%den are the forces of
-!! the current state and mc the metric at the current positions; on exit those of the new one,
-!! and dtcourant the next Courant step (on a cons2prim failure, ierr and ibad name the particle,
-!! whose p and en hold the state that failed, the others the state at the start of the step).
-!! nsub is the number of particle-sub-steps of the metric force taken (0 in Minkowski); particles
-!! inside accradius after the drift are accreted (h < 0), with x, p, en and the primitives frozen
-!! at that moment.
+!> Advance every live particle by dt (module header): one substep in which every moving particle
+!! begins and ends its step. On entry fl%fxyz, fl%den are the forces of the current state and mc
+!! the metric at the current positions; on exit those of the new one, and dtcourant the next
+!! Courant step (on a cons2prim failure, ierr and ibad name the particle, whose p and en hold the
+!! state that failed). nsub is the number of particle-sub-steps of the metric force taken (0 in
+!! Minkowski); particles inside accradius after the drift are accreted (h < 0), with x, p, en and
+!! the primitives frozen at that moment.
 subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(inout) :: mc
  real(dp),             intent(in)    :: dt, accradius
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: nsub, ierr, ibad
- real(dp), allocatable :: phalf(:,:), enhalf(:), ppred(:,:), enpred(:), gself(:,:), gradh(:)
+ type(step_state_t) :: st
+ real(dp), allocatable :: dtstep(:), dtpart(:)
+ logical, allocatable  :: all_of_them(:)
+ integer :: n
+ n = fl%n
+ allocate(dtstep(n), dtpart(n), all_of_them(n))
+ call allocate_step_state(st, n)
+ dtstep = dt
+ all_of_them = .true.
+ call step_block(fl, mc, st, all_of_them, all_of_them, dtstep, dtstep, accradius, dtpart, nsub, ierr, ibad)
+ dtcourant = minval(dtpart, mask=(fl%h > 0._dp))
+end subroutine step_hydro
+
+!> Begin a step for the moving particles with begin set: the half kick p^{n+1/2} = p0 + Delta/2 f,
+!! en^{n+1/2} = en0 + Delta/2 den, then the metric part of the whole step (sub-steps) or, in
+!! Minkowski, the velocity of the half-step state; st gets pm, enhalf, xend and vdrift. The start
+!! state (x0, p0, en0) is taken from fl, or, where restart is set (a step cut short by the
+!! limiter, begun again over its new length), kept from st, the metric at x0 then evaluated anew.
+!! For the steps that also end in this substep (ends_now) the cache keeps the metric the sub-steps
+!! left at xend, marked in cached (module header).
+subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsub, ierr, ibad)
+ type(fluid_t),        intent(inout) :: fl
+ type(metric_cache_t), intent(inout) :: mc
+ type(step_state_t),   intent(inout) :: st
+ logical,              intent(in)    :: begin(:), restart(:), ends_now(:)
+ real(dp),             intent(in)    :: dtstep(:)
+ logical,              intent(inout) :: cached(:)
+ integer,              intent(out)   :: nsub, ierr, ibad
+ integer, allocatable :: ierrs(:)
+ integer :: i, n
+ n = fl%n
+ nsub = 0
+ allocate(ierrs(n))
+ !$omp parallel do default(none) shared(n, fl, st, begin, restart, dtstep) private(i)
+ do i = 1, n
+    if (.not. begin(i)) cycle
+    if (.not. restart(i)) then
+       st%x0(:,i) = fl%xyz(:,i)
+       st%p0(:,i) = fl%pxyz(:,i)
+       st%en0(i) = fl%en(i)
+    endif
+    st%pm(:,i) = st%p0(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)
+    st%enhalf(i) = st%en0(i) + 0.5_dp*dtstep(i)*fl%den(i)
+ enddo
+ !$omp end parallel do
+ if (has_gravity()) then
+    call metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
+ else
+    call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
+                         fl%pr, ierrs, begin)
+    !$omp parallel do default(none) shared(n, fl, st, begin, dtstep, ierrs) private(i)
+    do i = 1, n
+       if (.not. begin(i) .or. ierrs(i) /= ierr_ok) cycle
+       st%vdrift(:,i) = fl%vxyz(:,i)
+       st%xend(:,i) = st%x0(:,i) + dtstep(i)*fl%vxyz(:,i)
+       call wrap_position(st%xend(:,i))
+    enddo
+    !$omp end parallel do
+ endif
+ where (.not. begin) ierrs = ierr_ok
+ call first_error(ierrs, ierr, ibad)
+ if (ierr /= ierr_ok) then      ! the run stops: show the state that failed
+    fl%pxyz(:,ibad) = st%pm(:,ibad)
+    fl%en(ibad) = st%enhalf(ibad)
+ endif
+end subroutine begin_steps
+
+!> One substep of the block scheme (module header), which ends at t_end: the moving particles
+!! with starting set begin a step of length dtstep here (begin_steps), every moving particle is
+!! carried to t_end (tau = t_end - the start of its step), and those with ending set finish their
+!! step at t_end: accretion inside accradius, density (and self-gravity), the predictor-corrector
+!! and the closing kick, with each one's next allowed step in dtpart. The others are left in their
+!! predicted state at t_end. With lim present the limiter's data are gathered (get_force).
+subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpart, nsub, ierr, ibad, lim)
+ type(fluid_t),        intent(inout) :: fl
+ type(metric_cache_t), intent(inout) :: mc
+ type(step_state_t),   intent(inout) :: st
+ logical,              intent(in)    :: starting(:), ending(:)
+ real(dp),             intent(in)    :: dtstep(:), tau(:), accradius
+ real(dp),             intent(out)   :: dtpart(:)
+ integer,              intent(out)   :: nsub, ierr, ibad
+ type(limiter_t),      intent(inout), optional :: lim
+ real(dp), allocatable :: ppred(:,:)
  integer, allocatable  :: ierrs(:)
- real(dp) :: errmax, p2sum
+ logical, allocatable  :: live(:), moving(:), fin(:), upd(:), cached(:), restart(:)
+ real(dp) :: errmax, p2sum, dtcourant, frac
  integer  :: i, its, n
- logical, allocatable :: moving(:)
 
  ibad = 0
  nsub = 0
  n = fl%n
- allocate(phalf(3,n), enhalf(n), ppred(3,n), enpred(n), ierrs(n), moving(n), gself(3,n), gradh(n))
- moving = (fl%h > 0._dp .and. fl%ifixed == 0)
- call half_kick(fl%pxyz, fl%en, phalf, enhalf)
- ! drift: under the metric force in sub-steps, or straight in flat spacetime (old rho*)
- if (has_gravity()) then
-    call metric_substeps(fl, mc, dt, moving, enhalf, phalf, nsub, ierrs)
- else
-    call cons2prim_fluid(n, mc, fl%h, fl%rhostar, phalf, enhalf, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
-                         fl%pr, ierrs)
- endif
- where (.not. moving) ierrs = ierr_ok
- call first_error(ierrs, ierr, ibad)
- if (ierr /= ierr_ok) then
-    call show_failure(phalf(:,ibad), enhalf(ibad))
-    return
- endif
- if (.not. has_gravity()) then
-    !$omp parallel do default(none) shared(n, dt, moving, fl) private(i)
-    do i = 1, n
-       if (moving(i)) then
-          fl%xyz(:,i) = fl%xyz(:,i) + dt*fl%vxyz(:,i)
-          call wrap_position(fl%xyz(:,i))
-       endif
-    enddo
-    !$omp end parallel do
- elseif (accradius > 0._dp) then
-    do i = 1, n
-       if (moving(i) .and. metric_radius(fl%xyz(:,i)) < accradius) call accrete(i)
-    enddo
- endif
- call density_and_gravity(fl, gself, gradh, ierr, ibad)
+ dtpart = huge(1._dp)
+ allocate(ppred(3,n), ierrs(n), live(n), moving(n), fin(n), upd(n), cached(n), restart(n))
+ live = (fl%h > 0._dp)
+ moving = (live .and. fl%ifixed == 0)
+ fin = ending .and. moving     ! kicked and corrected
+ upd = ending .and. live       ! density and forces anew (walls: density only)
+ cached = .false.
+ restart = .false.
+ call begin_steps(fl, mc, st, starting .and. moving, restart, fin, dtstep, cached, nsub, ierr, ibad)
  if (ierr /= ierr_ok) return
- ! predictor (the old forces), force, corrector
- call half_kick(phalf, enhalf, ppred, enpred)
- do its = 1, itsmax_corr
-    call cons2prim_fluid(n, mc, fl%h, fl%rhostar, ppred, enpred, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
-                         fl%pr, ierrs)
-    call first_error(ierrs, ierr, ibad)
-    if (ierr /= ierr_ok) then
-       call show_failure(ppred(:,ibad), enpred(ibad))
-       return
+ ! every moving particle to t_end: the end of its step, or a point on its straight line
+ !$omp parallel do default(none) shared(n, fl, st, moving, fin, tau) private(i)
+ do i = 1, n
+    if (.not. moving(i)) cycle
+    if (fin(i)) then
+       fl%xyz(:,i) = st%xend(:,i)
+    else
+       fl%xyz(:,i) = st%x0(:,i) + tau(i)*st%vdrift(:,i)
+       call wrap_position(fl%xyz(:,i))
     endif
-    call get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad)
+ enddo
+ !$omp end parallel do
+ if (has_gravity()) then
+    call refresh_metric(fl, mc, moving .and. .not. cached, ierr, ibad)
     if (ierr /= ierr_ok) return
+    if (accradius > 0._dp) then
+       do i = 1, n
+          if (fin(i) .and. metric_radius(fl%xyz(:,i)) < accradius) call accrete(i)
+       enddo
+    endif
+ endif
+ ! the predicted conserved state at t_end: the predictor of the finishing particles, the first-
+ ! order prediction of the others (module header)
+ !$omp parallel do default(none) shared(n, fl, st, moving, fin, tau, dtstep, ppred) private(i, frac)
+ do i = 1, n
+    if (.not. moving(i)) cycle
+    if (fin(i)) then
+       fl%pxyz(:,i) = st%pm(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)
+       fl%en(i) = st%enhalf(i) + 0.5_dp*dtstep(i)*fl%den(i)
+       ppred(:,i) = fl%pxyz(:,i)
+    else
+       frac = tau(i)/dtstep(i)
+       fl%pxyz(:,i) = st%p0(:,i) + tau(i)*fl%fxyz(:,i) &
+                      + frac*(st%pm(:,i) - (st%p0(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)))
+       fl%en(i) = st%en0(i) + tau(i)*fl%den(i)
+    endif
+ enddo
+ !$omp end parallel do
+ call density_and_gravity(fl, st%gself, st%gradh, ierr, ibad, upd)
+ if (ierr /= ierr_ok) return
+ call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
+                      fl%pr, ierrs, live)
+ call first_error(ierrs, ierr, ibad)
+ if (ierr /= ierr_ok) return
+ if (.not. any(upd)) return
+ do its = 1, itsmax_corr
+    if (present(lim)) then
+       call get_force(fl, mc, st%gself, st%gradh, c_cour, c_force, dtcourant, ierr, ibad, upd, dtpart, lim%ibin, &
+                      lim%ibin_neigh, lim%ibin_wake)
+    else
+       call get_force(fl, mc, st%gself, st%gradh, c_cour, c_force, dtcourant, ierr, ibad, upd, dtpart)
+    endif
+    if (ierr /= ierr_ok) return
+    ! corrector of the finishing particles
     errmax = 0._dp
     p2sum = 0._dp
-    !$omp parallel do default(none) shared(n, dt, moving, phalf, enhalf, fl, ppred) private(i) &
+    !$omp parallel do default(none) shared(n, dtstep, fin, st, fl, ppred) private(i) &
     !$omp reduction(max:errmax) reduction(+:p2sum)
     do i = 1, n
-       if (.not. moving(i)) cycle
-       fl%pxyz(:,i) = phalf(:,i) + 0.5_dp*dt*fl%fxyz(:,i)
-       fl%en(i) = enhalf(i) + 0.5_dp*dt*fl%den(i)
+       if (.not. fin(i)) cycle
+       fl%pxyz(:,i) = st%pm(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)
+       fl%en(i) = st%enhalf(i) + 0.5_dp*dtstep(i)*fl%den(i)
        errmax = max(errmax, sum((fl%pxyz(:,i) - ppred(:,i))**2))
        p2sum = p2sum + sum(fl%pxyz(:,i)**2)
     enddo
     !$omp end parallel do
-    if (errmax <= tolv*p2sum/max(count(moving), 1)) exit
+    if (errmax <= tolv*p2sum/max(count(fin), 1)) exit
     ppred = fl%pxyz
-    enpred = fl%en
+    call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
+                         fl%pr, ierrs, fin)
+    call first_error(ierrs, ierr, ibad)
+    if (ierr /= ierr_ok) return
  enddo
  ! primitives of the final state
  call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
-                      fl%pr, ierrs)
+                      fl%pr, ierrs, upd)
  call first_error(ierrs, ierr, ibad)
 
 contains
 
- !> pto = pfrom + dt/2 fxyz, ento = enfrom + dt/2 den for the moving particles (a copy for the
- !! others): the half kicks of the step with the forces currently in fl%fxyz, fl%den.
-subroutine half_kick(pfrom, enfrom, pto, ento)
- real(dp), intent(in)  :: pfrom(3,n), enfrom(n)
- real(dp), intent(out) :: pto(3,n), ento(n)
- integer :: k
- !$omp parallel do default(none) shared(n, dt, moving, pfrom, enfrom, fl, pto, ento) private(k)
- do k = 1, n
-    pto(:,k) = pfrom(:,k)
-    ento(k) = enfrom(k)
-    if (moving(k)) then
-       pto(:,k) = pfrom(:,k) + 0.5_dp*dt*fl%fxyz(:,k)
-       ento(k) = enfrom(k) + 0.5_dp*dt*fl%den(k)
-    endif
- enddo
- !$omp end parallel do
-end subroutine half_kick
-
- !> The run stops at a cons2prim failure: leave the conserved state that failed in the arrays
- !! of particle ibad, so that the error message shows it (the dumps on disk are untouched).
-subroutine show_failure(pfail, enfail)
- real(dp), intent(in) :: pfail(3), enfail
- fl%pxyz(:,ibad) = pfail
- fl%en(ibad) = enfail
-end subroutine show_failure
-
  !> Remove particle k: h < 0, and its state (x^{n+1}, p and en after the metric drift, the
- !! primitives of that state, from the metric the sub-steps left in the cache) frozen, so that
- !! what it carried in stays in the totals.
+ !! primitives of that state, from the metric at x^{n+1}) frozen, so that what it carried in stays
+ !! in the totals.
 subroutine accrete(k)
  integer, intent(in) :: k
  integer :: ierrk
- fl%pxyz(:,k) = phalf(:,k)
- fl%en(k) = enhalf(k)
+ fl%pxyz(:,k) = st%pm(:,k)
+ fl%en(k) = st%enhalf(k)
  call conservative_to_primitive(mc%gcon(:,:,k), mc%sqrtg(k), fl%rhostar(k), fl%pxyz(:,k), fl%en(k), fl%ien_type, &
                                  fl%w(k), fl%vxyz(:,k), fl%dens(k), fl%u(k), fl%pr(k), ierrk)
  fl%h(k) = -abs(fl%h(k))
+ live(k) = .false.
  moving(k) = .false.
+ fin(k) = .false.
+ upd(k) = .false.
  fl%fxyz(:,k) = 0._dp
  fl%den(k) = 0._dp
 end subroutine accrete
 
-end subroutine step_hydro
+end subroutine step_block
 
-!> The metric part of the step for every moving particle: equal sub-steps of the generalised
-!! leapfrog over dt at fixed rho* and en (module header); x, p and the enthalpy guess w are
-!! updated in place, and the metric cache holds the metric at the new positions. Each particle
-!! takes its own number of sub-steps, ceiling(dt/dt_ext) from its own metric force at the start of
-!! the step: the metric part couples no particles, so the gas far from the hole need not take the
-!! sub-steps of the gas closest to it. nsub returns the particle-sub-steps taken.
-subroutine metric_substeps(fl, mc, dt, moving, en, pxyz, nsub, ierrs)
- type(fluid_t),        intent(inout) :: fl
+!> The metric (not its derivatives: those are read only where a step begins, and the sub-steps
+!! leave them at the step's end) at the current positions of the particles with which set.
+subroutine refresh_metric(fl, mc, which, ierr, ibad)
+ type(fluid_t),        intent(in)    :: fl
  type(metric_cache_t), intent(inout) :: mc
- real(dp), intent(in)    :: dt, en(:)
- logical,  intent(in)    :: moving(:)
- real(dp), intent(inout) :: pxyz(:,:)
- integer,  intent(out)   :: nsub, ierrs(:)
- type(geo_state) :: s
- real(dp) :: dtext, ds, fgr(3), xnew(3)
- integer  :: i, k, nsubi
- nsub = 0
- !$omp parallel do default(none) schedule(dynamic, 64) shared(fl, mc, dt, moving, en, pxyz, ierrs) &
- !$omp private(i, k, s, fgr, dtext, nsubi, ds, xnew) reduction(+:nsub)
+ logical,              intent(in)    :: which(:)
+ integer,              intent(out)   :: ierr, ibad
+ integer, allocatable :: ierrs(:)
+ integer :: i
+ allocate(ierrs(fl%n))
+ !$omp parallel do default(none) shared(fl, mc, which, ierrs) private(i)
  do i = 1, fl%n
     ierrs(i) = ierr_ok
-    if (.not. moving(i)) cycle
-    call init_fluid_state(fl%xyz(:,i), pxyz(:,i), fl%rhostar(i), en(i), fl%ien_type, fl%w(i), mc%gcov(:,:,i), &
-                          mc%gcon(:,:,i), mc%sqrtg(i), mc%dgcov(:,:,:,i), s, ierrs(i))
+    if (which(i)) call get_metric(fl%xyz(:,i), mc%gcov(:,:,i), mc%gcon(:,:,i), mc%sqrtg(i), ierrs(i))
+ enddo
+ !$omp end parallel do
+ call first_error(ierrs, ierr, ibad)
+end subroutine refresh_metric
+
+!> The metric part of the step for the particles with begin set: equal sub-steps of the
+!! generalised leapfrog over dtstep at fixed rho* and en (module header), from x0 and the
+!! half-kicked momentum st%pm (updated in place); xend, vdrift and the enthalpy guess w are set,
+!! and the cache gets the metric derivatives at xend (read where the next step begins) and, for
+!! a step that ends in this substep (its length is the substep's: every particle's, with global
+!! steps; marked in cached), the metric at xend too. The start metric is the cache's, or, where
+!! restart is set, evaluated at x0. Each particle takes its own number of sub-steps,
+!! ceiling(Delta/dt_ext) from its own metric force at the start of the step: the metric part
+!! couples no particles, so the gas far from the hole need not take the sub-steps of the gas
+!! closest to it. nsub returns the particle-sub-steps taken.
+subroutine metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
+ type(fluid_t),        intent(inout) :: fl
+ type(metric_cache_t), intent(inout) :: mc
+ type(step_state_t),   intent(inout) :: st
+ real(dp), intent(in)    :: dtstep(:)
+ logical,  intent(in)    :: begin(:), restart(:), ends_now(:)
+ logical,  intent(inout) :: cached(:)
+ integer,  intent(out)   :: nsub, ierrs(:)
+ type(geo_state) :: s
+ real(dp) :: dtext, ds, fgr(3), xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
+ integer  :: i, k, nsubi
+ nsub = 0
+ !$omp parallel do default(none) schedule(dynamic, 64) shared(fl, mc, st, dtstep, begin, restart, ends_now, cached, ierrs) &
+ !$omp private(i, k, s, fgr, dtext, nsubi, ds, xnew, gcov, gcon, sqrtg, dgcov) reduction(+:nsub)
+ do i = 1, fl%n
+    ierrs(i) = ierr_ok
+    if (.not. begin(i)) cycle
+    if (restart(i)) then
+       call get_metric(st%x0(:,i), gcov, gcon, sqrtg, ierrs(i))
+       if (ierrs(i) == ierr_ok) call get_metric_derivs(st%x0(:,i), dgcov, ierrs(i))
+    else
+       gcov = mc%gcov(:,:,i)
+       gcon = mc%gcon(:,:,i)
+       sqrtg = mc%sqrtg(i)
+       dgcov = mc%dgcov(:,:,:,i)
+    endif
+    if (ierrs(i) /= ierr_ok) cycle
+    call init_fluid_state(st%x0(:,i), st%pm(:,i), fl%rhostar(i), st%enhalf(i), fl%ien_type, fl%w(i), gcov, gcon, &
+                          sqrtg, dgcov, s, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
     call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
     dtext = dt_metric_substep(metric_radius(s%x), fl%h(i), norm2(fgr))
     nsubi = 1
-    if (dtext < dt) nsubi = ceiling(dt/dtext)
-    ds = dt/nsubi
+    if (dtext < dtstep(i)) nsubi = ceiling(dtstep(i)/dtext)
+    ds = dtstep(i)/nsubi
     do k = 1, nsubi
        call leapfrog_substep(ds, s, ierrs(i))
        if (ierrs(i) /= ierr_ok) exit
@@ -252,31 +420,26 @@ subroutine metric_substeps(fl, mc, dt, moving, en, pxyz, nsub, ierrs)
     if (ierrs(i) /= ierr_ok) cycle
     xnew = s%x
     call wrap_position(xnew)
-    fl%xyz(:,i) = xnew
-    pxyz(:,i) = s%p
+    st%xend(:,i) = xnew
+    st%vdrift(:,i) = (s%x - st%x0(:,i))/dtstep(i)
+    st%pm(:,i) = s%p
     fl%w(i) = s%w
-    ! the sub-steps' last evaluation is the metric at the new position (unless wrapped into the box)
+    ! the sub-steps' last evaluation is the metric at xend (unless wrapped into the box): its
+    ! derivatives are read where the next step begins, the metric itself kept for a step that
+    ! ends in this substep (the particle is at xend next)
     if (all(xnew == s%x)) then
-       mc%gcov(:,:,i) = s%gcov
-       mc%gcon(:,:,i) = s%gcon
-       mc%sqrtg(i) = s%sqrtg
        mc%dgcov(:,:,:,i) = s%dgcov
+       if (ends_now(i)) then
+          mc%gcov(:,:,i) = s%gcov
+          mc%gcon(:,:,i) = s%gcon
+          mc%sqrtg(i) = s%sqrtg
+          cached(i) = .true.
+       endif
     else
-       call refresh(i)
+       call get_metric_derivs(xnew, mc%dgcov(:,:,:,i), ierrs(i))
     endif
  enddo
  !$omp end parallel do
-
-contains
-
- !> Evaluate the cache entry of particle j at its (wrapped) position.
-subroutine refresh(j)
- use metric, only: get_metric, get_metric_derivs
- integer, intent(in) :: j
- call get_metric(fl%xyz(:,j), mc%gcov(:,:,j), mc%gcon(:,:,j), mc%sqrtg(j), ierrs(j))
- if (ierrs(j) == ierr_ok) call get_metric_derivs(fl%xyz(:,j), mc%dgcov(:,:,:,j), ierrs(j))
-end subroutine refresh
-
 end subroutine metric_substeps
 
 end module step_sph

@@ -18,19 +18,23 @@ module timestep
  real(dp), public, protected :: c_force = 0.25_dp  !< force timestep factor (PHANTOM's C_force)
  real(dp), public, protected :: dtfixed = 0._dp    !< fixed timestep (code units); 0 = use C_force
  real(dp), public, protected :: tolv = 1.e-2_dp    !< predictor-corrector tolerance of the SPH step (PHANTOM's tolv)
+ logical,  public, protected :: use_limiter = .true. !< Saitoh & Makino's limiter of individual timesteps (block_steps.f90)
  real(dp), parameter :: dt_snap = 1.e-6_dp         !< relative slack for landing on an output time
  public :: set_timestep_params, get_dt_geodesic, dt_metric_substep, land_on_output, time_after
 
 contains
 
 !> Set the Courant factor of the SPH step (0 < C_cour <= 1), C_force (0 < C_force <= 10),
-!! dtfixed (>= 0) and the predictor-corrector tolerance of the SPH step (0 < tolv < 1).
-subroutine set_timestep_params(c_cour_in, c_force_in, dtfixed_in, tolv_in, ierr)
+!! dtfixed (>= 0), the predictor-corrector tolerance of the SPH step (0 < tolv < 1) and whether
+!! individual timesteps are limited (ilimiter = 1) or not (0: only to show what it prevents).
+subroutine set_timestep_params(c_cour_in, c_force_in, dtfixed_in, tolv_in, ilimiter, ierr)
  real(dp), intent(in)  :: c_cour_in, c_force_in, dtfixed_in, tolv_in
+ integer,  intent(in)  :: ilimiter
  integer,  intent(out) :: ierr
  ierr = ierr_ok
  if (.not.(c_cour_in > 0._dp .and. c_cour_in <= 1._dp) .or. .not.(c_force_in > 0._dp .and. c_force_in <= 10._dp) &
-     .or. .not.(dtfixed_in >= 0._dp) .or. .not.(tolv_in > 0._dp .and. tolv_in < 1._dp)) then
+     .or. .not.(dtfixed_in >= 0._dp) .or. .not.(tolv_in > 0._dp .and. tolv_in < 1._dp) &
+     .or. ilimiter < 0 .or. ilimiter > 1) then
     ierr = ierr_bad_param
     return
  endif
@@ -38,6 +42,7 @@ subroutine set_timestep_params(c_cour_in, c_force_in, dtfixed_in, tolv_in, ierr)
  c_force = c_force_in
  dtfixed = dtfixed_in
  tolv = tolv_in
+ use_limiter = (ilimiter == 1)
 end subroutine set_timestep_params
 
 !> Next step for a particle at metric radius r and time t, given the output time tout.

@@ -297,20 +297,25 @@ subroutine prim2cons_fluid(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, i
 end subroutine prim2cons_fluid
 
 !> Array driver: primitive variables of the live fluid particles (h > 0) from the metric held in
-!! the cache mc; w holds the guesses on entry. Dead (accreted) particles are skipped, so their
-!! frozen state stays as it was.
-subroutine cons2prim_fluid(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+!! the cache mc, or of those with active set (individual timesteps); w holds the guesses on
+!! entry. Dead (accreted) particles are skipped, so their frozen state stays as it was.
+subroutine cons2prim_fluid(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs, active)
  integer,  intent(in)    :: n, ien_type
  type(metric_cache_t), intent(in) :: mc
  real(dp), intent(in)    :: h(n), rhostar(n), pxyz(3,n), en(n)
  real(dp), intent(inout) :: w(n), vxyz(3,n), dens(n), u(n), pr(n)
  integer,  intent(out)   :: ierrs(n)
+ logical,  intent(in), optional :: active(n)
  integer  :: i
- !$omp parallel do default(none) shared(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs) &
+ logical, allocatable :: solve(:)
+ allocate(solve(n))
+ solve = (h > 0._dp)
+ if (present(active)) solve = solve .and. active
+ !$omp parallel do default(none) shared(n, mc, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs, solve) &
  !$omp private(i)
  do i = 1, n
     ierrs(i) = ierr_ok
-    if (h(i) <= 0._dp) cycle
+    if (.not. solve(i)) cycle
     call conservative_to_primitive(mc%gcon(:,:,slot(mc, i)), mc%sqrtg(slot(mc, i)), rhostar(i), pxyz(:,i), en(i), ien_type, &
                                    w(i), vxyz(:,i), dens(i), u(i), pr(i), ierrs(i))
  enddo

@@ -36,27 +36,32 @@ subroutine set_density_params(hfact_in, tolh_in, ierr)
  tolh = tolh_in
 end subroutine set_density_params
 
-!> rho*, Omega and h of every live particle (h > 0) of mass pmass; h holds the guesses on
-!! entry. Dead particles (h <= 0, accreted) keep their values. Builds the neighbour tree. ierr
-!! names the first failing particle in ibad.
-subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
+!> rho*, Omega and h of every live particle (h > 0) of mass pmass, or of those with active
+!! set (individual timesteps: the others keep theirs); h holds the guesses on entry. Dead
+!! particles (h <= 0, accreted) keep their values. Builds the neighbour tree of all particles.
+!! ierr names the first failing particle in ibad.
+subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active)
  integer,  intent(in)    :: n
  real(dp), intent(in)    :: xyz(3,n), pmass
  real(dp), intent(inout) :: h(n)
  real(dp), intent(inout) :: rhostar(n), omega(n)
  integer,  intent(out)   :: ierr, ibad
+ logical,  intent(in), optional :: active(n)
  integer,  allocatable :: cand(:), nbr(:), ierrs(:)
  real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:)
  integer  :: ileaf, ncand, k, k1, k2, i, ntry, nloc
  real(dp) :: rsearch, rcand
  logical  :: fits, exact
+ logical, allocatable :: solve(:)
 
  ibad = 0
  call build_tree(n, xyz, h, ierr)
  if (ierr /= ierr_ok) return
- allocate(ierrs(n))
+ allocate(ierrs(n), solve(n))
  ierrs = ierr_ok
- !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, radkern) &
+ solve = .true.
+ if (present(active)) solve = active
+ !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, radkern, solve) &
  !$omp private(cand, xcand, nbr, dxnb, r2nb, rad2cand, ileaf, ncand, k, k1, k2, i, rsearch, rcand, fits, exact, &
  !$omp ntry, nloc)
  allocate(cand(2048), xcand(3,2048), nbr(2048), dxnb(3,2048), r2nb(2048), rad2cand(2048))
@@ -65,11 +70,13 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad)
     call leaf_range(ileaf, k1, k2)
     rsearch = 0._dp
     do k = k1, k2
-       rsearch = max(rsearch, hmargin*radkern*h(tree_particle(k)))
+       if (solve(tree_particle(k))) rsearch = max(rsearch, hmargin*radkern*h(tree_particle(k)))
     enddo
+    if (.not. (rsearch > 0._dp)) cycle      ! no particle of the leaf to solve
     call fetch_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
     do k = k1, k2
        i = tree_particle(k)
+       if (.not. solve(i)) cycle
        rcand = min(rsearch, hmargin*radkern*h(i))
        do ntry = 1, 30
           ! the distances that can matter, once: the h iteration then touches no other memory

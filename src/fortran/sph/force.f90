@@ -62,36 +62,60 @@ module force
 
 contains
 
-!> Forces fl%fxyz = dp/dt and fl%den = d(en)/dt of every live, unfixed particle, from the primitive
-!! variables (dens = rho, u, pr, w) and the density results (rhostar, omega, h), with the metric of
-!! the cache mc, plus the self-gravity acceleration gself and its grad-h terms of coefficients
-!! gradh (zero without it; module header). The tree of the last density call is reused (its h
-!! are refreshed). dtcourant is min_a of c_cour h_a/v_sig,a and c_force sqrt(h_a/|f_a|), f_a
-!! with gravity (module header).
-subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad)
+!> Forces fl%fxyz = dp/dt and fl%den = d(en)/dt of every live, unfixed particle (or of those with
+!! active set: individual timesteps; the others keep theirs), from the primitive variables
+!! (dens = rho, u, pr, w) and the density results (rhostar, omega, h), with the metric of the
+!! cache mc, plus the self-gravity acceleration gself and its grad-h terms of coefficients gradh
+!! (zero without it; module header). The tree of the last density call is reused (its h are
+!! refreshed). dtcourant is min_a of c_cour h_a/v_sig,a and c_force sqrt(h_a/|f_a|), f_a with
+!! gravity (module header), over the particles computed; dtpart, if present, each one's own.
+!! With the timestep bins ibin (individual timesteps) present, the Saitoh & Makino (2009)
+!! limiter's data are gathered in the same pass: ibin_neigh(a) = the largest bin among a's
+!! neighbours, and ibin_wake(b) >= ibin(a) - 1 for every neighbour b of a computed particle a.
+subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad, active, dtpart, ibin, &
+                     ibin_neigh, ibin_wake)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(in)    :: mc
  real(dp),             intent(in)    :: gself(:,:), gradh(:), c_cour, c_force
  real(dp),             intent(out)   :: dtcourant
  integer,              intent(out)   :: ierr, ibad
- real(dp), allocatable :: pj(:,:), entfac(:), dvn(:,:,:)
- real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz, dtmin
+ logical,  intent(in),    optional   :: active(:)
+ real(dp), intent(out),   optional   :: dtpart(:)
+ integer,  intent(in),    optional   :: ibin(:)
+ integer,  intent(out),   optional   :: ibin_neigh(:)
+ integer,  intent(inout), optional   :: ibin_wake(:)
+ real(dp), allocatable :: pj(:,:), entfac(:), dvn(:,:,:), dtp(:)
+ integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:)
+ logical,  allocatable :: solve(:)
+ real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz
  integer  :: i, k, m, n, ntree
- logical  :: gravitating
+ logical  :: gravitating, limiting
 
  ierr = ierr_ok
  ibad = 0
  n = fl%n
- fl%fxyz = 0._dp
- fl%den = 0._dp
+ allocate(solve(n), dtp(n))
+ solve = (fl%h > 0._dp)
+ if (present(active)) solve = solve .and. active
+ dtp = huge(1._dp)
+ do k = 1, 3
+    where (solve) fl%fxyz(k,:) = 0._dp
+ enddo
+ where (solve) fl%den = 0._dp
  ! in a gravitational field (the hole's or the gas's own) pressure gradients are hydrostatic:
  ! the conductivity must then see motion, not pressure jumps (viscosity.f90:conduction_speed)
  gravitating = has_gravity() .or. use_selfgravity
  ntree = tree_size()
+ limiting = present(ibin)
+ allocate(binj(max(ntree, 1)), bin_neigh(n), bin_wake(n))
+ binj = 0
+ bin_neigh = 0
+ bin_wake = 0
+ if (limiting) bin_wake = ibin_wake
  ! per-particle quantities, once, in tree order (column k is particle tree_particle(k))
  allocate(pj(nj,max(ntree, 1)), entfac(n))
  entfac = 0._dp
- !$omp parallel do default(none) shared(ntree, fl, mc, gradh, pj, entfac, ndim, cnormk) &
+ !$omp parallel do default(none) shared(ntree, fl, mc, gradh, pj, entfac, ndim, cnormk, limiting, ibin, binj) &
  !$omp private(k, i, m, alpha, betaup, gammaup, lorentz)
  do k = 1, ntree
     i = tree_particle(k)
@@ -112,63 +136,75 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
     pj(jgh,k) = gradh(i)
     ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha
     entfac(i) = entropy_factor(fl%dens(i))*lorentz/alpha
+    if (limiting) binj(k) = ibin(i)
  enddo
  !$omp end parallel do
  call update_hmax(n, fl%h)
- dtmin = huge(1._dp)
  if (reconstructing()) then
     allocate(dvn(3,3,max(ntree, 1)))
-    call pair_pass(pass_gradient, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
+    call pair_pass(pass_gradient, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, &
+                   bin_neigh, bin_wake)
  else
     allocate(dvn(3,3,1))   ! not read by the standard viscosity
  endif
- call pair_pass(pass_force, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
- call add_gravity_and_force_step(fl, gself, c_force, dtmin)
+ call pair_pass(pass_force, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, bin_neigh, bin_wake)
+ call add_gravity_and_force_step(fl, solve, gself, c_force, dtp)
  where (fl%h <= 0._dp) fl%den = 0._dp
- dtcourant = dtmin
+ dtcourant = minval(dtp, mask=solve)
+ if (present(dtpart)) dtpart = dtp
+ if (limiting) then
+    ibin_neigh = bin_neigh
+    ibin_wake = bin_wake
+ endif
 end subroutine get_force
 
-!> Add the self-gravity acceleration g to dp_i/dt of every live, unfixed particle, and v.g to
-!! de/dt when the energy is evolved (e = -p_0 changes by v^i dp_i under a force on p_i: the
-!! total sum m e + E_pot is then conserved; the entropy does not change), then fold the force
-!! condition c_force sqrt(h/|dp/dt|) of the total into dtmin.
-subroutine add_gravity_and_force_step(fl, gself, c_force, dtmin)
+!> Add the self-gravity acceleration g to dp_i/dt of every computed (solve), unfixed particle, and
+!! v.g to de/dt when the energy is evolved (e = -p_0 changes by v^i dp_i under a force on p_i:
+!! the total sum m e + E_pot is then conserved; the entropy does not change), then fold the force
+!! condition c_force sqrt(h/|dp/dt|) of the total into each particle's step dtp.
+subroutine add_gravity_and_force_step(fl, solve, gself, c_force, dtp)
  type(fluid_t), intent(inout) :: fl
+ logical,       intent(in)    :: solve(:)
  real(dp),      intent(in)    :: gself(:,:), c_force
- real(dp),      intent(inout) :: dtmin
+ real(dp),      intent(inout) :: dtp(:)
  real(dp) :: fnorm
  integer  :: i
- !$omp parallel do default(none) shared(fl, gself, c_force) private(i, fnorm) reduction(min:dtmin)
+ !$omp parallel do default(none) shared(fl, solve, gself, c_force, dtp) private(i, fnorm)
  do i = 1, fl%n
-    if (fl%h(i) <= 0._dp .or. fl%ifixed(i) /= 0) cycle
+    if (.not. solve(i) .or. fl%ifixed(i) /= 0) cycle
     fl%fxyz(:,i) = fl%fxyz(:,i) + gself(:,i)
     if (fl%ien_type /= ien_entropy) fl%den(i) = fl%den(i) + dot_product(fl%vxyz(:,i), gself(:,i))
     fnorm = norm2(fl%fxyz(:,i))
-    if (fnorm > 1.e-300_dp*fl%h(i)) dtmin = min(dtmin, c_force*sqrt(fl%h(i)/fnorm))   ! h/|f| stays finite
+    if (fnorm > 1.e-300_dp*fl%h(i)) dtp(i) = min(dtp(i), c_force*sqrt(fl%h(i)/fnorm))   ! h/|f| stays finite
  enddo
  !$omp end parallel do
 end subroutine add_gravity_and_force_step
 
-!> One pass over the particles, leaf by leaf (OpenMP): pass_gradient fills dvn with the velocity
-!! gradients (neighbours inside h_i), pass_force the forces, den and the Courant step in dtmin
-!! (neighbours inside either kernel). Columns of pj and dvn are tree positions.
-subroutine pair_pass(pass, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
+!> One pass over the computed particles (solve), leaf by leaf (OpenMP): pass_gradient fills dvn
+!! with the velocity gradients (neighbours inside h_i), pass_force the forces, den and each
+!! particle's Courant step in dtp (neighbours inside either kernel), and, when limiting, the
+!! limiter's neighbour bins (get_force). Columns of pj, dvn and binj are tree positions.
+subroutine pair_pass(pass, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, bin_neigh, bin_wake)
  integer,       intent(in)    :: pass
  type(fluid_t), intent(inout) :: fl
- logical,       intent(in)    :: gravitating
+ logical,       intent(in)    :: solve(:), gravitating, limiting
  real(dp),      intent(in)    :: pj(:,:), entfac(:), c_cour
- real(dp),      intent(inout) :: dvn(:,:,:), dtmin
+ integer,       intent(in)    :: binj(:)
+ real(dp),      intent(inout) :: dvn(:,:,:), dtp(:)
+ integer,       intent(inout) :: bin_neigh(:), bin_wake(:)
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:)
  integer,  allocatable :: cand(:), jnb(:)
- integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree
+ integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake
  logical  :: exact
  ntree = tree_size()
- !$omp parallel default(none) shared(pass, fl, pj, entfac, dvn, radkern, gravitating, ntree, c_cour) &
- !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, nnb, k, k1, k2, i, exact) &
- !$omp reduction(min:dtmin)
+ !$omp parallel default(none) shared(pass, fl, solve, pj, entfac, dvn, radkern, gravitating, ntree, c_cour, dtp) &
+ !$omp shared(limiting, binj, bin_neigh, bin_wake) &
+ !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, nnb, k, k1, k2, i, exact, kk, j, binwake)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
+    call leaf_range(ileaf, k1, k2)
+    if (.not. any([(solve(tree_particle(k)), k = k1, k2)])) cycle
     ! the gradient needs only the own kernels of the leaf: no symmetric search
     call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), pass == pass_force, cand, xcand, ncand, exact, &
                           jnb, dxnb, r2nb, rad2cand)
@@ -177,9 +213,9 @@ subroutine pair_pass(pass, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
     else
        rad2cand(1:ncand) = 0._dp     ! the gradient of i sums over its own kernel only
     endif
-    call leaf_range(ileaf, k1, k2)
     do k = k1, k2
        i = tree_particle(k)
+       if (.not. solve(i)) cycle
        if (pass == pass_force .and. fl%ifixed(i) /= 0) then
           fl%fxyz(:,i) = 0._dp
           fl%den(i) = 0._dp
@@ -188,7 +224,17 @@ subroutine pair_pass(pass, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
        call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
        if (pass == pass_force) then
           call force_on(k, ntree, fl%pmass, fl%h(i), entfac(i), pj, size(dvn, 3), dvn, jnb(1:nnb), dxnb(:,1:nnb), &
-                        fl%ien_type, gravitating, c_cour, fl%fxyz(:,i), fl%den(i), dtmin)
+                        fl%ien_type, gravitating, c_cour, fl%fxyz(:,i), fl%den(i), dtp(i))
+          if (limiting) then
+             ! Saitoh & Makino (2009): no neighbour more than one bin (a factor 2) slower
+             binwake = binj(k) - 1
+             do kk = 1, nnb
+                j = jnb(kk)
+                bin_neigh(i) = max(bin_neigh(i), binj(j))
+                !$omp atomic update
+                bin_wake(tree_particle(j)) = max(bin_wake(tree_particle(j)), binwake)
+             enddo
+          endif
        else
           call velocity_gradient(k, pj(jh1,k), nj, ntree, pj, jvn, jnb(1:nnb), dxnb(:,1:nnb), dvn(:,:,k))
        endif
@@ -200,15 +246,14 @@ subroutine pair_pass(pass, fl, gravitating, pj, entfac, dvn, c_cour, dtmin)
 end subroutine pair_pass
 
 !> The pair sums for the particle in tree position i over its neighbours jnb (tree positions)
-!! at separations dxnb (module header equations), and its Courant step folded into dtmin;
+!! at separations dxnb (module header equations), and its Courant step dti;
 !! dvn holds the velocity gradients of the reconstructed viscosity (nd = 1, unread, with the standard one).
 pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_type, gravitating, c_cour, &
-                         fi, deni, dtmin)
+                         fi, deni, dti)
  integer,  intent(in)    :: i, n, nd, jnb(:), ien_type
  real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dvn(3,3,nd), dxnb(:,:), c_cour
  logical,  intent(in)    :: gravitating
- real(dp), intent(out)   :: fi(3), deni
- real(dp), intent(inout) :: dtmin
+ real(dp), intent(out)   :: fi(3), deni, dti
  real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, vab
  real(dp) :: vsiga, vsigb, vsigmax, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, csi, qfaca
  real(dp) :: vra, vrb, vvis, gsa, gsb, dmom, gh(3)
@@ -292,7 +337,8 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
  else
     deni = de + lcond
  endif
- if (vsigmax > 0._dp) dtmin = min(dtmin, c_cour*hi/vsigmax)   ! cold gas at rest: no signal
+ dti = huge(1._dp)
+ if (vsigmax > 0._dp) dti = c_cour*hi/vsigmax   ! cold gas at rest: no signal
 end subroutine force_on
 
 end module force

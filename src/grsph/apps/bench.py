@@ -422,6 +422,7 @@ def star_step_cost(p, nsteps: int = 3) -> float:
     values["density"]["hfact"] = 1.2
     values["gravity"]["selfgravity"] = True
     header = {"ndim": 3, "periodic": np.zeros(3), "xmin": -np.ones(3), "xmax": np.ones(3)}
+    header["time"] = 0.0
     run.configure_core(values, header)
     stepper = run.HydroStepper(Dump(header, p, {}), values)
     c0, t, updates = time.process_time(), 0.0, 0
