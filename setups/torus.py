@@ -170,6 +170,8 @@ def make(values: Values) -> Scene:
             alphau=run["alphau"],
         ),
         "accretion": {"accradius1": spacetime(metric).default_accradius(spin)},
+        # the inner edge sets the global step of the whole torus: individual steps halve the work
+        "timestep": {"ind_timesteps": True},
     }
     return Scene(p, header, run_values)
 

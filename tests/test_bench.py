@@ -34,3 +34,13 @@ def test_gravity_and_star_rows_run():
     rows, p = bench.star_relaxation(300, 5)
     assert len(rows) == 2 and rows[-1][1].startswith("5")
     assert np.isfinite(bench.star_step_cost(p, nsteps=1))
+
+
+def test_timestep_rows_run():
+    """Section 13's error measures run on a tiny blast with individual steps and give finite numbers."""
+    label = next(k for k in bench.timestep_problems() if k.startswith("3D blast"))
+    _, _, errors = bench.timestep_problems()[label]
+    first, last, result, ev = bench.scene_run(
+        "blastwave", ["npartx=8", "tmax=0.02", "ndumps=1"], ind_timesteps=True
+    )
+    assert result.steps_this_run > 0 and "shock radius" in errors(first, last, ev)

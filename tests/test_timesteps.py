@@ -155,3 +155,61 @@ def test_stop_at_a_synchronisation_point_resumes_bitwise(tmp_path):
     np.testing.assert_array_equal(p_rest.xyz, p_whole.xyz)
     np.testing.assert_array_equal(p_rest.pxyz, p_whole.pxyz)
     np.testing.assert_array_equal(p_rest.fluid["en"], p_whole.fluid["en"])
+
+
+def test_michel_flow_with_injection_matches_global_steps(tmp_path):
+    """The Michel flow with injection (nfreq = 7, Boyer-Lindquist, to t = 20M; the inflow updated at quarters of
+    the injection interval): L1 errors of rho, v_r, u no more than 3 % above the global run's (measured 2-6 % below)
+    and the accretion rate over the second half equal to 1e-3 (measured equal to 5 digits)."""
+    from grsph.setups import bondi as bondi_scene
+
+    settings = ["solution=michel", "nfreq=7", "tmax=20", "ndumps=2"]
+    errs, mdot = {}, {}
+    for ind in (False, True):
+        d, _, ev = _run(tmp_path / str(ind), "bondi", settings, ind_timesteps=ind)
+        errs[ind] = bondi_scene.l1_errors(d)
+        mdot[ind] = (ev["macc"][2] - ev["macc"][1]) / (ev["time"][2] - ev["time"][1])
+    assert ev["ibinmax"][-1] > ev["ibinmin"][-1]
+    for key in ("rho", "v", "u"):
+        assert errs[True][key] < 1.03 * errs[False][key], (key, errs)
+    assert mdot[True] == pytest.approx(mdot[False], rel=1e-3)
+
+
+@pytest.mark.parametrize("metric", ["schwarzschild", "kerrschild"])
+def test_bondi_energy_with_accreted_gas_is_conserved(tmp_path, metric):
+    """The Bondi shell (4M-12M, 3000 particles, to t = 10) with individual steps: sum m e with the accreted energy
+    constant to 2e-5, as with global steps (measured BL 6.1e-6, KS 9.8e-6; the global runs' 4.8e-6, 8.2e-6)."""
+    settings = ["rin=4", "rout=12", "npart=3000", "tmax=10", "ndumps=5", f"metric={metric}"]
+    _, _, ev = _run(tmp_path, "bondi", settings, ind_timesteps=True)
+    assert ev["macc"][-1] > 0.02 * ev["mass"][0]
+    assert np.abs(ev["etot"] / ev["etot"][0] - 1).max() < 2e-5
+
+
+def test_torus_matches_global_steps(tmp_path):
+    """The FM torus (5000 particles, reconstructed viscosity, Kerr BL, 0.2 orbit at r_max): with individual steps
+    (bins over 3 levels) the density maximum and the profile error from FM within 0.003 of the global run's
+    (measured 0.0004, 0.0002), energy and angular momentum conserved to 1e-5 (measured 1.1e-6, 4.4e-6; global
+    3e-7, 3e-13, bound 1e-9: pair forces at unequal times are not exactly antisymmetric), in 64 % of the
+    particle-updates."""
+    from grsph.setups import torus as torus_scene
+
+    settings = ["npart=5000", "norbits=0.2", "ndumps=2", "kernel=cubic", "nrelax=0"]
+    runs = {
+        ind: _run(tmp_path / str(ind), "torus", settings, ind_timesteps=ind)
+        for ind in (False, True)
+    }
+    (glob, rg, _), (ind, ri, ev) = runs[False], runs[True]
+    first = read_dump(tmp_path / "True" / "torus_00000.h5")
+    dmax = {
+        k: torus_scene.density_maximum(d) / torus_scene.density_maximum(first)
+        for k, (d, _, _) in runs.items()
+    }
+    assert abs(dmax[True] - dmax[False]) < 3e-3
+    assert abs(torus_scene.profile_error(ind) - torus_scene.profile_error(glob)) < 3e-3
+    for column in ("etot", "angmomz"):
+        assert np.abs(ev[column] / ev[column][0] - 1).max() < 1e-5
+    ev_glob = runs[False][2]
+    assert (
+        np.abs(ev_glob["angmomz"] / ev_glob["angmomz"][0] - 1).max() < 1e-9
+    )  # pairwise, simultaneous
+    assert ri.steps_this_run < 0.7 * rg.steps_this_run

@@ -124,7 +124,8 @@ def _torus_run(tmp_path, name, settings):
 def test_torus_profile_error_falls_with_resolution(tmp_path):
     """The default torus (a = 0.9375, r_in = 6, r_max = 12, Kerr BL, reconstructed viscosity) with the cubic kernel
     over half an orbit at r_max: the equatorial density profile departs from the FM solution less at 2e4 particles
-    than at 5e3. Measured: mean relative error 0.090 / 0.055 at 5e3 / 2e4 after half an orbit; bounds 0.07 at 2e4
+    than at 5e3. Measured: mean relative error 0.090 / 0.061 at 5e3 / 2e4 after half an orbit with the scene's
+    individual timesteps (0.090 / 0.055 with global steps); bounds 0.07 at 2e4
     and a fall by 0.8. (The cubic, as its smaller h resolves the steep FM edges better at these resolutions: with
     the scene's Wendland C4, 0.077 / 0.066, its larger h settling the torus further from FM in the first half
     orbit at 2e4: 0.029 at t = 0.)"""
@@ -157,8 +158,9 @@ def test_torus_holds_equilibrium_for_two_orbits(tmp_path):
     the first dump (0.1 orbit): after one orbit at r_max the density maximum has changed by less than 9 % (it
     breathes by 2-4 % about its mean, the rings' meridional settling), the equatorial profile is within 0.10 of FM
     and the dense core (rho > 0.7 rhomax) has gained less than 4 % in entropy K; after two, the density maximum is
-    within 10 % and the core has gained less than 5 %. Measured -5.9 %, 0.087, +1.2 % and -8.3 %, +3.7 % (seeds 2,
-    3 gave -8.8 %, -8.6 % over two orbits). The cubic, as at this resolution it holds better than the scene's
+    within 10 % and the core has gained less than 5 %. Measured with the scene's individual timesteps -6.1 %, 0.087,
+    +1.2 % and -8.7 %, +3.8 % (global steps: -5.9 %, 0.087, +1.2 % and -8.3 %, +3.7 %; seeds 2, 3 gave -8.8 %,
+    -8.6 % over two orbits). The cubic, as at this resolution it holds better than the scene's
     Wendland C4 (-6.4 %, 0.090, +1.3 %; -10.9 %, +4.0 %), whose larger h resolves the inner edge less well. The
     standard viscosity (alpha = 0.1) spreads the torus: -6.0 %, 0.077, +1.5 % after one orbit,
     -18 %, +10 % after two; the lattice placement grsph had before: -9.4 %, 0.124, +9.1 % after one."""
@@ -186,11 +188,13 @@ def test_torus_holds_equilibrium_for_two_orbits(tmp_path):
 def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     """Hard cases: tori around a = +-0.99 holes (the retrograde one outside its 9M ISCO) and the default torus in
     Kerr-Schild coordinates, 4000 particles (the scene's solver) for two orbits at r_max while the tori spread and
-    feed the hole: no NaN, no negative pressure, no cons2prim failure (the run reaches tmax); L_z, accreted gas
-    included, conserved to 1e-9 (pairwise forces in an axisymmetric metric: measured 1.0e-11 to 1.3e-11) and the
-    worst drift of sum m e, accreted gas included, recorded and below 2e-3 (the entropy form with dissipation
-    conserves it only to the accuracy of the step: measured 3.3e-4 (a = 0.99), 6.6e-4 (Kerr-Schild), 4.1e-4
-    (a = -0.99); 4e-5, 6e-5, 5.8e-4 with the standard viscosity at alpha = 0.1 and the cubic)."""
+    feed the hole, with the scene's individual timesteps: no NaN, no negative pressure, no cons2prim failure (the
+    run reaches tmax; before the metric sub-steps were refined along a plunge, a particle on a long step of its own
+    fell inside the a = -0.99 horizon); L_z, accreted gas included, conserved to 3e-4 (pair forces at unequal
+    times: measured 9.2e-5, 1.5e-5, 3.8e-5; with global steps, pairwise forces in an axisymmetric metric keep it to
+    1e-11, test_timesteps.py) and the worst drift of sum m e, accreted gas included, below 2e-3 (the entropy form
+    with dissipation conserves it only to the accuracy of the step: measured 2.5e-4 (a = 0.99), 4.9e-4 (a = -0.99),
+    7.3e-4 (Kerr-Schild); global steps 3.3e-4, 4.1e-4, 6.6e-4)."""
     dumps, ev = _torus_run(
         tmp_path, "hard",
         [f"metric={metric}", f"spin={spin}", f"rin={rin}", f"rmax={rmax}", "npart=4000", "norbits=2",
@@ -206,7 +210,7 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     de = np.abs(ev["etot"] / ev["etot"][0] - 1).max()
     print(f"{metric} a = {spin}: worst |dE/E| = {de:.2e}, |dL/L| = {dl:.2e}, profile error "
           f"{scene.profile_error(d):.3f}, accreted {int((~p.alive).sum())}")  # fmt: skip
-    assert dl < 1e-9
+    assert dl < 3e-4
     assert de < 2e-3
 
 

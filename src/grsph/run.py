@@ -142,6 +142,7 @@ class HydroStepper:
         self.nsubsteps = 0
         self.inflow = MichelInflow.from_header(hdr) if hdr.get("inject") == "michel" else None
         self.individual = bool(values["timestep"]["ind_timesteps"])
+        self.dtmax = float(values["run"]["dtmax"])
         self.bins_t0 = float(hdr.get("bins_t0", dump.time))
         self.bins_dt = float(hdr.get("bins_dt", 0.0)) if self.individual else 0.0
         self.bins_tick = int(hdr.get("bins_tick", 0)) if self.individual else 0
@@ -161,21 +162,50 @@ class HydroStepper:
         core.Interrupted at a step boundary (individual timesteps: a synchronisation point) when
         ``interrupt`` (core.no_interrupt()) is set meanwhile."""
         interrupt = core.no_interrupt() if interrupt is None else interrupt
-        if self.individual:
-            return self._evolve_blocks(t, tout, interrupt)
+        evolve = self._evolve_blocks if self.individual else self._evolve
         if self.inflow is None:
-            return self._evolve(t, tout, interrupt)
+            return evolve(t, tout, interrupt)
         nupdates = 0
-        while t < tout:
-            tstep = tout if tout - t <= self.dtnext * (1 + 1e-6) else t + self.dtnext
+        for tstep in self._inflow_times(t, tout):
             try:
-                nupdates += self._evolve(t, tstep, interrupt)
+                nupdates += evolve(t, tstep, interrupt)
             except core.Interrupted as exc:
                 exc.nupdates += nupdates
                 raise
+            boundary = self.p.itype == ITYPE_BOUNDARY
             self.inflow.update(self.p, t, tstep)
+            if self.individual:
+                self._bins_of_new_gas(boundary)
             t = tstep
         return nupdates
+
+    def _bins_of_new_gas(self, boundary: np.ndarray) -> None:
+        """Shells that the inflow turned from boundary (``boundary``: the mask before) into gas
+        start on the shortest step in use (a safe first step; longer ones follow at grid points)."""
+        p, nb = self.p, len(boundary)
+        fresh = np.zeros(p.n, dtype=bool)
+        fresh[:nb] = boundary & (p.itype[:nb] != ITYPE_BOUNDARY)
+        stepping = p.alive & (p.itype != ITYPE_BOUNDARY) & ~fresh
+        if fresh.any() and stepping.any():
+            p.fluid["ibin"][fresh] = p.fluid["ibin"][stepping].max()
+
+    def _inflow_times(self, t: float, tout: float) -> Iterator[float]:
+        """The times in (t, tout] at which the inflow boundary is updated: after every step with
+        global steps; with individual ones, at equal divisions of the output interval of at most
+        a quarter of the injection interval (the boundary then moves a quarter of a shell spacing
+        at a time, about what the gas beside it moves in one of its own steps), counted from the
+        interval's start so that a run stopped inside one resumes on the same divisions."""
+        if not self.individual:
+            while t < tout:
+                t = tout if tout - t <= self.dtnext * (1 + 1e-6) else t + self.dtnext
+                yield t
+            return
+        start = interval_start(t, self.dtmax)
+        nchunk = max(1, math.ceil((tout - start) / (0.25 * self.inflow.dt_inj) - 1e-9))
+        for k in range(1, nchunk + 1):
+            tk = tout if k == nchunk else start + k * (tout - start) / nchunk
+            if tk > t + 1e-12 * (tout - start):
+                yield tk
 
     def _evolve(self, t: float, tout: float, interrupt: np.ndarray) -> int:
         try:
@@ -242,11 +272,17 @@ class HydroStepper:
         }
 
 
-def output_times(t: float, tmax: float, dtmax: float) -> Iterator[float]:
-    """The output times after t: multiples of dtmax, and tmax."""
+def interval_start(t: float, dtmax: float) -> float:
+    """The output time at or before t (a multiple of dtmax), where the interval holding t began."""
     k = round(t / dtmax)
     if abs(t / dtmax - k) > 1e-9:
         k = math.floor(t / dtmax)
+    return k * dtmax
+
+
+def output_times(t: float, tmax: float, dtmax: float) -> Iterator[float]:
+    """The output times after t: multiples of dtmax, and tmax."""
+    k = round(interval_start(t, dtmax) / dtmax)
     while True:
         k += 1
         tout = k * dtmax

@@ -32,12 +32,15 @@
 !! (block_steps.f90), and the routine here is one substep of that grid, from t to t + dt_sub,
 !! the smallest step in use. A particle that begins a step at t gets its half kick and the whole
 !! metric part of its step at once (begin_steps: x^{n+1}_a, p after the sub-steps), and is then
-!! carried to each substep's end on the straight line x_a(t) = x^n_a + (t - t^n_a) v_drift,a,
-!! v_drift = (x^{n+1} - x^n)/Delta (in Minkowski the velocity of the half-step state, as in a
-!! Newtonian leapfrog's drift). Its state at an intermediate time is predicted to first order,
-!! p_a(t) = p^n + tau f^n + (tau/Delta) dp_metric, en_a(t) = en^n + tau den^n (tau = t - t^n_a),
-!! and these are the states its active neighbours see; its density, forces and closing kick come
-!! only at the end of its own step, as above with the predictor p* = p^{n+1/2} + Delta/2 f^n.
+!! carried to each substep's end along that metric part: in Minkowski the straight line
+!! x^n + tau v^{n+1/2} (tau = t - t^n_a, as a Newtonian leapfrog's drift), in a curved metric the
+!! cubic Hermite interpolant between (x^n, v) at the start of the sub-steps and (x^{n+1}, v) at
+!! their end (a straight chord of a long step on an orbit cuts inside it: 1 % of r over a 20-degree
+!! step), and the momentum's metric change dp_metric alike with the metric force at both ends. Its
+!! state at an intermediate time is then p_a(t) = p^n + tau f^n + dp_metric(tau), en_a(t) =
+!! en^n + tau den^n (first order in the SPH force, as PHANTOM predicts inactive particles), and
+!! these are the states its active neighbours see; its density, forces and closing kick come only
+!! at the end of its own step, as above with the predictor p* = p^{n+1/2} + Delta/2 f^n.
 !! With every particle beginning and ending its step in the same substep this is the global step.
 module step_sph
  use grsph_kinds,  only: dp
@@ -60,11 +63,13 @@ module step_sph
  !> What a particle's step keeps while it spans several substeps (individual timesteps): its
  !! state at the start of the step (x0, p0, en0), the momentum after the half kick and the metric
  !! part (pm) and the energy variable after the half kick (enhalf), the position at the end of
- !! the step (xend, wrapped into a periodic box) and the drift velocity (module header), and its
- !! self-gravity from the last time it was computed (gself, the grad-h coefficients gradh).
+ !! the step (xend, wrapped into a periodic box) and the displacement dx to it (unwrapped), the
+ !! velocities (v0, v1) and metric forces (g0, g1) at the start and end of the metric part (the
+ !! path between, module header), and its self-gravity from the last time it was computed
+ !! (gself, the grad-h coefficients gradh).
  type, public :: step_state_t
-    real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), pm(:,:), enhalf(:), xend(:,:), vdrift(:,:)
-    real(dp), allocatable :: gself(:,:), gradh(:)
+    real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), pm(:,:), enhalf(:), xend(:,:), dx(:,:)
+    real(dp), allocatable :: v0(:,:), v1(:,:), g0(:,:), g1(:,:), gself(:,:), gradh(:)
  end type step_state_t
 
  !> The limiter's data of one substep (block_steps.f90): the particles' bins, and what the force
@@ -82,15 +87,19 @@ contains
 subroutine allocate_step_state(st, n)
  type(step_state_t), intent(out) :: st
  integer,            intent(in)  :: n
- allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%vdrift(3,n), &
-          st%gself(3,n), st%gradh(n))
+ allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%dx(3,n), &
+          st%v0(3,n), st%v1(3,n), st%g0(3,n), st%g1(3,n), st%gself(3,n), st%gradh(n))
  st%x0 = 0._dp
  st%p0 = 0._dp
  st%en0 = 0._dp
  st%pm = 0._dp
  st%enhalf = 0._dp
  st%xend = 0._dp
- st%vdrift = 0._dp
+ st%dx = 0._dp
+ st%v0 = 0._dp
+ st%v1 = 0._dp
+ st%g0 = 0._dp
+ st%g1 = 0._dp
  st%gself = 0._dp
  st%gradh = 0._dp
 end subroutine allocate_step_state
@@ -161,7 +170,7 @@ end subroutine step_hydro
 
 !> Begin a step for the moving particles with begin set: the half kick p^{n+1/2} = p0 + Delta/2 f,
 !! en^{n+1/2} = en0 + Delta/2 den, then the metric part of the whole step (sub-steps) or, in
-!! Minkowski, the velocity of the half-step state; st gets pm, enhalf, xend and vdrift. The start
+!! Minkowski, the velocity of the half-step state; st gets pm, enhalf, xend, dx, v0, v1, g0, g1. The start
 !! state (x0, p0, en0) is taken from fl, or, where restart is set (a step cut short by the
 !! limiter, begun again over its new length), kept from st, the metric at x0 then evaluated anew.
 !! For the steps that also end in this substep (ends_now) the cache keeps the metric the sub-steps
@@ -199,7 +208,11 @@ subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsu
     !$omp parallel do default(none) shared(n, fl, st, begin, dtstep, ierrs) private(i)
     do i = 1, n
        if (.not. begin(i) .or. ierrs(i) /= ierr_ok) cycle
-       st%vdrift(:,i) = fl%vxyz(:,i)
+       st%v0(:,i) = fl%vxyz(:,i)
+       st%v1(:,i) = fl%vxyz(:,i)
+       st%g0(:,i) = 0._dp
+       st%g1(:,i) = 0._dp
+       st%dx(:,i) = dtstep(i)*fl%vxyz(:,i)
        st%xend(:,i) = st%x0(:,i) + dtstep(i)*fl%vxyz(:,i)
        call wrap_position(st%xend(:,i))
     enddo
@@ -228,17 +241,18 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  real(dp),             intent(out)   :: dtpart(:)
  integer,              intent(out)   :: nsub, ierr, ibad
  type(limiter_t),      intent(inout), optional :: lim
- real(dp), allocatable :: ppred(:,:)
+ real(dp), allocatable :: ppred(:,:), p2(:)
  integer, allocatable  :: ierrs(:)
  logical, allocatable  :: live(:), moving(:), fin(:), upd(:), cached(:), restart(:)
- real(dp) :: errmax, p2sum, dtcourant, frac
+ real(dp) :: errmax, dtcourant, dpm(3)
  integer  :: i, its, n
+ logical  :: curved
 
  ibad = 0
  nsub = 0
  n = fl%n
  dtpart = huge(1._dp)
- allocate(ppred(3,n), ierrs(n), live(n), moving(n), fin(n), upd(n), cached(n), restart(n))
+ allocate(ppred(3,n), p2(n), ierrs(n), live(n), moving(n), fin(n), upd(n), cached(n), restart(n))
  live = (fl%h > 0._dp)
  moving = (live .and. fl%ifixed == 0)
  fin = ending .and. moving     ! kicked and corrected
@@ -247,14 +261,19 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  restart = .false.
  call begin_steps(fl, mc, st, starting .and. moving, restart, fin, dtstep, cached, nsub, ierr, ibad)
  if (ierr /= ierr_ok) return
- ! every moving particle to t_end: the end of its step, or a point on its straight line
- !$omp parallel do default(none) shared(n, fl, st, moving, fin, tau) private(i)
+ ! every moving particle to t_end: the end of its step, or a point on its path (module header)
+ curved = has_gravity()
+ !$omp parallel do default(none) shared(n, fl, st, moving, fin, tau, dtstep, curved) private(i)
  do i = 1, n
     if (.not. moving(i)) cycle
     if (fin(i)) then
        fl%xyz(:,i) = st%xend(:,i)
     else
-       fl%xyz(:,i) = st%x0(:,i) + tau(i)*st%vdrift(:,i)
+       if (curved) then
+          fl%xyz(:,i) = st%x0(:,i) + hermite(tau(i)/dtstep(i), dtstep(i)*st%v0(:,i), st%dx(:,i), dtstep(i)*st%v1(:,i))
+       else
+          fl%xyz(:,i) = st%x0(:,i) + tau(i)*st%v0(:,i)
+       endif
        call wrap_position(fl%xyz(:,i))
     endif
  enddo
@@ -270,7 +289,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  endif
  ! the predicted conserved state at t_end: the predictor of the finishing particles, the first-
  ! order prediction of the others (module header)
- !$omp parallel do default(none) shared(n, fl, st, moving, fin, tau, dtstep, ppred) private(i, frac)
+ !$omp parallel do default(none) shared(n, fl, st, moving, fin, tau, dtstep, ppred) private(i, dpm)
  do i = 1, n
     if (.not. moving(i)) cycle
     if (fin(i)) then
@@ -278,9 +297,9 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
        fl%en(i) = st%enhalf(i) + 0.5_dp*dtstep(i)*fl%den(i)
        ppred(:,i) = fl%pxyz(:,i)
     else
-       frac = tau(i)/dtstep(i)
+       dpm = st%pm(:,i) - (st%p0(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i))    ! the metric part's change
        fl%pxyz(:,i) = st%p0(:,i) + tau(i)*fl%fxyz(:,i) &
-                      + frac*(st%pm(:,i) - (st%p0(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)))
+                      + hermite(tau(i)/dtstep(i), dtstep(i)*st%g0(:,i), dpm, dtstep(i)*st%g1(:,i))
        fl%en(i) = st%en0(i) + tau(i)*fl%den(i)
     endif
  enddo
@@ -302,18 +321,19 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
     if (ierr /= ierr_ok) return
     ! corrector of the finishing particles
     errmax = 0._dp
-    p2sum = 0._dp
-    !$omp parallel do default(none) shared(n, dtstep, fin, st, fl, ppred) private(i) &
-    !$omp reduction(max:errmax) reduction(+:p2sum)
+    !$omp parallel do default(none) shared(n, dtstep, fin, st, fl, ppred, p2) private(i) reduction(max:errmax)
     do i = 1, n
+       p2(i) = 0._dp
        if (.not. fin(i)) cycle
        fl%pxyz(:,i) = st%pm(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)
        fl%en(i) = st%enhalf(i) + 0.5_dp*dtstep(i)*fl%den(i)
        errmax = max(errmax, sum((fl%pxyz(:,i) - ppred(:,i))**2))
-       p2sum = p2sum + sum(fl%pxyz(:,i)**2)
+       p2(i) = sum(fl%pxyz(:,i)**2)
     enddo
     !$omp end parallel do
-    if (errmax <= tolv*p2sum/max(count(fin), 1)) exit
+    ! summed in one order (an OpenMP sum's order varies from run to run, and with it, where the
+    ! test is close, the number of corrections: runs would not repeat bit for bit)
+    if (errmax <= tolv*sum(p2)/max(count(fin), 1)) exit
     ppred = fl%pxyz
     call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                          fl%pr, ierrs, fin)
@@ -348,6 +368,14 @@ end subroutine accrete
 
 end subroutine step_block
 
+!> The cubic Hermite interpolant at s in [0, 1] of a change from 0 (slope d0) to d1 (slope e1),
+!! slopes in units of the interval: s(1-s)^2 d0 + s^2(3-2s) d1 + s^2(s-1) e1.
+pure function hermite(s, d0, d1, e1) result(y)
+ real(dp), intent(in) :: s, d0(3), d1(3), e1(3)
+ real(dp) :: y(3)
+ y = s*(1._dp - s)**2*d0 + s*s*(3._dp - 2._dp*s)*d1 + s*s*(s - 1._dp)*e1
+end function hermite
+
 !> The metric (not its derivatives: those are read only where a step begins, and the sub-steps
 !! leave them at the step's end) at the current positions of the particles with which set.
 subroutine refresh_metric(fl, mc, which, ierr, ibad)
@@ -369,14 +397,15 @@ end subroutine refresh_metric
 
 !> The metric part of the step for the particles with begin set: equal sub-steps of the
 !! generalised leapfrog over dtstep at fixed rho* and en (module header), from x0 and the
-!! half-kicked momentum st%pm (updated in place); xend, vdrift and the enthalpy guess w are set,
+!! half-kicked momentum st%pm (updated in place); xend, dx, v0, v1, g0, g1 and the enthalpy guess w are set,
 !! and the cache gets the metric derivatives at xend (read where the next step begins) and, for
 !! a step that ends in this substep (its length is the substep's: every particle's, with global
 !! steps; marked in cached), the metric at xend too. The start metric is the cache's, or, where
 !! restart is set, evaluated at x0. Each particle takes its own number of sub-steps,
 !! ceiling(Delta/dt_ext) from its own metric force at the start of the step: the metric part
 !! couples no particles, so the gas far from the hole need not take the sub-steps of the gas
-!! closest to it. nsub returns the particle-sub-steps taken.
+!! closest to it. Where dt_ext falls along the way (a plunge), the rest of the step is cut into
+!! more sub-steps. nsub returns the particle-sub-steps taken.
 subroutine metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(inout) :: mc
@@ -386,11 +415,11 @@ subroutine metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached,
  logical,  intent(inout) :: cached(:)
  integer,  intent(out)   :: nsub, ierrs(:)
  type(geo_state) :: s
- real(dp) :: dtext, ds, fgr(3), xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
+ real(dp) :: dtext, ds, remaining, fgr(3), xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
  integer  :: i, k, nsubi
  nsub = 0
  !$omp parallel do default(none) schedule(dynamic, 64) shared(fl, mc, st, dtstep, begin, restart, ends_now, cached, ierrs) &
- !$omp private(i, k, s, fgr, dtext, nsubi, ds, xnew, gcov, gcon, sqrtg, dgcov) reduction(+:nsub)
+ !$omp private(i, k, s, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov) reduction(+:nsub)
  do i = 1, fl%n
     ierrs(i) = ierr_ok
     if (.not. begin(i)) cycle
@@ -408,21 +437,39 @@ subroutine metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached,
                           sqrtg, dgcov, s, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
     call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
+    st%v0(:,i) = s%v
+    st%g0(:,i) = fgr
     dtext = dt_metric_substep(metric_radius(s%x), fl%h(i), norm2(fgr))
     nsubi = 1
     if (dtext < dtstep(i)) nsubi = ceiling(dtstep(i)/dtext)
     ds = dtstep(i)/nsubi
-    do k = 1, nsubi
+    remaining = dtstep(i)
+    k = 0
+    do while (nsubi > 0)
        call leapfrog_substep(ds, s, ierrs(i))
        if (ierrs(i) /= ierr_ok) exit
+       k = k + 1
+       nsubi = nsubi - 1
+       remaining = remaining - ds
+       if (nsubi == 0) exit
+       ! a particle falling into a stronger field (a plunge inside one long step of its own) gets
+       ! more, shorter sub-steps for the rest of the step; never fewer
+       call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
+       dtext = dt_metric_substep(metric_radius(s%x), fl%h(i), norm2(fgr))
+       if (remaining > nsubi*dtext) then
+          nsubi = ceiling(remaining/dtext)
+          ds = remaining/nsubi
+       endif
     enddo
-    nsub = nsub + k - 1
+    nsub = nsub + k
     if (ierrs(i) /= ierr_ok) cycle
     xnew = s%x
     call wrap_position(xnew)
     st%xend(:,i) = xnew
-    st%vdrift(:,i) = (s%x - st%x0(:,i))/dtstep(i)
+    st%dx(:,i) = s%x - st%x0(:,i)
     st%pm(:,i) = s%p
+    st%v1(:,i) = s%v
+    call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, st%g1(:,i))
     fl%w(i) = s%w
     ! the sub-steps' last evaluation is the metric at xend (unless wrapped into the box): its
     ! derivatives are read where the next step begins, the metric itself kept for a step that

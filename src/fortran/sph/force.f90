@@ -136,13 +136,15 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
     pj(jgh,k) = gradh(i)
     ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha
     entfac(i) = entropy_factor(fl%dens(i))*lorentz/alpha
-    if (limiting) binj(k) = ibin(i)
+    ! walls (fixed particles) take no steps: no bin for the limiter (PHANTOM skips boundary particles)
+    if (limiting .and. fl%ifixed(i) == 0) binj(k) = ibin(i)
  enddo
  !$omp end parallel do
  call update_hmax(n, fl%h)
  if (reconstructing()) then
+    ! the velocity gradients of every particle: the computed ones' neighbours need theirs too
     allocate(dvn(3,3,max(ntree, 1)))
-    call pair_pass(pass_gradient, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, &
+    call pair_pass(pass_gradient, fl, fl%h > 0._dp, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, &
                    bin_neigh, bin_wake)
  else
     allocate(dvn(3,3,1))   ! not read by the standard viscosity

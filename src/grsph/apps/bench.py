@@ -239,11 +239,110 @@ def torus_row(
         settings += [f"kernel={kernel}", f"viscosity={viscosity}", f"alpha={alpha}"]
         files = setup("torus", settings, tmp)
         values = params.read(files.infile, params.RUN_SCHEMA)
+        values["timestep"]["ind_timesteps"] = False  # this section's rows: global steps
+        params.write(files.infile, values, params.RUN_SCHEMA, "bench")
         result = run.run(files.infile, progress=False)
         first, d = read_dump(result.dumps[0]), read_dump(result.dumps[-1])
     rate = result.nsteps / result.walltime
     dmax = torus.density_maximum(d) / torus.density_maximum(first) - 1
     return d.particles.n, result.walltime, rate, torus.profile_error(d), dmax, step_split(d, values)
+
+
+def scene_run(name: str, settings: list[str], **timestep) -> tuple:
+    """Set scene ``name`` up with ``settings`` in a temporary directory, set the &timestep keys
+    given and run it: (first dump, last dump, RunResult, .ev columns)."""
+    import tempfile
+
+    from grsph import params, run
+    from grsph.dump import read_dump
+    from grsph.evfile import read_ev
+    from grsph.scene import setup
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = setup(name, settings, tmp)
+        values = params.read(files.infile, params.RUN_SCHEMA)
+        values["timestep"].update(timestep)
+        params.write(files.infile, values, params.RUN_SCHEMA, "bench")
+        result = run.run(files.infile, progress=False)
+        first, last = read_dump(files.dumpfile), read_dump(result.dumps[-1])
+        ev = read_ev(Path(tmp) / f"{name}.ev")
+    return first, last, result, ev
+
+
+def timestep_problems() -> dict[str, tuple[str, list[str], Callable]]:
+    """Section 13's problems: label -> (scene, settings, errors(first, last, ev) -> text)."""
+    from grsph.setups import bondi, torus
+
+    def torus_errors(first, last, ev) -> str:
+        dmax = torus.density_maximum(last) / torus.density_maximum(first) - 1
+        de = np.abs(ev["etot"] / ev["etot"][0] - 1).max()
+        dl = np.abs(ev["angmomz"] / ev["angmomz"][0] - 1).max()
+        return (
+            f"profile {torus.profile_error(last):.4f}, d(max) {dmax:+.4f}, dE {de:.1e}, dL {dl:.1e}"
+        )
+
+    def michel_errors(first, last, ev) -> str:
+        e = bondi.l1_errors(last)
+        return f"L1 rho {e['rho']:.4f}, v_r {e['v']:.4f}, u {e['u']:.4f}"
+
+    def blast_errors(first, last, ev) -> str:
+        rho = last.particles.fluid["dens"]
+        top = rho > np.quantile(rho, 0.98)
+        rshock = np.average(np.linalg.norm(last.xyz[top], axis=1), weights=rho[top])
+        de = np.abs(ev["etot"] / ev["etot"][0] - 1).max()
+        return f"shock radius {rshock:.4f}, max Lorentz {ev['lorentzmax'][-1]:.3f}, dE {de:.1e}"
+
+    return {
+        "torus 1e5, a = 0.9375, one orbit": (
+            "torus",
+            ["npart=100000", "norbits=1", "ndumps=4"],
+            torus_errors,
+        ),
+        "Michel flow, nfreq = 35, to 20M": (
+            "bondi",
+            ["solution=michel", "nfreq=35", "tmax=20", "ndumps=2"],
+            michel_errors,
+        ),
+        "3D blast into cold gas, 40^3, to t = 0.2": (
+            "blastwave",
+            ["npartx=40", "tmax=0.2", "ndumps=1"],
+            blast_errors,
+        ),
+    }
+
+
+def timestep_section() -> str:
+    """Section 13: global against individual timesteps on the same problems, run alternately:
+    wall time, particle-updates and their rate, and each problem's error measures."""
+    rows = []
+    for label, (name, settings, errors) in timestep_problems().items():
+        for ind in (False, True):
+            first, last, result, ev = scene_run(name, settings, ind_timesteps=ind)
+            rows.append(
+                [
+                    label,
+                    "individual" if ind else "global",
+                    str(last.particles.n),
+                    f"{result.walltime:.1f}",
+                    f"{result.steps_this_run:.3e}",
+                    f"{result.steps_this_run / result.walltime:.3e}",
+                    f"{int(ev['ibinmin'][-1])}-{int(ev['ibinmax'][-1])}",
+                    errors(first, last, ev),
+                ]
+            )
+    return _table(
+        [
+            "problem",
+            "steps",
+            "particles",
+            "wall [s]",
+            "particle-updates",
+            "updates/s",
+            "bins",
+            "errors",
+        ],
+        rows,
+    )
 
 
 def memory_per_particle(npartx: int = 40) -> float:
@@ -785,6 +884,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "loaded": loaded_section,
     "gravity": gravity_section,
     "stars": star_section,
+    "timesteps": timestep_section,
 }
 
 
