@@ -241,3 +241,29 @@ def test_unrelaxed_star_has_its_state(tmp_path):
     m, r = d.header["star_mass"], d.header["star_radius"]
     assert epot == pytest.approx(-6 / 7 * m**2 / r, rel=0.03)
     np.testing.assert_allclose(d.particles.fluid["en"], d.particles.fluid["en"][0], rtol=1e-12)
+
+
+def test_star_with_individual_timesteps_stays_in_equilibrium(relaxed, tmp_path):
+    """The relaxed star with individual timesteps (self-gravity for the active particles from the whole tree) for
+    ten dynamical times: the bounds of the global-step test above (measured: central density 2.3 %, r50 0.4 %, r90
+    0.8 %, E_pot 0.6 %, energy 3.0e-6 |E_pot| against 2.4e-6 with global steps), in 77 % of the particle-updates."""
+    for f in relaxed.iterdir():
+        shutil.copy(f, tmp_path)
+    infile = tmp_path / "star.in"
+    values = params.read(infile, params.RUN_SCHEMA)
+    values["timestep"]["ind_timesteps"] = True
+    params.write(infile, values, params.RUN_SCHEMA, "star, individual timesteps")
+    result = run(infile, progress=False)
+    first = star.structure(read_dump(tmp_path / "star_00000.h5"))
+    worst = {"rho_c": 0.0, "r50": 0.0, "r90": 0.0}
+    for k in range(1, 11):
+        s = star.structure(read_dump(tmp_path / f"star_{k:05d}.h5"))
+        for key in worst:
+            worst[key] = max(worst[key], abs(s[key] / first[key] - 1))
+    ev = read_ev(tmp_path / "star.ev")
+    energy = ev["etot"] - ev["mass"]
+    de = np.abs(energy - energy[0]).max() / abs(ev["epot"][0])
+    assert ev["ibinmax"][-1] > ev["ibinmin"][-1] and result.steps_this_run > 0
+    assert worst["rho_c"] < 0.04 and worst["r50"] < 0.015 and worst["r90"] < 0.015
+    assert de < 2e-5
+    assert np.abs(ev["epot"] / ev["epot"][0] - 1).max() < 0.02
