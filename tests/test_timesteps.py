@@ -90,11 +90,18 @@ def test_shock_tubes_match_global_steps(tmp_path, preset, measured):
 def test_blast_into_cold_gas_needs_the_limiter(tmp_path):
     """LP19's 3D blast (P = 100 into P = 0 gas, 16^3, one interval of 0.15): with individual steps and the limiter
     the shock radius matches the global run's to 0.2 % and the density to 0.2 % (L1), energy is conserved to 2e-3
-    (measured 1.2e-3; global steps 1.1e-4) and it takes under half the particle-updates (measured 40 %); without
+    (measured 1.2e-3; global steps 1.1e-4) and it takes under half the particle-updates (measured 40 %; the .ev
+    shows the mean number updated per substep); without
     the limiter the cold gas, on the longest step, lets the blast through and the run breaks down (a negative
     entropy at t = 0.145, Saitoh & Makino's failure)."""
-    glob, rg, _ = _run(tmp_path / "g", "blastwave", BLAST)
+    glob, rg, ev_glob = _run(tmp_path / "g", "blastwave", BLAST)
     ind, ri, ev = _run(tmp_path / "i", "blastwave", BLAST, ind_timesteps=True)
+    # the .ev's activity: every particle in every global step, fewer per substep with individual ones
+    assert (
+        ev_glob["nactive"][-1] == ev_glob["nalive"][-1]
+        and ev["intsteps"][-1] > ev_glob["intsteps"][-1]
+    )
+    assert 0 < ev["nactive"][-1] < 0.5 * ev["nalive"][-1]
 
     def shock_radius(d):
         rho = d.particles.fluid["dens"]

@@ -36,6 +36,11 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("ibinmin", "longest step's bin among live particles, dtmax/2^ibin (0 with global steps)"),
     ("ibinmax", "shortest step's bin among live particles (individual timesteps)"),
     ("nsteps", "particle-steps (test particles) or particle-updates (SPH) since the start"),
+    (
+        "intsteps",
+        "steps of the SPH fluid in the interval ending here (individual timesteps: substeps)",
+    ),
+    ("nactive", "mean number of particles updated per step in that interval"),
 )
 
 
@@ -52,8 +57,11 @@ def energy_and_lorentz(p: Particles) -> tuple[np.ndarray, np.ndarray]:
     return energy, u0 / np.sqrt(-gcon[:, 0, 0])
 
 
-def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
-    """One .ev row for the particles at time t."""
+def diagnostics(
+    p: Particles, t: float, nsteps: int, activity: tuple[int, int] = (0, 0)
+) -> dict[str, float]:
+    """One .ev row for the particles at time t; activity is the (steps, particle-updates) of the
+    interval that ended there."""
     energy, lorentz = energy_and_lorentz(p)
     m = p.mass
     lz = p.xyz[:, 0] * p.pxyz[:, 1] - p.xyz[:, 1] * p.pxyz[:, 0]
@@ -78,6 +86,8 @@ def diagnostics(p: Particles, t: float, nsteps: int) -> dict[str, float]:
         "ibinmin": int(ibin.min()),
         "ibinmax": int(ibin.max()),
         "nsteps": nsteps,
+        "intsteps": activity[0],
+        "nactive": activity[1] / activity[0] if activity[0] else 0.0,
     }
 
 

@@ -111,7 +111,8 @@ class DustStepper:
         particles to t)."""
         p = self.p
         self._saved = tuple(a.copy() for a in (p.xyz, p.pxyz, p.vxyz, p.h))
-        return core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h, interrupt)
+        self.steps = core.evolve_dust(t, tout, p.xyz, p.pxyz, p.vxyz, p.h, interrupt)
+        return self.steps
 
     def restore(self) -> None:
         """The particles as they were at the start of the interrupted interval."""
@@ -122,6 +123,10 @@ class DustStepper:
 
     def header(self) -> dict:
         return {}
+
+    def activity(self) -> tuple[int, int]:
+        """(0, particle-steps) of the last interval: each particle takes steps of its own."""
+        return 0, getattr(self, "steps", 0)
 
     def progress(self) -> str:
         return ""
@@ -162,6 +167,7 @@ class HydroStepper:
         core.Interrupted at a step boundary (individual timesteps: a synchronisation point) when
         ``interrupt`` (core.no_interrupt()) is set meanwhile."""
         interrupt = core.no_interrupt() if interrupt is None else interrupt
+        self.substeps = self.updates = 0
         evolve = self._evolve_blocks if self.individual else self._evolve
         if self.inflow is None:
             return evolve(t, tout, interrupt)
@@ -209,13 +215,15 @@ class HydroStepper:
 
     def _evolve(self, t: float, tout: float, interrupt: np.ndarray) -> int:
         try:
-            self.dtnext, _, nupdates, nsub = core.evolve_hydro(
+            self.dtnext, nsteps, nupdates, nsub = core.evolve_hydro(
                 self.p, t, tout, self.dtnext, self.pmass, self.ien, interrupt
             )
         except core.Interrupted as exc:
             self.dtnext = exc.dtnext
             raise
         self.nsubsteps += nsub
+        self.substeps += nsteps
+        self.updates += nupdates
         return nupdates
 
     def _evolve_blocks(self, t: float, tout: float, interrupt: np.ndarray) -> int:
@@ -248,7 +256,8 @@ class HydroStepper:
         if live.any():  # the smallest step in use, for a switch back to global steps
             self.dtnext = self.bins_dt / 2.0 ** int(ibin[live].max())
         self.nsubsteps += nsub
-        self.substeps, self.updates = nsteps, nupdates
+        self.substeps += nsteps
+        self.updates += nupdates
         return nupdates
 
     def progress(self) -> str:
@@ -262,14 +271,21 @@ class HydroStepper:
         return f", bins {int(ibin.min())}-{int(ibin.max())}, {active:.2%} active per substep"
 
     def header(self) -> dict:
+        steps = {"interval_steps": self.substeps, "interval_updates": self.updates}
         if not self.individual:
-            return {"dtnext": self.dtnext}
+            return {"dtnext": self.dtnext, **steps}
         return {
             "dtnext": self.dtnext,
             "bins_t0": self.bins_t0,
             "bins_dt": self.bins_dt,
             "bins_tick": self.bins_tick,
+            **steps,
         }
+
+    def activity(self) -> tuple[int, int]:
+        """(steps, particle-updates) of the last interval (steps: substeps of the smallest bin in
+        use, with individual timesteps)."""
+        return self.substeps, self.updates
 
 
 def interval_start(t: float, dtmax: float) -> float:
@@ -389,7 +405,14 @@ def later_dumps(prefix: Path, idump: int, overwrite: bool) -> list[Path]:
     return later
 
 
-RowMaker = Callable[[Particles, float, int], dict[str, float]]
+#: a row of the .ev or .traj: (particles, time, particle-steps so far, the steps and particle-updates
+#: of the interval that ended there: Stepper.activity, or from a dump's header) -> values
+RowMaker = Callable[[Particles, float, int, tuple[int, int]], dict[str, float]]
+
+
+def dump_activity(header: dict) -> tuple[int, int]:
+    """The (steps, particle-updates) of the interval that ended at a dump, from its header."""
+    return int(header.get("interval_steps", 0)), int(header.get("interval_updates", 0))
 
 
 def rebuilt_rows(
@@ -407,13 +430,14 @@ def rebuilt_rows(
         if sum(time < dump.time for time in rowfile.rows()) < idump - first:
             earlier = {dump_time(path): partial(_row_from_dump, make_row, path) for path in dumps}
     nsteps = int(dump.header.get("nstep", 0))
-    rowfile.rebuild(dump.time, make_row(dump.particles, dump.time, nsteps), earlier, keep=own)
+    row = make_row(dump.particles, dump.time, nsteps, dump_activity(dump.header))
+    rowfile.rebuild(dump.time, row, earlier, keep=own)
     return rowfile
 
 
 def _row_from_dump(make_row: RowMaker, path: Path) -> dict[str, float]:
     d = read_dump(path)
-    return make_row(d.particles, d.time, int(d.header.get("nstep", 0)))
+    return make_row(d.particles, d.time, int(d.header.get("nstep", 0)), dump_activity(d.header))
 
 
 def run(
@@ -486,7 +510,7 @@ def _evolve(
     ]
     if run_group["traj"]:
         traj = EvFile(prefix.with_name(prefix.name + ".traj"), trajectory_columns(p.n))
-        rowfiles.append((traj, lambda q, time, _: trajectory_row(q, time)))
+        rowfiles.append((traj, lambda q, time, *_: trajectory_row(q, time)))
     for rowfile, make_row in rowfiles:
         rebuilt_rows(rowfile, make_row, prefix, idump, start, dump)
     header = {
@@ -545,7 +569,7 @@ def _evolve(
                 if full_at_last_output:
                     last_good = full_dump()
                 for rowfile, make_row in rowfiles:
-                    rowfile.append(make_row(p, t, nsteps))
+                    rowfile.append(make_row(p, t, nsteps, stepper.activity()))
                 result.outputs += 1
                 bar.update(t - bar.n)
                 rate = (nsteps - result.nsteps) / max(wallclock.perf_counter() - t0, 1e-9)
