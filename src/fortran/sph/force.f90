@@ -142,10 +142,11 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  !$omp end parallel do
  call update_hmax(n, fl%h)
  if (reconstructing()) then
-    ! the velocity gradients of every particle: the computed ones' neighbours need theirs too
+    ! the velocity gradients of the computed particles and of their neighbours (which need theirs)
     allocate(dvn(3,3,max(ntree, 1)))
-    call pair_pass(pass_gradient, fl, fl%h > 0._dp, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, &
-                   bin_neigh, bin_wake)
+    dvn = 0._dp
+    call pair_pass(pass_gradient, fl, within_reach(n, solve), gravitating, pj, entfac, dvn, c_cour, dtp, limiting, &
+                   binj, bin_neigh, bin_wake)
  else
     allocate(dvn(3,3,1))   ! not read by the standard viscosity
  endif
@@ -159,6 +160,48 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
     ibin_wake = bin_wake
  endif
 end subroutine get_force
+
+!> The particles within kernel reach (either kernel) of a particle with solve set: solve itself,
+!! or, for a subset (individual timesteps), solve and the candidates of every leaf holding one
+!! of them, a superset of their force neighbours.
+function within_reach(n, solve) result(reach)
+ integer, intent(in) :: n
+ logical, intent(in) :: solve(n)
+ logical :: reach(n)
+ real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:)
+ integer,  allocatable :: cand(:), jnb(:)
+ integer :: ileaf, k, k1, k2, ncand
+ logical :: exact
+ reach = solve
+ if (all(solve .or. .not. tree_member(n))) return
+ !$omp parallel default(none) shared(solve, reach, radkern) &
+ !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, k, k1, k2, exact)
+ allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096))
+ !$omp do schedule(dynamic, 2)
+ do ileaf = 1, leaf_count()
+    call leaf_range(ileaf, k1, k2)
+    if (.not. any([(solve(tree_particle(k)), k = k1, k2)])) cycle
+    call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., cand, xcand, ncand, exact, jnb, dxnb, r2nb, rad2cand)
+    do k = 1, ncand
+       !$omp atomic write
+       reach(tree_particle(cand(k))) = .true.
+    enddo
+ enddo
+ !$omp end do
+ deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb)
+ !$omp end parallel
+end function within_reach
+
+!> Which of n particles are in the tree (the live ones).
+function tree_member(n) result(member)
+ integer, intent(in) :: n
+ logical :: member(n)
+ integer :: k
+ member = .false.
+ do k = 1, tree_size()
+    member(tree_particle(k)) = .true.
+ enddo
+end function tree_member
 
 !> Add the self-gravity acceleration g to dp_i/dt of every computed (solve), unfixed particle, and
 !! v.g to de/dt when the energy is evolved (e = -p_0 changes by v^i dp_i under a force on p_i:
