@@ -298,9 +298,9 @@ def timestep_problems() -> dict[str, tuple[str, list[str], Callable]]:
             ["npart=100000", "norbits=1", "ndumps=4"],
             torus_errors,
         ),
-        "Michel flow, nfreq = 35, to 20M": (
+        "Michel flow, nfreq = 25 (1.2e5 particles), to 20M": (
             "bondi",
-            ["solution=michel", "nfreq=35", "tmax=20", "ndumps=2"],
+            ["solution=michel", "nfreq=25", "tmax=20", "ndumps=2"],
             michel_errors,
         ),
         "3D blast into cold gas, 40^3, to t = 0.2": (
