@@ -163,7 +163,12 @@ RUN_SCHEMA: Schema = {
             hi=10.0,
             lo_open=True,
         ),
-        "dtfixed": Key(0.0, "fixed timestep instead of C_force (0 = off)", "GM/c^3", lo=0.0),
+        "dtfixed": Key(
+            0.0,
+            "fixed timestep (0 = off): test particles' instead of C_force, the SPH step's instead of the Courant step",
+            "GM/c^3",
+            lo=0.0,
+        ),
         "ind_timesteps": Key(
             False,
             "individual timesteps: each particle on its own step dtmax/2^n (SPH fluids)",
