@@ -30,7 +30,7 @@ module block_steps
  implicit none
  private
  integer, parameter, public :: maxbin = 30   !< finest bin: L/2^30
- public :: evolve_blocks, bin_of_step, next_bin
+ public :: evolve_blocks, bin_of_step, own_bin, next_bin
 
 contains
 
@@ -43,6 +43,12 @@ pure integer function bin_of_step(dt, dtmax) result(ibin)
     ibin = ibin + 1
  enddo
 end function bin_of_step
+
+!> The bin of a particle whose own conditions allow a step dtallowed (dtfixed instead, if set).
+pure integer function own_bin(dtallowed, dtmax)
+ real(dp), intent(in) :: dtallowed, dtmax
+ own_bin = bin_of_step(merge(dtfixed, dtallowed, dtfixed > 0._dp), dtmax)
+end function own_bin
 
 !> The bin of a particle's next step at tick itick, where its last step (bin bold) ended: the bin
 !! bwant it asks for if that step is shorter, or at most as long as the longest step whose grid
@@ -146,7 +152,7 @@ subroutine evolve_blocks(fl, mc, t0, tout, itick, accradius, interrupt, nsteps, 
     ! the next step of each particle that finished one (module header)
     do i = 1, n
        if (.not. starting(i)) cycle
-       b = bin_of_step(merge(dtfixed, dtpart(i), dtfixed > 0._dp), dtmax)
+       b = own_bin(dtpart(i), dtmax)
        if (use_limiter) b = max(b, lim%ibin_neigh(i) - 1, lim%ibin_wake(i))
        if (b > maxbin) then
           ierr = ierr_dt_too_small

@@ -13,7 +13,7 @@
 !! ierr_interrupted, their arrays then partly advanced (the caller restores the last output).
 module evolve
  use grsph_kinds,   only: dp, i8, i1
- use errors,        only: ierr_ok, ierr_bad_param, ierr_interrupted, first_error
+ use errors,        only: ierr_ok, ierr_bad_param, ierr_interrupted, ierr_dt_too_small, first_error
  use metric,        only: metric_radius
  use timestep,      only: get_dt_geodesic, land_on_output, time_after, dtfixed
  use step_leapfrog, only: geo_state, init_geo_state, step_geodesic
@@ -191,9 +191,10 @@ end subroutine evolve_hydro_blocks
 
 !> Density, primitives and forces of the current state of fl (before the first step); dtcourant
 !! is the Courant step they allow. With dtmax > 0 (individual timesteps), fl%ibin is set too: each
-!! moving particle's bin of its own allowed step (or of dtfixed) in intervals of length dtmax.
+!! moving particle's bin of its own allowed step (or of dtfixed) in intervals of length dtmax
+!! (ierr_dt_too_small names a particle whose step is below the finest bin).
 subroutine derivs_fluid(fl, dtmax, dtcourant, ierr, ibad)
- use block_steps, only: bin_of_step, maxbin
+ use block_steps, only: own_bin, maxbin
  type(fluid_t), intent(inout) :: fl
  real(dp),      intent(in)    :: dtmax
  real(dp),      intent(out)   :: dtcourant
@@ -206,9 +207,14 @@ subroutine derivs_fluid(fl, dtmax, dtcourant, ierr, ibad)
  call cached_metric(fl, mc, ierr, ibad)
  if (ierr == ierr_ok) call derivs_hydro(fl, mc, dtcourant, ierr, ibad, dtpart)
  if (ierr /= ierr_ok .or. .not. (dtmax > 0._dp)) return
- if (dtfixed > 0._dp) dtpart = dtfixed
  do i = 1, fl%n
-    if (fl%h(i) > 0._dp .and. fl%ifixed(i) == 0) fl%ibin(i) = int(min(bin_of_step(dtpart(i), dtmax), maxbin), i1)
+    if (fl%h(i) <= 0._dp .or. fl%ifixed(i) /= 0) cycle
+    if (own_bin(dtpart(i), dtmax) > maxbin) then
+       ierr = ierr_dt_too_small
+       ibad = i
+       return
+    endif
+    fl%ibin(i) = int(own_bin(dtpart(i), dtmax), i1)
  enddo
 end subroutine derivs_fluid
 

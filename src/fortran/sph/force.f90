@@ -173,7 +173,7 @@ function within_reach(n, solve) result(reach)
  integer :: ileaf, k, k1, k2, ncand
  logical :: exact
  reach = solve
- if (all(solve .or. .not. tree_member(n))) return
+ if (count(solve) >= tree_size()) return     ! every live particle (the tree's) is computed
  !$omp parallel default(none) shared(solve, reach, radkern) &
  !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, k, k1, k2, exact)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096))
@@ -191,17 +191,6 @@ function within_reach(n, solve) result(reach)
  deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb)
  !$omp end parallel
 end function within_reach
-
-!> Which of n particles are in the tree (the live ones).
-function tree_member(n) result(member)
- integer, intent(in) :: n
- logical :: member(n)
- integer :: k
- member = .false.
- do k = 1, tree_size()
-    member(tree_particle(k)) = .true.
- enddo
-end function tree_member
 
 !> Add the self-gravity acceleration g to dp_i/dt of every computed (solve), unfixed particle, and
 !! v.g to de/dt when the energy is evolved (e = -p_0 changes by v^i dp_i under a force on p_i:
