@@ -7,7 +7,7 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 DEBUG_VENV := .venv-debug
-DEPS := meson-python meson ninja numpy scipy h5py f90nml matplotlib tqdm pytest ruff fortitude-lint==0.10.0 findent==4.3.6
+DEPS := meson-python meson ninja numpy scipy h5py f90nml matplotlib tqdm pytest ruff fortitude-lint==0.10.0 findent==4.3.6 sarracen scikit-learn
 FORTRAN := $(shell find src/fortran -name '*.f90')
 export OMP_NUM_THREADS ?= 2
 

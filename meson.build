@@ -74,6 +74,8 @@ core_sources = files(
   'src/fortran/integrate/step_sph.f90',
   'src/fortran/integrate/block_steps.f90',
   'src/fortran/integrate/evolve.f90',
+  # render: pictures of particles on pixels (column integrals, cross sections)
+  'src/fortran/render/render.f90',
 )
 core_lib = static_library('grsphcore', [core_sources, build_config],
   dependencies: omp_dep, pic: true)

@@ -5,6 +5,7 @@ Typical use, after ``grsph-setup orbit`` and ``grsph-run orbit.in``::
     import grsph
     d = grsph.read_dump("orbit_00010.h5")
     d.time, d.header["spin"], d.xyz, d.vxyz
+    sdf = grsph.to_sarracen(d)  # sarracen's renderers and analysis on the dump
 
 The Fortran core is ``grsph._core``; ``grsph.core`` wraps it.
 
@@ -27,4 +28,11 @@ if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
 from grsph.dump import Dump, read_dump  # noqa: E402 (after the OpenMP setting, which must come first)
 
 __version__ = "0.1.0"
-__all__ = ["Dump", "__version__", "read_dump"]
+__all__ = ["Dump", "__version__", "read_dump", "to_sarracen"]
+
+
+def to_sarracen(dump, live_only: bool = True):
+    """The dump (a Dump or a file name) as a SarracenDataFrame (grsph.interop; needs sarracen)."""
+    from grsph.interop import to_sarracen as convert
+
+    return convert(dump, live_only)

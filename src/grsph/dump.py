@@ -100,12 +100,15 @@ CODE_UNITS = {"udist": 1.0, "umass": 1.0, "utime": 1.0, "umagfd": 1.0}
 that a reader converting to cgs (plonk) leaves the values as they are."""
 
 
-def units_cgs(mbh_msun: float) -> dict[str, float]:
-    """udist, umass, utime (cgs) for code units G = c = M = 1 with M = mbh_msun solar masses."""
-    gg, c, msun = 6.672041e-8, 2.997924e10, 1.9891e33  # PHANTOM's cgs values
-    umass = mbh_msun * msun
-    udist = gg * umass / c**2
-    return {"udist": udist, "umass": umass, "utime": udist / c, "umagfd": 1.0}
+GG_CGS, C_CGS, MSUN_CGS = 6.672041e-8, 2.997924e10, 1.9891e33  #: PHANTOM's G, c and M_sun (cgs)
+
+
+def units_cgs(mbh_msun: float | None = None, umass_g: float | None = None) -> dict[str, float]:
+    """udist, umass, utime (cgs) for code units G = c = M = 1 with M = mbh_msun solar masses (or
+    umass_g grams)."""
+    umass = umass_g if umass_g is not None else float(mbh_msun) * MSUN_CGS
+    udist = GG_CGS * umass / C_CGS**2
+    return {"udist": udist, "umass": umass, "utime": udist / C_CGS, "umagfd": 1.0}
 
 
 def write_dump(path: str | Path, dump: Dump) -> Path:

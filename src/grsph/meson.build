@@ -13,6 +13,9 @@ py.install_sources(
   'inject.py',
   'spheres.py',
   'relax.py',
+  'render.py',
+  'phantom.py',
+  'interop.py',
   subdir: 'grsph')
 py.install_sources(
   'analytic/__init__.py',
@@ -28,6 +31,7 @@ py.install_sources(
   'apps/__init__.py',
   'apps/cli.py',
   'apps/plot.py',
+  'apps/pictures.py',
   'apps/bench.py',
   'apps/docgen.py',
   'apps/benchmarks_template.md',

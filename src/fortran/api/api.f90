@@ -468,4 +468,31 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  end select
 end subroutine api_hydro
 
+!> The kernel's line-of-sight integral F(q) at n values of q^2 (render.f90; the kernel set in 3D).
+subroutine api_column_kernel(n, q2, fcol)
+ use render, only: column_kernel
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: q2(n)
+ real(dp), intent(out) :: fcol(n)
+ call column_kernel(n, q2, fcol)
+end subroutine api_column_kernel
+
+!> Pictures of n particles (render.f90) on npx x npy pixels of width dpix from (xmin, ymin):
+!! isection = 0 the column (z unused), 1 the section through z = zslice. img sums wa, wimg w.
+subroutine api_render(isection, n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
+ use render, only: render_column, render_section
+ !f2py threadsafe
+ integer,  intent(in)  :: isection, n, npx, npy
+ real(dp), intent(in)  :: x(n), y(n), z(n), h(n), wa(n), w(n), zslice, xmin, ymin, dpix
+ real(dp), intent(out) :: img(npx, npy), wimg(npx, npy)
+ integer,  intent(out) :: ierr
+ img = 0._dp
+ wimg = 0._dp
+ if (isection /= 0) then
+    call render_section(n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
+ else
+    call render_column(n, x, y, h, wa, w, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
+ endif
+end subroutine api_render
+
 end module api

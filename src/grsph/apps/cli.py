@@ -149,15 +149,29 @@ def plot_main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="draw the accreted mass, the accretion rate and the energy drift from the run's .ev file",
     )
+    _render_flags(ap)
     _debug_flag(ap)
     args = ap.parse_args(argv)
     from grsph.apps.plot import accretion_figure, dump_figure, exact_note, gas_dump_to_draw
     from grsph.dump import latest_dump
 
     try:
+        view = _view(ap, args)
         named = Path(args.dump).is_file()
+        if args.movie:
+            from grsph.apps.pictures import movie_name, render_movie
+
+            prefix = Path(args.dump)
+            out = render_movie(prefix, args.output or movie_name(prefix, view), view)
+            print(f"wrote {out}")
+            return 0
         dump = Path(args.dump) if named else latest_dump(args.dump)
-        if args.accretion:
+        if view is not None:
+            from grsph.apps.pictures import render_figure
+
+            suffix = f"_{view.field}{'_section' if view.section else ''}.png"
+            out = render_figure(dump, args.output or dump.with_name(dump.stem + suffix), view)
+        elif args.accretion:
             out = accretion_figure(
                 dump, args.output or dump.with_name(dump.stem + "_accretion.png")
             )
@@ -168,10 +182,141 @@ def plot_main(argv: list[str] | None = None) -> int:
             if note:
                 print(f"grsph-plot: note: {note}", file=sys.stderr)
             out = dump_figure(dump, args.output or dump.with_suffix(".png"), exact=args.exact)
-    except EXPECTED as exc:
+    except (*EXPECTED, ValueError) as exc:
         return _fail("grsph-plot", exc, args.debug)
     print(f"wrote {out}")
     return 0
+
+
+def convert_main(argv: list[str] | None = None) -> int:
+    """grsph-convert FILE --to phantom|grsph [-o OUT] [--metric M --spin A --kernel K]."""
+    from grsph.variants import KERNELS
+
+    ap = argparse.ArgumentParser(
+        prog="grsph-convert",
+        description="Convert a grsph dump to PHANTOM's native format (splash, sarracen.read_phantom, PHANTOM) or a PHANTOM GR dump to a grsph dump and the .in that continues it.",
+    )
+    ap.add_argument("file", help="a grsph dump NAME_00012.h5, or a PHANTOM dump NAME_00012")
+    ap.add_argument("--to", required=True, choices=("phantom", "grsph"), help="the format to write")
+    ap.add_argument(
+        "-o", "--output", help="file to write (default: NAME_00012 or NAME_00012.h5 beside FILE)"
+    )
+    ap.add_argument(
+        "--metric",
+        choices=("minkowski", "schwarzschild", "kerr", "kerrschild"),
+        help="--to grsph: the spacetime of a PHANTOM dump (PHANTOM does not record it)",
+    )
+    ap.add_argument("--spin", type=float, help="--to grsph: a/M of the hole (PHANTOM's .in 'a')")
+    ap.add_argument(
+        "--kernel",
+        choices=tuple(KERNELS),
+        help="--to grsph: the SPH kernel of the run (default: grsph's record, else PHANTOM's default cubic)",
+    )
+    _debug_flag(ap)
+    args = ap.parse_args(argv)
+    from grsph.phantom import convert_to_grsph, convert_to_phantom
+
+    try:
+        if args.to == "phantom":
+            if args.metric or args.spin is not None or args.kernel:
+                ap.error(
+                    "--metric, --spin and --kernel are for --to grsph (a grsph dump records them)"
+                )
+            print(f"wrote {convert_to_phantom(args.file, args.output)}")
+        else:
+            out, infile = convert_to_grsph(
+                args.file, args.output, args.metric, args.spin, args.kernel
+            )
+            made = (
+                f" and {infile}; now run: grsph-run {infile}"
+                if infile
+                else " (kept the existing .in files)"
+            )
+            print(f"wrote {out}{made}")
+    except (*EXPECTED, ValueError) as exc:
+        return _fail("grsph-convert", exc, args.debug)
+    return 0
+
+
+def _render_flags(ap: argparse.ArgumentParser) -> None:
+    """grsph-plot's options for rendered pictures and movies."""
+    from grsph.render import AXES, FIELDS
+
+    g = ap.add_argument_group("rendered pictures (3D gas)")
+    g.add_argument(
+        "--render",
+        metavar="FIELD",
+        choices=tuple(FIELDS),
+        help=f"column density (rho, rhostar) or line-of-sight mean, or with --slice a cross section, of FIELD: {', '.join(FIELDS)}",
+    )
+    g.add_argument("--slice", action="store_true", help="a cross section instead of a column")
+    g.add_argument("--axis", default="z", choices=AXES, help="line of sight (default z)")
+    g.add_argument(
+        "--rotate",
+        metavar="AZ,INC",
+        help="turn the view by AZ degrees about the axis, then tip it by INC degrees",
+    )
+    g.add_argument(
+        "--depth",
+        type=float,
+        default=0.0,
+        help="--slice: plane's distance along the line of sight from the origin (code units)",
+    )
+    g.add_argument("--npix", type=int, default=512, help="pixels across the wider side (512)")
+    g.add_argument(
+        "--extent", metavar="X0,X1,Y0,Y1", help="picture area in code units (default: all the gas)"
+    )
+    g.add_argument("--limits", metavar="LO,HI", help="colour-bar range (in the bar's units)")
+    g.add_argument(
+        "--cgs", action="store_true", help="colour bar in cgs (from the dump's udist, umass, utime)"
+    )
+    scale = g.add_mutually_exclusive_group()
+    scale.add_argument(
+        "--log", dest="log", action="store_true", default=None, help="log colour scale"
+    )
+    scale.add_argument("--linear", dest="log", action="store_false", help="linear colour scale")
+    g.add_argument(
+        "--movie",
+        action="store_true",
+        help="DUMP is a run name: a movie of all its dumps (mp4 with ffmpeg, else GIF; --render rho by default)",
+    )
+
+
+def _numbers(ap: argparse.ArgumentParser, flag: str, text: str | None, count: int):
+    """A comma-separated list of ``count`` numbers given to ``flag``, or None."""
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != count:
+        ap.error(f"{flag} wants {count} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _view(ap: argparse.ArgumentParser, args):
+    """The rendering asked for by grsph-plot's options, or None for the scene's figure."""
+    if args.render is None and not args.movie:
+        return None
+    from grsph.apps.pictures import View
+
+    if args.npix < 1 or args.npix > 16384:
+        ap.error(f"--npix must be between 1 and 16384, got {args.npix}")
+    az, inc = _numbers(ap, "--rotate", args.rotate, 2) or (0.0, 0.0)
+    return View(
+        field=args.render or "rho",
+        section=args.slice,
+        axis=args.axis,
+        npix=args.npix,
+        extent=_numbers(ap, "--extent", args.extent, 4),
+        depth=args.depth,
+        azimuth=az,
+        inclination=inc,
+        cgs=args.cgs,
+        log=args.log,
+        limits=_numbers(ap, "--limits", args.limits, 2),
+    )
 
 
 def bench_main(argv: list[str] | None = None) -> int:
