@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 from grsph.setups import Scene
+from scipy.special import expit
 
 from grsph import core
+from grsph.lattice import close_packed_box, cubic_box
 from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import Particles
 from grsph.variants import KERNELS, METRICS
@@ -31,7 +33,25 @@ SCHEMA: Schema = {
         "rho0": Key(1.0, "rest-mass density", "", lo=0.0, lo_open=True),
         "rblast": Key(0.125, "blast radius", "", lo=0.0, hi=0.5, lo_open=True),
         "gamma": Key(5.0 / 3.0, "adiabatic index", "", lo=1.0, hi=3.0, lo_open=True),
-        "npartx": Key(40, "particles per side of the box", "", lo=4, hi=1000),
+        "npartx": Key(
+            40,
+            "particles per side of the box (along x for the close-packed lattice)",
+            "",
+            lo=4,
+            hi=1000,
+        ),
+        "lattice": Key(
+            "cubic",
+            "particle lattice: cubic, or closepacked (fcc layers, as PHANTOM's srblast and LP19)",
+            choices=("cubic", "closepacked"),
+        ),
+        "smoothfac": Key(
+            0.0,
+            "width of the blast's edge in particle spacings: u falls as 1/(1 + exp((r - rblast)/(smoothfac dx))) (0: a step; PHANTOM's srblast: 0.1)",
+            "",
+            lo=0.0,
+            hi=10.0,
+        ),
         "boxsize": Key(1.0, "side of the box", "", lo=0.0, lo_open=True),
         "metric": Key("minkowski", "spacetime", choices=tuple(METRICS)),
         "spin": Key(0.0, "dimensionless spin a/M (kerr, kerrschild)", "", lo=-1.0, hi=1.0),
@@ -71,20 +91,24 @@ def make(values: Values) -> Scene:
         raise ParamError(
             f"&blast centre = {list(centre)}: the box must lie outside the accretion radius {racc:.3g}M"
         )
-    g = ((np.arange(nx) + 0.5) / nx - 0.5) * side
-    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T
+    x = (close_packed_box if b["lattice"] == "closepacked" else cubic_box)(nx, side)
     n = len(x)
     p = Particles.zeros(n, mass=b["rho0"] * side**3 / n)
     p.add_fluid()
     p.xyz[:] = x + centre
     f = p.fluid
-    inside = np.linalg.norm(x, axis=1) < b["rblast"]
+    r = np.linalg.norm(x, axis=1)
     f["dens"][:] = b["rho0"]
-    f["pr"][:] = np.where(inside, b["pin"], b["pout"])
-    f["u"][:] = f["pr"] / ((b["gamma"] - 1) * f["dens"])
+    uin, uout = (b[k] / ((b["gamma"] - 1) * b["rho0"]) for k in ("pin", "pout"))
+    if b["smoothfac"] > 0:  # PHANTOM's srblast: a Fermi-function edge smoothfac spacings wide
+        width = b["smoothfac"] * side / nx
+        f["u"][:] = (uin - uout) * expit(-(r - b["rblast"]) / width) + uout
+    else:
+        f["u"][:] = np.where(r < b["rblast"], uin, uout)
+    f["pr"][:] = (b["gamma"] - 1) * f["dens"] * f["u"]
     f["w"][:] = 1 + b["gamma"] / (b["gamma"] - 1) * f["pr"] / f["dens"]
     hfact = KERNELS[run["kernel"]].hfact
-    p.h[:] = hfact * side / nx
+    p.h[:] = hfact * (side**3 / n) ** (1 / 3)
     core.set_metric(metric, 1.0, b["spin"])
     core.set_eos(2, b["gamma"])
     core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
@@ -107,3 +131,24 @@ def make(values: Values) -> Scene:
         "accretion": {"accradius1": racc},
     }
     return Scene(p, header, run_values)
+
+
+def shell_radii(xyz: np.ndarray, dens: np.ndarray, centre, ndir: int = 48) -> np.ndarray:
+    """The radius of the densest gas in each of ``ndir`` cones about the blast's centre (cone
+    axes on a Fibonacci sphere, each particle in the cone of its nearest axis): the density-
+    weighted mean radius of each cone's densest 10 % of particles. Its spread over the cones
+    measures how spherical the shell stays."""
+    k = np.arange(ndir) + 0.5
+    cos_t = 1 - 2 * k / ndir
+    phi = np.pi * (1 + np.sqrt(5)) * k
+    sin_t = np.sqrt(1 - cos_t**2)
+    axes = np.column_stack([sin_t * np.cos(phi), sin_t * np.sin(phi), cos_t])
+    rel = xyz - np.asarray(centre, dtype=float)
+    r = np.linalg.norm(rel, axis=1)
+    cone = np.argmax(rel @ axes.T, axis=1)
+    radii = np.empty(ndir)
+    for c in range(ndir):
+        mine = np.flatnonzero(cone == c)
+        top = mine[dens[mine] >= np.quantile(dens[mine], 0.9)]
+        radii[c] = np.average(r[top], weights=dens[top])
+    return radii

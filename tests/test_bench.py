@@ -4,6 +4,7 @@ test of each kind of row, no speed asserted."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from grsph import params
 from grsph.apps import bench, cli
@@ -44,3 +45,12 @@ def test_timestep_rows_run():
         "blastwave", ["npartx=8", "tmax=0.02", "ndumps=1"], ind_timesteps=True
     )
     assert result.steps_this_run > 0 and "shock radius" in errors(first, last, ev)
+
+
+def test_render_rows_run():
+    """Section 14's timing runs on a tiny set, and grsph's and sarracen's column densities agree (1e-4)."""
+    pytest.importorskip("sarracen")
+    ours, theirs, diff = bench.render_times(
+        12, "quintic", 32, repeats=1
+    )  # quintic: numba compiled once (test_phantom)
+    assert ours > 0 and theirs > 0 and diff < 1e-4

@@ -69,3 +69,37 @@ def test_blast_near_a_spinning_hole_stays_physical(tmp_path):
     print(f"worst |d(sum m e)|/E = {drift:.2e}, max Lorentz factor {ev['lorentzmax'].max():.1f}")
     assert drift < 0.02
     assert ev["lorentzmax"].max() > 5
+
+
+def test_close_packed_lattice_is_periodic_fcc():
+    """The close-packed lattice puts as many particles in the box as PHANTOM's set_unifdis (720, 1440 and 88320 for
+    8, 10 and 40 along x: PHANTOM's srblast), and across the periodic box every particle has 12 nearest neighbours
+    within 4 % of the spacing (face-centred cubic, the rows and layers stretched to fit; the 13th lies 40 % further)."""
+    from scipy.spatial import cKDTree
+
+    from grsph.lattice import close_packed_box, close_packed_counts
+
+    assert [int(np.prod(close_packed_counts(n))) for n in (8, 10, 40)] == [720, 1440, 88320]
+    x = close_packed_box(10, 1.0)
+    assert np.all(np.abs(x) < 0.5)
+    dist, _ = cKDTree(x + 0.5, boxsize=1.0).query(x + 0.5, k=14)
+    assert np.abs(dist[:, 1:13] / 0.1 - 1).max() < 0.04
+    assert dist[:, 13].min() > 1.3 * 0.1
+
+
+def test_close_packed_blast_keeps_a_spherical_shell(tmp_path):
+    """LP19's set-up at low resolution (close-packed lattice, 16 across, the edge smoothed over 0.1 spacings as
+    PHANTOM's srblast) to t = 0.1: no NaN, P >= 0, and the shell's radius the same in 48 directions to 2 % (std over
+    the cones; measured 1.1 %; at 40 across and t = 0.2, 0.14 %)."""
+    from grsph.setups.blastwave import shell_radii
+
+    d, _ = setup_and_run(
+        "blastwave",
+        ["npartx=16", "lattice=closepacked", "smoothfac=0.1", "ndumps=1", "tmax=0.1"],
+        tmp_path,
+    )
+    f = d.particles.fluid
+    assert np.all(np.isfinite(f["dens"])) and f["pr"].min() >= 0
+    r = shell_radii(d.xyz, f["dens"], np.zeros(3))
+    print(f"shell radius {r.mean():.4f}, spread {r.std() / r.mean():.2e}")
+    assert r.std() / r.mean() < 0.02

@@ -14,6 +14,7 @@ py.install_sources(
   'spheres.py',
   'relax.py',
   'render.py',
+  'lattice.py',
   'phantom.py',
   'interop.py',
   subdir: 'grsph')

@@ -176,6 +176,16 @@ def render(
         along[:] = False
     xyz, h, weight, values = periodic_images(d, along, p.xyz[live], p.h[live], weight, values)
     xyz = xyz @ basis.T
+    periodic = np.asarray(d.header.get("periodic", np.zeros(3))) != 0
+    if extent is None and along.any() and periodic.any():
+        # an axis-aligned view of a periodic box: the box itself (its images fill the edges)
+        lo = np.minimum(
+            basis @ np.asarray(d.header["xmin"], float), basis @ np.asarray(d.header["xmax"], float)
+        )
+        hi = np.maximum(
+            basis @ np.asarray(d.header["xmin"], float), basis @ np.asarray(d.header["xmax"], float)
+        )
+        extent = (lo[0], hi[0], lo[1], hi[1])
     if extent is None:
         lo, hi = xyz[:, :2].min(axis=0), xyz[:, :2].max(axis=0)
         pad = 0.02 * float(max(hi - lo)) or 1.0

@@ -20,6 +20,11 @@
 10. OpenMP wait policies on an idle and a loaded machine (two other busy processes on the cores):
     small SPH runs with grsph's default (GOMP_SPINCOUNT = 1000), libgomp's (300000), a passive
     wait and one thread, alternated.
+11. Self-gravity: tree force errors and cost against direct summation.
+12. Stars: relaxation and the self-gravitating step.
+13. Individual timesteps against global ones on the torus, the Michel flow and the blast.
+14. Rendering: column density of 1e6 particles at 512^2 pixels, grsph's renderer against
+    sarracen's.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from grsph import core, params
 from grsph.analytic import coordinates, kerr
 from grsph.analytic import schwarzschild as sw
 from grsph.analytic.polytrope import lane_emden
+from grsph.variants import KERNELS
 
 
 def _phantom_orbit():
@@ -547,6 +553,90 @@ def star_section() -> str:
     )
 
 
+def render_set(npartx: int, kernel: str) -> tuple[np.ndarray, ...]:
+    """A jittered cubic lattice of npartx^3 particles in the unit box (x, y, z, h, m), total mass 1."""
+    g = (np.arange(npartx) + 0.5) / npartx - 0.5
+    xyz = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1)
+    xyz += np.random.default_rng(1).normal(0, 0.1 / npartx, xyz.shape)
+    n = xyz.shape[1]
+    h = np.full(n, KERNELS[kernel].hfact / npartx)
+    return (*(np.ascontiguousarray(c) for c in xyz), h, np.full(n, 1.0 / n))
+
+
+def render_times(
+    npartx: int, kernel: str, npix: int, repeats: int = 3
+) -> tuple[float, float, float]:
+    """Best wall times of grsph's column density (render.f90) and sarracen's interpolate_3d_proj
+    of the same particles at npix^2 pixels, timed alternately after one warm-up each (numba
+    compiles on its first call), and their largest relative difference inside the box."""
+    import pandas as pd
+    import sarracen
+
+    from grsph.interop import sarracen_kernel
+
+    x, y, z, h, m = render_set(npartx, kernel)
+    sdf = sarracen.SarracenDataFrame(
+        pd.DataFrame({"x": x, "y": y, "z": z, "h": h, "m": m, "rho": np.ones_like(m)}),
+        params={"hfact": KERNELS[kernel].hfact},
+    )
+    sdf.kernel = sarracen_kernel(kernel)
+    core.set_kernel(kernel, 3)
+
+    def ours() -> np.ndarray:
+        img, _, ierr = core.api.api_render(
+            0, x, y, z, h, m, m, 0.0, -0.5, -0.5, 1.0 / npix, npix, npix
+        )
+        core.check(ierr, 0, "render")
+        return img.T
+
+    def theirs() -> np.ndarray:
+        return sarracen.interpolate_3d_proj(
+            sdf, "rho", x_pixels=npix, y_pixels=npix, xlim=(-0.5, 0.5), ylim=(-0.5, 0.5),
+            dens_weight=False, normalize=False,
+        )  # fmt: skip
+
+    a, b = ours(), theirs()
+    times: dict[str, list[float]] = {"ours": [], "theirs": []}
+    for _ in range(repeats):
+        for name, fn in (("ours", ours), ("theirs", theirs)):
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    inner = slice(npix // 8, npix - npix // 8)
+    diff = float(np.abs(b[inner, inner] / a[inner, inner] - 1).max())
+    return min(times["ours"]), min(times["theirs"]), diff
+
+
+def render_section() -> str:
+    """Section 14: column-density maps of 1e6 particles at 512^2 pixels, ours against sarracen's."""
+    rows = []
+    for kernel in ("cubic", "quintic"):
+        ours, theirs, diff = render_times(100, kernel, 512)
+        rows.append(
+            [
+                kernel,
+                "1e6",
+                "512^2",
+                f"{ours:.2f}",
+                f"{theirs:.2f}",
+                f"{theirs / ours:.1f}",
+                f"{diff:.1e}",
+            ]
+        )
+    return _table(
+        [
+            "kernel",
+            "particles",
+            "pixels",
+            "grsph [s]",
+            "sarracen [s]",
+            "ratio",
+            "max rel. difference",
+        ],
+        rows,
+    )
+
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     """A Markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -885,6 +975,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "gravity": gravity_section,
     "stars": star_section,
     "timesteps": timestep_section,
+    "render": render_section,
 }
 
 
