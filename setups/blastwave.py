@@ -62,7 +62,11 @@ SCHEMA: Schema = {
     "run": {
         "kernel": Key("quintic", "SPH kernel", choices=tuple(KERNELS)),
         "alphau": Key(
-            1.0, "artificial conductivity (1, as PHANTOM's srblast)", "", lo=0.0, hi=10.0
+            1.0,
+            "artificial conductivity (PHANTOM's srblast .in has 0.1, which sharpens the shell: docs/pictures.md)",
+            "",
+            lo=0.0,
+            hi=10.0,
         ),
         "tmax": Key(0.2, "end time", "", lo=0.0, lo_open=True),
         "ndumps": Key(10, "number of dumps", "", lo=1, hi=100000),
