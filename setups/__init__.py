@@ -16,7 +16,9 @@ from types import ModuleType
 
 from grsph.particles import Particles
 
-SCENES: tuple[str, ...] = ("orbit", "shocktube", "sinewave", "blastwave", "bondi", "torus", "star")
+SCENES: tuple[str, ...] = (
+    "orbit", "shocktube", "sinewave", "blastwave", "bondi", "torus", "star", "disc",
+)  # fmt: skip
 DEFAULT_SCENE = "orbit"
 
 

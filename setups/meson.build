@@ -8,4 +8,5 @@ py.install_sources(
   'bondi.py',
   'torus.py',
   'star.py',
+  'disc.py',
   subdir: 'grsph/setups')

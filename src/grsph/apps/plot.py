@@ -291,6 +291,48 @@ def star_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -
     return _save(fig, out)
 
 
+def disc_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """A tilted disc: the tilt and the twist of its rings against BL radius at the first dump, a
+    middle one and this one, with (exact) the twist a test particle's orbit would have reached
+    by now at each radius (precessing at the nodal rate Omega_phi - Omega_theta from the start)."""
+    from grsph.setups.disc import exact_nodal_rate, ring_axes
+
+    prefix, last = split_dump_name(dump_path)
+    numbers = [n for n in dump_numbers(prefix) if n <= last]
+    picks = sorted({numbers[0], numbers[len(numbers) // 2], last})
+    rin, rout = float(d.header["disc_rin"]), float(d.header["disc_rout"])
+    edges = np.geomspace(rin, rout, 41)
+    fig, (at, aw) = plt.subplots(1, 2, figsize=(10, 4))
+    first = None
+    for num in picks:
+        dd = read_dump(dump_numbers(prefix)[num])
+        rings = ring_axes(dd, edges)
+        ok = rings["count"] >= 20
+        first = first if first is not None else rings
+        label = f"t = {dd.time:.4g}"
+        at.plot(rings["r"][ok], np.degrees(rings["tilt"][ok]), label=label)
+        aw.plot(
+            rings["r"][ok],
+            np.degrees(np.unwrap(rings["twist"][ok] - first["twist"][ok])),
+            label=label,
+        )
+    if exact and first is not None:
+        ok = first["count"] >= 20
+        aw.plot(first["r"][ok], np.degrees(exact_nodal_rate(first["r"][ok], float(d.header["spin"])) * d.time),
+                "k--", label=f"test particles, t = {d.time:.4g}")  # fmt: skip
+    for ax, what in ((at, "tilt [deg]"), (aw, "twist since the first dump [deg]")):
+        ax.set_xscale("log")
+        _plain_log_labels(ax.xaxis)
+        ax.set_xlabel("r [M]")
+        ax.set_ylabel(what)
+        ax.legend(fontsize=8)
+    fig.suptitle(
+        f"{Path(dump_path).name}: a = {float(d.header['spin']):g}, tilt {float(d.header['disc_tilt']):g} deg"
+    )
+    fig.tight_layout()
+    return _save(fig, out)
+
+
 FIGURES = {
     "orbit": orbit_figure,
     "profile": profile_figure,
@@ -298,17 +340,19 @@ FIGURES = {
     "blast": blast_figure,
     "torus": torus_figure,
     "star": star_figure,
+    "disc": disc_figure,
 }
 
 
 def exact_note(dump_path: str | Path) -> str | None:
     """Why --exact draws nothing for this dump's scene (None if it draws an exact solution:
-    the scenes with ``exact_solution``, and the torus, drawn against Fishbone-Moncrief)."""
+    the scenes with ``exact_solution``, the torus, drawn against Fishbone-Moncrief, and the disc,
+    against the test particles' nodal precession)."""
     from grsph import setups
 
     scene = str(read_dump(dump_path).header.get("scene", ""))
     module = setups.get(scene) if scene in setups.SCENES else None
-    if module is not None and (hasattr(module, "exact_solution") or scene == "torus"):
+    if module is not None and (hasattr(module, "exact_solution") or scene in ("torus", "disc")):
         return None
     if scene == "orbit":
         return "--exact: the orbit figure shows the paths and the conservation errors, not an exact path"
