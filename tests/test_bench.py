@@ -54,3 +54,19 @@ def test_render_rows_run():
         12, "quintic", 32, repeats=1
     )  # quintic: numba compiled once (test_phantom)
     assert ours > 0 and theirs > 0 and diff < 1e-4
+
+
+def test_lp19_section_runs(monkeypatch):
+    """Section 15's table code runs (on tiny stand-ins for its blast and disc runs)."""
+    real = bench.scene_run
+
+    def tiny(name, settings, **timestep):
+        extra = ["npart=2000", "rout=20"] if name == "disc" else []
+        settings = [s for s in settings if not s.startswith("npartx=")] + (
+            ["npartx=8", "tmax=0.01"] if name == "blastwave" else ["tmax=2"]
+        )
+        return real(name, settings + extra, **timestep)
+
+    monkeypatch.setattr(bench, "scene_run", tiny)
+    text = bench.lp19_section()
+    assert text.count("\n|") >= 6 and "nan" not in text.lower().replace("nanmax", "")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from grsph.evfile import read_ev
 from grsph.scene import setup_and_run
@@ -103,3 +104,20 @@ def test_close_packed_blast_keeps_a_spherical_shell(tmp_path):
     r = shell_radii(d.xyz, f["dens"], np.zeros(3))
     print(f"shell radius {r.mean():.4f}, spread {r.std() / r.mean():.2e}")
     assert r.std() / r.mean() < 0.02
+
+
+@pytest.mark.slow(reason="88320 particles to t = 0.2: about 2.5 min on 2 cores")
+def test_lp19_blast_wave_against_phantom(tmp_path):
+    """LP19's blast at its size as PHANTOM's srblast sets it up (close-packed lattice 40 across, alphau = 0.1): at
+    t = 0.2 the largest Lorentz factor is PHANTOM's 10.23 (run on this machine from the same set-up) to 5 % (measured
+    10.25), and the shell lies at r = 0.356 in all 48 directions to 0.5 % (measured 0.14 %; PHANTOM's 0.352, 0.14 %)."""
+    from grsph.setups.blastwave import shell_radii
+
+    d, _ = setup_and_run(
+        "blastwave", ["lattice=closepacked", "smoothfac=0.1", "alphau=0.1", "ndumps=1"], tmp_path
+    )
+    v = np.linalg.norm(d.vxyz, axis=1)
+    lorentz = 1 / np.sqrt(1 - v**2)
+    assert d.particles.n == 88320 and abs(lorentz.max() / 10.23 - 1) < 0.05
+    r = shell_radii(d.xyz, d.particles.fluid["dens"], np.zeros(3))
+    assert abs(r.mean() - 0.356) < 0.01 and r.std() / r.mean() < 0.005

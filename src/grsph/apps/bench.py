@@ -25,6 +25,8 @@
 13. Individual timesteps against global ones on the torus, the Michel flow and the blast.
 14. Rendering: column density of 1e6 particles at 512^2 pixels, grsph's renderer against
     sarracen's.
+15. LP19's blast wave (PHANTOM's srblast set-up) at three resolutions; the tilted disc of 1e5
+    particles (PHANTOM's grdisc) with global and individual steps.
 """
 
 from __future__ import annotations
@@ -637,6 +639,57 @@ def render_section() -> str:
     )
 
 
+def lp19_section() -> str:
+    """Section 15: LP19's blast wave as PHANTOM's srblast sets it up, at three resolutions, and the
+    tilted disc of 1e5 particles (PHANTOM's grdisc) with global and individual steps."""
+    from grsph.setups.blastwave import shell_radii
+    from grsph.setups.disc import ring_axes
+
+    rows = []
+    for npartx in (20, 30, 40):
+        settings = [
+            f"npartx={npartx}",
+            "lattice=closepacked",
+            "smoothfac=0.1",
+            "alphau=0.1",
+            "ndumps=1",
+        ]
+        _, last, result, _ = scene_run("blastwave", settings)
+        v = np.linalg.norm(last.vxyz, axis=1)
+        r = shell_radii(last.xyz, last.particles.fluid["dens"], np.zeros(3))
+        steps = result.steps_this_run / last.particles.n
+        rows.append([str(npartx), str(last.particles.n), f"{(1 / np.sqrt(1 - v**2)).max():.2f}",
+                     f"{r.mean():.4f}", f"{r.std() / r.mean():.1e}", f"{steps:.0f}",
+                     f"{result.walltime:.1f}", f"{result.steps_this_run / result.integration_time:.3g}"])  # fmt: skip
+    blast = _table(
+        [
+            "across",
+            "particles",
+            "max Lorentz",
+            "shell r",
+            "shell spread",
+            "steps",
+            "wall [s]",
+            "updates/s",
+        ],
+        rows,
+    )
+    rows = []
+    for ind in (False, True):
+        settings = ["tmax=20", "ndumps=1", f"ind_timesteps={'true' if ind else 'false'}"]
+        first, last, result, _ = scene_run("disc", settings)
+        edges = np.geomspace(4, 160, 21)
+        tilt = np.degrees(ring_axes(last, edges)["tilt"] - ring_axes(first, edges)["tilt"])
+        rows.append(["individual" if ind else "global", str(last.particles.n), f"{result.walltime:.1f}",
+                     f"{result.steps_this_run / result.integration_time:.3g}",
+                     f"{np.nanmax(np.abs(tilt)):.2f}"])  # fmt: skip
+    disc = _table(
+        ["steps", "particles", "wall [s] to t = 20M", "updates/s", "largest tilt change [deg]"],
+        rows,
+    )
+    return blast + "\n\n" + disc
+
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     """A Markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -976,6 +1029,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "stars": star_section,
     "timesteps": timestep_section,
     "render": render_section,
+    "lp19": lp19_section,
 }
 
 
