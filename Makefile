@@ -1,5 +1,5 @@
 # grsph developer commands: a thin wrapper around pip, meson and pytest.
-#   make demo    build, set up and run the default scene, write demo/orbit.png
+#   make demo    build, set up and run the default scene (a small tidal disruption), write demo/tde.png
 #   make test    build and run the test suite (slow cases excluded; make test-all for all)
 #   make debug   build with -fcheck=all and FP traps in .venv-debug and run the tests there
 #   make bench   speed against error, written to docs/benchmarks.md
@@ -37,12 +37,13 @@ test: install
 test-all: install
 	PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/python -m pytest
 
+# a small tidal disruption: a 1e4-particle star relaxed on the fly, through pericentre and a little after
 demo: install
 	rm -rf demo && mkdir demo
-	cd demo && PATH=$(abspath $(VENV))/bin:$$PATH grsph-setup orbit && \
-	  PATH=$(abspath $(VENV))/bin:$$PATH grsph-run orbit.in && \
-	  PATH=$(abspath $(VENV))/bin:$$PATH grsph-plot orbit -o orbit.png
-	@echo "demo picture: demo/orbit.png"
+	cd demo && PATH=$(abspath $(VENV))/bin:$$PATH grsph-setup tde --set npart=10000 --set tmax=1300 --set ndumps=13 && \
+	  PATH=$(abspath $(VENV))/bin:$$PATH grsph-run tde.in && \
+	  PATH=$(abspath $(VENV))/bin:$$PATH grsph-plot tde -o tde.png
+	@echo "demo picture: demo/tde.png"
 
 debug: gfortran $(DEBUG_VENV)/.deps-ok
 	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -m pip install -q --no-build-isolation -e . \

@@ -4,7 +4,8 @@ Each scene module defines
     SUMMARY: str                       one line for ``grsph-setup --list``
     SCHEMA: grsph.params.Schema        the groups and keys of NAME.setup
     GROUP_DOCS: dict[str, str]         a comment line per group
-    make(values) -> Scene              particles, header extras and run-file settings
+    make(values, directory) -> Scene   particles, header extras and run-file settings (directory:
+                                       where grsph-setup writes, for files a scene keeps there)
     exact_solution(header, x, t)       optional: the exact solution, for plots and tests
 """
 
@@ -17,9 +18,9 @@ from types import ModuleType
 from grsph.particles import Particles
 
 SCENES: tuple[str, ...] = (
-    "orbit", "shocktube", "sinewave", "blastwave", "bondi", "torus", "star", "disc",
+    "orbit", "shocktube", "sinewave", "blastwave", "bondi", "torus", "star", "disc", "tde",
 )  # fmt: skip
-DEFAULT_SCENE = "orbit"
+DEFAULT_SCENE = "tde"  #: what make demo runs (small)
 
 
 @dataclass
@@ -31,6 +32,8 @@ class Scene:
     run: dict = field(default_factory=dict)
     #: warnings for the user (legal but probably unintended choices); grsph-setup prints them
     warnings: list[str] = field(default_factory=list)
+    #: what the set-up worked out that the user should see (an orbit's elements); printed too
+    notes: list[str] = field(default_factory=list)
 
 
 def get(name: str) -> ModuleType:

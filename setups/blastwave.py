@@ -11,6 +11,8 @@ that it keeps its spherical symmetry in flat spacetime, and record the largest L
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from grsph.setups import Scene
 from scipy.special import expit
@@ -76,7 +78,7 @@ SCHEMA: Schema = {
 GROUP_DOCS = {"blast": "the blast", "run": "solver choices and output"}
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """Particles of the blast wave, the header entries and the .in settings."""
     b, run = values["blast"], values["run"]
     nx, side, metric = b["npartx"], b["boxsize"], b["metric"]

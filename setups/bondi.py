@@ -19,6 +19,8 @@ The exact solution is grsph.analytic.bondi.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from grsph.setups import Scene
 
@@ -100,7 +102,7 @@ def freefall_time(r: float, m: float = 1.0) -> float:
     return float(np.sqrt(3 * np.pi / (32 * m / r**3)))
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """Particles, the header entries and the .in settings of the chosen flow."""
     b, run = values["bondi"], values["run"]
     coords = b["metric"]

@@ -22,6 +22,8 @@ Omega_nod = Omega_phi - Omega_theta (Lense-Thirring's 2a/r^3 far out; exact_noda
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from grsph.setups import Scene
 from scipy.special import erfinv
@@ -99,7 +101,7 @@ def _tilted(tilt_deg: float) -> np.ndarray:
     return np.array([[1, 0, 0], [0, np.cos(i), -np.sin(i)], [0, np.sin(i), np.cos(i)]])
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """Particles of the disc, the header entries and the .in settings."""
     d, run = values["disc"], values["run"]
     if not d["rout"] > d["rin"]:

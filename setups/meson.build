@@ -9,4 +9,5 @@ py.install_sources(
   'torus.py',
   'star.py',
   'disc.py',
+  'tde.py',
   subdir: 'grsph/setups')

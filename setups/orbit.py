@@ -19,6 +19,8 @@ accretion).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from grsph.setups import Scene
 
@@ -197,7 +199,7 @@ def _bl_states(values: Values, warnings: list[str]) -> tuple[list[tuple[float, .
     return states, 2 * np.pi / abs(float(kerr.omega_phi(rmax, a, prograde)))
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """Build the particles of the orbit scene from resolved .setup values."""
     metric, spin = values["metric"]["metric"], values["metric"]["spin"]
     why = spacetime(metric).spin_error(spin)

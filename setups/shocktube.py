@@ -17,6 +17,8 @@ The exact solution is ``exact_solution(header, x, t)`` (grsph.analytic.riemann).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from grsph.setups import Scene
 
@@ -119,7 +121,7 @@ def _lorentz(v: float) -> float:
     return 1.0 / np.sqrt(1.0 - v * v)
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """Particles of the shock tube, the header entries and the .in settings."""
     st, run = values["shocktube"], values["run"]
     left, right, gamma = states(values)

@@ -10,6 +10,8 @@ test is of the inviscid scheme; the exact solution is ``exact_solution(header, x
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from grsph.setups import Scene
 from scipy.optimize import brentq
@@ -60,7 +62,7 @@ def exact_solution(header: dict, x: np.ndarray, t: float) -> dict[str, np.ndarra
     return {"rho": rho, "v": cs * amp * phase, "p": p, "u": p / ((gamma - 1) * rho)}
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """Particles of the sound wave, the header entries and the .in settings."""
     wv, run = values["wave"], values["run"]
     nx, amp, k = wv["nx"], wv["amplitude"], 2 * np.pi

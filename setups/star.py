@@ -21,6 +21,7 @@ the star starts at rest at distance r0 from it (far away, it should behave as in
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 from grsph.setups import Scene
@@ -103,7 +104,7 @@ GROUP_DOCS = {
 }
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """The (relaxed) star, its header entries and the .in settings."""
     s, rl, pl, run = values["star"], values["relax"], values["place"], values["run"]
     units = units_cgs(s["munit_msun"])
@@ -126,7 +127,7 @@ def make(values: Values) -> Scene:
     header: dict = {}
     warnings: list[str] = []
     if rl["relaxed_dump"]:
-        p, header = _relaxed_star(
+        p, header = relaxed_star(
             rl["relaxed_dump"], star, s["munit_msun"], run["kernel"], run["hfact"]
         )
     else:
@@ -153,7 +154,7 @@ def make(values: Values) -> Scene:
         p.fluid["dens"], mass_coordinates(p.xyz, pmass), star
     )
     centre = np.array([pl["r0"], 0.0, 0.0]) if curved else np.zeros(3)
-    _place(p, centre, metric, pl["spin"], star.gamma)
+    place(p, centre, np.zeros(3), metric, pl["spin"], star.gamma)
     tdyn = star.dynamical_time
     tmax = run["ndyn"] * tdyn
     header.update(
@@ -212,7 +213,7 @@ def _particles(
 RELAX_KEYS = ("relax_iterations", "relax_converged", "relax_ekin_epot", "relax_error_before")
 
 
-def _relaxed_star(
+def relaxed_star(
     path: str, star: PolytropicStar, munit_msun: float, kernel: str, hfact: float
 ) -> tuple[Particles, dict]:
     """The particles of the star in dump ``path`` about their centre of mass, at rest, with their
@@ -249,13 +250,15 @@ def _relaxed_star(
     return p, {k: h[k] for k in RELAX_KEYS if k in h}
 
 
-def _place(p: Particles, centre: np.ndarray, metric: str, spin: float, gamma: float) -> None:
-    """Move the star (at rest, its flat-space state) so that its centre of mass is at ``centre``
-    in ``metric`` (the relaxation's shifts need not keep it in place): rho* and p_i from rho, u
-    and v = 0 there, the entropy kept."""
+def place(
+    p: Particles, centre: np.ndarray, velocity: np.ndarray, metric: str, spin: float, gamma: float
+) -> None:
+    """Move the star (its flat-space state) so that its centre of mass is at ``centre`` in
+    ``metric`` (the relaxation's shifts need not keep it in place), every particle with the
+    coordinate velocity ``velocity``: rho* and p_i from rho, u and v there, the entropy kept."""
     f = p.fluid
     p.xyz += centre - p.xyz.mean(axis=0)
-    p.vxyz[:] = 0.0
+    p.vxyz[:] = velocity
     core.set_metric(metric, 1.0, spin)
     core.set_eos(2, gamma)
     entropy = f["en"].copy()

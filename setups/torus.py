@@ -30,6 +30,8 @@ torus), which seeds the instabilities of a torus without changing its mean state
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from grsph.setups import Scene
 
@@ -102,7 +104,7 @@ def orbital_period(rmax: float, spin: float) -> float:
     return float(2 * np.pi * (rmax**1.5 + spin))
 
 
-def make(values: Values) -> Scene:
+def make(values: Values, directory: Path) -> Scene:
     """Particles of the torus, the header entries and the .in settings."""
     t, run = values["torus"], values["run"]
     metric, spin, rin, rmax, gamma = t["metric"], t["spin"], t["rin"], t["rmax"], t["gamma"]

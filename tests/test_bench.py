@@ -70,3 +70,9 @@ def test_lp19_section_runs(monkeypatch):
     monkeypatch.setattr(bench, "scene_run", tiny)
     text = bench.lp19_section()
     assert text.count("\n|") >= 6 and "nan" not in text.lower().replace("nanmax", "")
+
+
+def test_tde_row_runs(tmp_path):
+    """Section 16's row runs on a tiny star and gives finite numbers."""
+    row = bench.tde_row(300, 0.9, 60.0, tmp_path)
+    assert len(row) == 8 and np.isfinite(float(row[6]))

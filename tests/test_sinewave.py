@@ -50,5 +50,5 @@ def test_periodic_run_conserves_momentum_and_energy(tmp_path, ien):
         assert abs(e1 / e0 - 1) < 1e-13  # ~1e-16 per step, a few hundred steps
         assert ev["etot"][-1] == pytest.approx(ev["etot"][0], rel=1e-13)
     else:  # entropy form: the dissipation heats, e is conserved only to the truncation error
-        energy, _ = energy_and_lorentz(d.particles)
+        energy, _, _ = energy_and_lorentz(d.particles)
         assert abs(np.sum(d.mass * energy) / ev["etot"][0] - 1) < 1e-5  # measured 1.6e-6

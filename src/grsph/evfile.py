@@ -11,6 +11,7 @@ kills and restarts it holds the rows the uninterrupted run would have written.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -41,20 +42,24 @@ COLUMNS: tuple[tuple[str, str], ...] = (
         "steps of the SPH fluid in the interval ending here (individual timesteps: substeps)",
     ),
     ("nactive", "mean number of particles updated per step in that interval"),
+    ("mbound", "rest mass of live particles bound to the hole: geodesic energy -u_t < 1"),
+    ("munbound", "rest mass of live particles with -u_t >= 1 (unbound from the hole)"),
 )
 
 
-def energy_and_lorentz(p: Particles) -> tuple[np.ndarray, np.ndarray]:
-    """Canonical energy e = p_i v^i + (1 + u)/U^0 and Lorentz factor Gamma = alpha U^0 of every particle."""
-    if not p.is_fluid:
-        energy, lorentz, v = np.zeros(p.n), np.zeros(p.n), np.zeros_like(p.vxyz)
-        core.cons2prim_dust(p.xyz, p.pxyz, v, energy, lorentz)
-        return energy, lorentz
+def energy_and_lorentz(p: Particles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Canonical energy e = p_i v^i + (1 + u)/U^0, Lorentz factor Gamma = alpha U^0 and geodesic
+    energy -u_t = -U^0 g_{t mu} v^mu of every particle."""
     gcov, gcon, _ = core.metric_at(p.xyz)
     v4 = np.column_stack([np.ones(p.n), p.vxyz])
     u0 = 1 / np.sqrt(-np.einsum("na,nab,nb->n", v4, gcov, v4))
+    minus_ut = -u0 * np.einsum("nb,nb->n", gcov[:, 0, :], v4)
+    if not p.is_fluid:
+        energy, lorentz, v = np.zeros(p.n), np.zeros(p.n), np.zeros_like(p.vxyz)
+        core.cons2prim_dust(p.xyz, p.pxyz, v, energy, lorentz)
+        return energy, lorentz, minus_ut
     energy = np.einsum("ni,ni->n", p.pxyz, p.vxyz) + (1 + p.fluid["u"]) / u0
-    return energy, u0 / np.sqrt(-gcon[:, 0, 0])
+    return energy, u0 / np.sqrt(-gcon[:, 0, 0]), minus_ut
 
 
 def diagnostics(
@@ -62,7 +67,7 @@ def diagnostics(
 ) -> dict[str, float]:
     """One .ev row for the particles at time t; activity is the (steps, particle-updates) of the
     interval that ended there."""
-    energy, lorentz = energy_and_lorentz(p)
+    energy, lorentz, minus_ut = energy_and_lorentz(p)
     m = p.mass
     lz = p.xyz[:, 0] * p.pxyz[:, 1] - p.xyz[:, 1] * p.pxyz[:, 0]
     live = p.alive
@@ -88,6 +93,8 @@ def diagnostics(
         "nsteps": nsteps,
         "intsteps": activity[0],
         "nactive": activity[1] / activity[0] if activity[0] else 0.0,
+        "mbound": float(m[live & (minus_ut < 1)].sum()),
+        "munbound": float(m[live & (minus_ut >= 1)].sum()),
     }
 
 
@@ -205,10 +212,17 @@ class EvError(OSError):
 
 
 def read_ev(path: str | Path) -> dict[str, np.ndarray]:
-    """Columns of a .ev file by name."""
+    """Columns of a .ev file by the names its header gives (a file written before a column was
+    added reads without it)."""
+    names = [name for name, _ in COLUMNS]
+    with open(path, errors="replace") as f:
+        for line in f:
+            if not line.startswith("#"):
+                break
+            found = re.findall(r"\[\d+ (\S+)\]", line)
+            if found:
+                names = found
     data = np.loadtxt(path, comments="#", ndmin=2)
-    return (
-        {name: data[:, i] for i, (name, _) in enumerate(COLUMNS)}
-        if data.size
-        else {name: np.zeros(0) for name, _ in COLUMNS}
-    )
+    if not data.size:
+        return {name: np.zeros(0) for name in names}
+    return {name: data[:, i] for i, name in enumerate(names[: data.shape[1]])}

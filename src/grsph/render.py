@@ -54,6 +54,18 @@ def view_basis(axis: str = "z", azimuth: float = 0.0, inclination: float = 0.0) 
     return tip @ turn @ basis
 
 
+def basis_along(direction: np.ndarray) -> np.ndarray:
+    """A view with its line of sight along ``direction`` (towards the viewer): the picture's
+    horizontal is perpendicular to it and to z (x if it is z), its vertical completes the triad."""
+    los = np.asarray(direction, dtype=float)
+    los = los / np.linalg.norm(los)
+    horizontal = np.cross([0.0, 0.0, 1.0], los)
+    if np.linalg.norm(horizontal) < 1e-8:
+        horizontal = np.array([1.0, 0.0, 0.0]) * np.sign(los[2])
+    horizontal /= np.linalg.norm(horizontal)
+    return np.array([horizontal, np.cross(los, horizontal), los])
+
+
 @dataclass
 class Picture:
     """A rendered image (ny, nx), its extent (x0, x1, y0, y1) in code units and its labels."""
@@ -144,10 +156,12 @@ def render(
     azimuth: float = 0.0,
     inclination: float = 0.0,
     cgs: bool = False,
+    basis: np.ndarray | None = None,
 ) -> Picture:
     """Render ``field`` of dump d: the column along the line of sight, or (``section``) the cross
     section at distance ``depth`` along it from the origin; ``npix`` pixels across the wider side
-    of ``extent`` (picture coordinates; default: the live particles' range)."""
+    of ``extent`` (picture coordinates; default: the live particles' range). ``basis`` (rows:
+    horizontal, vertical, line of sight; basis_along) replaces axis, azimuth and inclination."""
     p = d.particles
     if not p.is_fluid:
         raise DumpError("the dump has no gas to render (test particles only)")
@@ -158,7 +172,8 @@ def render(
     live = p.h > 0
     if not live.any():
         raise DumpError("no live gas particle to render (all accreted)")
-    basis = view_basis(axis, azimuth, inclination)
+    turned = basis is not None or azimuth != 0.0 or inclination != 0.0
+    basis = view_basis(axis, azimuth, inclination) if basis is None else np.asarray(basis, float)
     mass = p.massoftype[p.itype[live] - 1]
     values = field_values(d, field)[live]
     density_like = FIELDS[field][2]
@@ -172,7 +187,7 @@ def render(
     along = np.ones(3, bool)
     if not section:
         along[AXES.index(axis)] = False
-    if azimuth != 0.0 or inclination != 0.0:
+    if turned:
         along[:] = False
     xyz, h, weight, values = periodic_images(d, along, p.xyz[live], p.h[live], weight, values)
     xyz = xyz @ basis.T
@@ -242,8 +257,7 @@ def render(
     elif not section:
         label = f"{label} (mass-weighted along the line of sight)"
     names = [["x", "y", "z"][int(np.argmax(np.abs(b)))] for b in basis[:2]]
-    rotated = azimuth != 0.0 or inclination != 0.0
-    xl, yl = ("x'", "y'") if rotated else tuple(names)
+    xl, yl = ("x'", "y'") if turned else tuple(names)
     return Picture(
         image=img * factor,
         extent=(x0, x0 + nx * dpix, y0, y0 + ny * dpix),

@@ -152,6 +152,10 @@ class HydroStepper:
         self.bins_dt = float(hdr.get("bins_dt", 0.0)) if self.individual else 0.0
         self.bins_tick = int(hdr.get("bins_tick", 0)) if self.individual else 0
         self.dtnext = float(hdr.get("dtnext", 0.0))
+        if not values["gravity"]["selfgravity"]:
+            # phi is the self-gravity potential, 0 without it (a star relaxed with it and then run
+            # without, the mock disruption, must not carry its old potential into the .ev's epot)
+            p.fluid["phi"][:] = 0.0
         if not self.dtnext > 0:  # a fresh initial dump: forces of the starting state
             run_group = values["run"]
             times = output_times(dump.time, run_group["tmax"], run_group["dtmax"])

@@ -22,6 +22,7 @@ class SetupFiles:
     infile: Path
     dumpfile: Path
     warnings: list[str] = field(default_factory=list)  #: the scene's (Scene.warnings)
+    notes: list[str] = field(default_factory=list)  #: the scene's (Scene.notes)
 
 
 def run_values(scene_run: dict, dumpfile: str) -> params.Values:
@@ -50,7 +51,7 @@ def setup(
     else:
         values = params.defaults(module.SCHEMA)
     values = params.parse_settings(settings or [], module.SCHEMA, values)
-    scene = module.make(values)
+    scene = module.make(values, directory)
 
     dumpfile = dump_name(directory / prefix, 0)
     runvals = run_values(scene.run, dumpfile.name)
@@ -85,7 +86,7 @@ def setup(
         params.RUN_SCHEMA,
         f"{prefix}.in: run-time parameters; run with 'grsph-run {infile.name}'",
     )
-    return SetupFiles(setupfile, infile, dumpfile, scene.warnings)
+    return SetupFiles(setupfile, infile, dumpfile, scene.warnings, scene.notes)
 
 
 def setup_and_run(name: str, settings: list[str] | None = None, directory: str | Path = "."):

@@ -168,3 +168,148 @@ def spherical_orbit_frequencies(
     tper = (dt * dlam).mean() * 2 * np.pi
     phiper = (dphi * dlam).mean() * 2 * np.pi
     return 2 * np.pi / tper, phiper / tper
+
+
+# --- eccentric, inclined orbits (the tidal-disruption scene's) --------------------------------
+#
+# Inclination iota: cos(iota) = L / sqrt(L^2 + Q) (Glampedakis & Kennefick 2002), so that with
+# X = sqrt(L^2 + Q), L = X cos(iota) and Q = X^2 sin^2(iota); iota > 90 deg is retrograde.
+# Eccentricity and pericentre in Boyer-Lindquist r: r_p = p/(1 + e), r_a = p/(1 - e).
+
+
+def _lq(x: float, incl: float) -> tuple[float, float]:
+    return x * np.cos(incl), (x * np.sin(incl)) ** 2
+
+
+def _radial_slope(r: float, energy: float, angmom: float, carter_q: float, a: float) -> float:
+    """dR/dr of the radial potential (radial_potential)."""
+    pr = energy * (r * r + a * a) - a * angmom
+    delta = r * r - 2 * r + a * a
+    k = r * r + (angmom - a * energy) ** 2 + carter_q
+    return 4 * r * energy * pr - (2 * r - 2) * k - 2 * r * delta
+
+
+def orbit_constants(rp: float, ecc: float, incl: float, a: float) -> tuple[float, float, float]:
+    """(E, L_z, Q) of the Kerr geodesic with BL pericentre rp, eccentricity 0 <= ecc <= 1 (1:
+    parabolic, E = 1) and inclination incl (radians), M = 1. ValueError naming the limit when no
+    such orbit exists: its pericentre would not be a turning point (it plunges: rp inside the
+    marginally bound radius for ecc = 1, or beyond the separatrix for bound orbits)."""
+    if not 0 <= ecc <= 1:
+        raise ValueError(f"eccentricity {ecc} outside [0, 1]")
+    p = rp * (1 + ecc)
+    if ecc >= 1:
+        ra = np.inf
+        guess = [p / np.sqrt(max(p - 4.0, 0.5))]
+
+        def eqs(c):
+            angmom, carter_q = _lq(c[0], incl)
+            return [radial_potential(rp, 1.0, angmom, carter_q, a) / rp**4]
+
+    else:
+        ra = p / (1 - ecc)
+        denom = max(p - 3 - ecc * ecc, 0.5)
+        guess = [np.sqrt(max((p - 2) ** 2 - 4 * ecc * ecc, 0.1) / (p * denom)), p / np.sqrt(denom)]
+
+        def eqs(c):
+            angmom, carter_q = _lq(c[1], incl)
+            if ecc == 0:  # circular: R = R' = 0 at rp
+                return [radial_potential(rp, c[0], angmom, carter_q, a) / rp**4,
+                        _radial_slope(rp, c[0], angmom, carter_q, a) / rp**3]  # fmt: skip
+            return [radial_potential(r, c[0], angmom, carter_q, a) / r**4 for r in (rp, ra)]
+
+    sol = fsolve(eqs, guess, xtol=1e-15, full_output=True)[
+        0
+    ]  # (full output: no warning; checked below)
+    energy = 1.0 if ecc >= 1 else float(sol[0])
+    x = float(sol[-1])
+    angmom, carter_q = _lq(x, incl)
+    rmb = (
+        2 - a + 2 * np.sqrt(1 - a),
+        2 + a + 2 * np.sqrt(1 + a),
+    )  # prograde, retrograde equatorial
+    limit = (
+        f"a pericentre of {rp:.6g}M for e = {ecc:g}, inclination {np.degrees(incl):.4g} deg around a = {a:g} "
+        f"is not a turning point: the orbit plunges (parabolic orbits need r_p beyond the marginally "
+        f"bound radius, {rmb[0]:.4g}M prograde to {rmb[1]:.4g}M retrograde in the equator)"
+    )
+    if max(abs(np.array(eqs(sol)))) > 1e-12 or x <= 0 or not np.isfinite(x):
+        raise ValueError(limit)
+    if ecc > 0 and _radial_slope(rp, energy, angmom, carter_q, a) <= 0:
+        raise ValueError(limit)
+    # R > 0 between the turning points: no other root in (rp, ra)
+    rs = np.geomspace(rp * (1 + 1e-6), (ra * (1 - 1e-6)) if ecc < 1 else 1e3 * rp, 2000)
+    if ecc > 0 and np.any(radial_potential(rs, energy, angmom, carter_q, a) <= 0):
+        raise ValueError(limit)
+    return energy, float(angmom), float(carter_q)
+
+
+def polar_turning_point(energy: float, angmom: float, carter_q: float, a: float) -> float:
+    """z_-^2 = cos^2(theta_min), the smaller root u of a^2(1 - E^2) u^2 - (Q + L^2 + a^2(1 - E^2)) u + Q."""
+    b = a * a * (1 - energy * energy)
+    s = carter_q + angmom * angmom + b
+    if abs(b) < 1e-14 * s:
+        return carter_q / s
+    return float((s - np.sqrt(max(s * s - 4 * b * carter_q, 0.0))) / (2 * b))
+
+
+def _radial_rest(energy: float, angmom: float, carter_q: float, a: float, rp: float, ra: float):
+    """R(r)/((ra - r)(r - rp)): the rest of the quartic, a quadratic positive on [rp, ra]."""
+    # R(r) = (E^2 - 1) r^4 + 2 r^3 + [a^2(E^2 - 1) - L^2 - Q] r^2 + 2 [(L - aE)^2 + Q] r - a^2 Q
+    coeffs = [energy**2 - 1, 2.0, a * a * (energy**2 - 1) - angmom**2 - carter_q,
+              2 * ((angmom - a * energy) ** 2 + carter_q), -a * a * carter_q]  # fmt: skip
+    quotient, _ = np.polydiv(coeffs, np.poly([ra, rp]) * -1.0)
+    return lambda r: np.polyval(quotient, r)
+
+
+def orbit_periods(energy: float, angmom: float, carter_q: float, a: float, rp: float, ra: float,
+                  npts: int = 256) -> tuple[float, float]:  # fmt: skip
+    """(T_r, Delta phi): the BL coordinate time of one radial period of a bound geodesic with
+    turning points rp < ra, and the azimuth it turns in that time (the periapsis advance is
+    Delta phi - 2 pi for an equatorial orbit). Mino time separates r and theta (Drasco & Hughes
+    2004): dt/dlambda = T_r(r) + a^2 E cos^2(theta), dphi/dlambda = Phi_r(r) + L/sin^2(theta);
+    r = p/(1 + e cos chi) and cos(theta) = z_- cos(psi) make both periods smooth periodic
+    integrals, so the trapezoidal rule converges exponentially."""
+    lam_r, mean_tr, mean_phir = radial_mino_averages(energy, angmom, carter_q, a, rp, ra, npts)
+    chi = np.linspace(0, 2 * np.pi, npts, endpoint=False)
+    z2, dlam_th = polar_mino_rate(energy, angmom, carter_q, a, chi)
+    mean_tth = (a * a * energy * z2 * dlam_th).mean() / dlam_th.mean()
+    mean_phith = (angmom / (1 - z2) * dlam_th).mean() / dlam_th.mean()
+    return float(lam_r * (mean_tr + mean_tth)), float(lam_r * (mean_phir + mean_phith))
+
+
+def radial_mino_averages(energy: float, angmom: float, carter_q: float, a: float, rp: float,
+                         ra: float, npts: int = 256) -> tuple[float, float, float]:  # fmt: skip
+    """(Lambda_r, <T_r>, <Phi_r>): the Mino-time radial period and the Mino-time averages over it of
+    T_r(r) = (r^2 + a^2) P/Delta + aL - a^2 E and Phi_r(r) = aP/Delta - aE (orbit_periods)."""
+    p = 2 * rp * ra / (rp + ra)
+    e = (ra - rp) / (ra + rp)
+    rest = _radial_rest(energy, angmom, carter_q, a, rp, ra)
+    chi = np.linspace(0, 2 * np.pi, npts, endpoint=False)
+    r = p / (1 + e * np.cos(chi))
+    dlam_r = np.sqrt(1 - e * e) / ((1 + e * np.cos(chi)) * np.sqrt(rest(r)))
+    delta = r * r - 2 * r + a * a
+    pr = energy * (r * r + a * a) - a * angmom
+    t_r = (r * r + a * a) * pr / delta + a * angmom - a * a * energy
+    phi_r = a * pr / delta - a * energy
+    return (float(dlam_r.mean() * 2 * np.pi), float((t_r * dlam_r).mean() / dlam_r.mean()),
+            float((phi_r * dlam_r).mean() / dlam_r.mean()))  # fmt: skip
+
+
+def polar_mino_rate(energy: float, angmom: float, carter_q: float, a: float, psi) -> tuple:
+    """(z^2, dlambda/dpsi) along the polar motion cos(theta) = z_- cos(psi) (orbit_periods)."""
+    um = polar_turning_point(energy, angmom, carter_q, a)
+    b = a * a * (1 - energy * energy)
+    z2 = um * np.cos(psi) ** 2
+    return z2, 1.0 / np.sqrt(carter_q + angmom**2 + b - b * um - b * z2)
+
+
+def orbit_start(energy: float, angmom: float, carter_q: float, a: float, r0: float,
+                phi0: float = 0.0) -> tuple[float, ...]:  # fmt: skip
+    """BL (r, theta, phi, dr/dt, dtheta/dt, dphi/dt) of the geodesic at radius r0 on its
+    incoming branch, crossing the equator northwards (its ascending node) at azimuth phi0."""
+    th = np.pi / 2
+    rr = radial_potential(r0, energy, angmom, carter_q, a)
+    if rr < 0:
+        raise ValueError(f"the orbit does not reach r = {r0:.6g}M (R(r0) = {rr:.3g} < 0)")
+    dt, dphi = mino_rates(r0, th, energy, angmom, a)
+    return (r0, th, phi0, -np.sqrt(max(rr, 0.0)) / dt, -np.sqrt(carter_q) / dt, dphi / dt)

@@ -27,6 +27,7 @@
     sarracen's.
 15. LP19's blast wave (PHANTOM's srblast set-up) at three resolutions; the tilted disc of 1e5
     particles (PHANTOM's grdisc) with global and individual steps.
+16. Tidal disruptions of 1e5-particle stars through the first pericentre.
 """
 
 from __future__ import annotations
@@ -690,6 +691,53 @@ def lp19_section() -> str:
     return blast + "\n\n" + disc
 
 
+def tde_row(npart: int, spin: float, inclination: float, star_dir: Path) -> list[str]:
+    """One tidal disruption (beta = 5, e = 0.8, from apocentre) through the first pericentre and
+    on to 1.2 times its time: wall time, particle-updates per second, the step-bin range, the total
+    energy error in Delta-epsilon and the bound fraction. Its files go to star_dir, where the
+    relaxed star is kept for the next row."""
+    from grsph import run as runmod
+    from grsph.dump import read_dump
+    from grsph.evfile import read_ev
+    from grsph.scene import setup
+
+    settings = [f"npart={npart}", f"spin={spin}", f"inclination={inclination}"]
+    prefix = f"tde_a{spin:g}_i{inclination:g}"
+    first = read_dump(setup("tde", settings, star_dir, prefix).dumpfile)  # relaxes the star once
+    tmax = 1.2 * float(first.header["tde_tperi"])
+    files = setup("tde", [*settings, f"tmax={tmax!r}", "ndumps=12"], star_dir, prefix)
+    result = runmod.run(files.infile, progress=False)
+    ev = read_ev(star_dir / f"{prefix}.ev")
+    scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
+    de = np.abs(ev["etot"] - ev["etot"][0]).max() / scale
+    return [f"{npart}", f"{spin:g}", f"{inclination:g}", f"{result.walltime:.0f}",
+            f"{result.steps_this_run / result.integration_time:.3g}",
+            f"{int(ev['ibinmin'][-1])}-{int(ev['ibinmax'].max())}", f"{de:.2e}",
+            f"{ev['mbound'][-1] / ev['mass'][-1]:.3f}"]  # fmt: skip
+
+
+def tde_section() -> str:
+    """Section 16: tidal disruptions of 1e5-particle stars (beta = 5, e = 0.8, a = 0.9, in the
+    equator and inclined 60 deg) through the first pericentre."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as stars:
+        rows = [tde_row(100_000, 0.9, incl, Path(stars)) for incl in (0.0, 60.0)]
+    return _table(
+        [
+            "particles",
+            "a",
+            "inclination",
+            "wall [s]",
+            "updates/s",
+            "bins",
+            "|dE|/(M Delta-eps)",
+            "bound",
+        ],
+        rows,
+    )
+
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     """A Markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -1030,6 +1078,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "timesteps": timestep_section,
     "render": render_section,
     "lp19": lp19_section,
+    "tde": tde_section,
 }
 
 

@@ -63,6 +63,8 @@ def setup_main(argv: list[str] | None = None) -> int:
         files = setup(args.scene, args.set, args.dir, args.prefix)
     except (*EXPECTED, ValueError) as exc:
         return _fail("grsph-setup", exc, args.debug)
+    for note in files.notes:
+        print(f"grsph-setup: {note}")
     for warning in files.warnings:
         print(f"grsph-setup: warning: {warning}", file=sys.stderr)
     print(

@@ -19,6 +19,7 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.colors
 import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
@@ -333,6 +334,56 @@ def disc_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -
     return _save(fig, out)
 
 
+def tde_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
+    """A tidal disruption: the debris' column density in its orbital plane and edge-on, the
+    distribution of specific orbital energy dM/d(epsilon) (in Delta-epsilon = G M_BH R_*/r_t^2),
+    the fallback rate it maps to (Kepler's return times) with t^(-5/3), and the .ev's energy."""
+    from grsph.render import basis_along, render
+    from grsph.setups.tde import energy_distribution, fallback_rate, orbital_normal
+
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8.5))
+    normal = orbital_normal(d)
+    face = basis_along(normal)
+    edge = np.array([face[0], face[2], -face[1]])  # looking along the plane, the normal up
+    live = d.particles.alive
+    for ax, basis, what in ((axes[0, 0], face, "orbital plane"), (axes[0, 1], edge, "edge-on")):
+        xy = d.xyz[live] @ basis[:2].T
+        mid = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
+        half = 0.55 * float((xy.max(axis=0) - xy.min(axis=0)).max())
+        extent = (mid[0] - half, mid[0] + half, mid[1] - half, mid[1] + half)
+        pic = render(d, "rho", npix=300, basis=basis, extent=extent)
+        shown = np.ma.masked_less_equal(pic.image, 0)
+        vmax = float(shown.max()) if shown.count() else 1.0
+        im = ax.imshow(shown, origin="lower", extent=pic.extent, cmap="inferno",
+                       norm=matplotlib.colors.LogNorm(vmax * 1e-5, vmax))  # fmt: skip
+        fig.colorbar(im, ax=ax, label=r"$\int\rho\,dz$ [code units]")
+        if extent[0] < 0 < extent[1] and extent[2] < 0 < extent[3]:
+            ax.plot(0, 0, "c+")  # the hole
+        ax.set_title(what, fontsize=9)
+        ax.set_xlabel("x' [M]")
+        ax.set_ylabel("y' [M]")
+    x, dmde = energy_distribution(d)
+    axes[1, 0].step(x, dmde, where="mid")
+    axes[1, 0].set_xlabel(r"$(\epsilon - \epsilon_*)/\Delta\epsilon$")
+    axes[1, 0].set_ylabel(r"$dM/d\epsilon$ [$M_*/\Delta\epsilon$]")
+    t, mdot = fallback_rate(d)
+    ok = mdot > 0
+    if ok.any():
+        axes[1, 1].loglog(t[ok], mdot[ok], label="Kepler return times")
+        tp = t[ok][np.argmax(mdot[ok])]
+        axes[1, 1].loglog(
+            t[ok], mdot[ok].max() * (t[ok] / tp) ** (-5 / 3), "k--", lw=0.8, label=r"$t^{-5/3}$"
+        )
+        axes[1, 1].legend(fontsize=8)
+    _plain_log_labels(axes[1, 1].xaxis)
+    axes[1, 1].set_xlabel("t [GM/c^3]")
+    axes[1, 1].set_ylabel(r"$dM/dt$ [$M_*$ c^3/GM]")
+    fig.suptitle(f"{Path(dump_path).name}: t = {d.time:.5g}, beta = {float(d.header['tde_beta']):g}, "
+                 f"a = {float(d.header['spin']):g}", fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    return _save(fig, out)
+
+
 FIGURES = {
     "orbit": orbit_figure,
     "profile": profile_figure,
@@ -341,6 +392,7 @@ FIGURES = {
     "torus": torus_figure,
     "star": star_figure,
     "disc": disc_figure,
+    "tde": tde_figure,
 }
 
 
