@@ -271,3 +271,32 @@ def test_debris_through_the_kerr_schild_horizon_stays_physical(star_dump, tmp_pa
     mstar = float(d.header["star_mass"])
     assert 0.2 < ev["macc"][-1] / mstar < 0.6
     assert abs(ev["mass"][-1] + ev["macc"][-1] - mstar) < 1e-12 * mstar
+
+
+def test_every_key_of_the_scene_changed(tmp_path):
+    """grsph-setup tde with every .setup key away from its default (an n = 3, gamma = 4/3 star of 0.5 M_sun and
+    0.6 R_sun relaxed here, a 1e5 M_sun hole of spin -0.5 in Kerr-Schild, beta = 2, e = 0.5 from r0 = 1.2 r_t,
+    30 deg inclined with its node at 45 deg, the quintic kernel, no self-gravity) sets up and runs: the header's
+    orbit is the one solved for those elements, the star starts on its node at r0, the .in holds the choices."""
+    settings = ["mstar=0.5", "rstar=0.6", "n=3", "gamma=1.3333333333333333", "npart=300", "mbh_msun=1e5",
+                "spin=-0.5", "metric=kerrschild", "beta=2", "ecc=0.5", "inclination=30", "phi_node=45",
+                "start=r0", "r0=1.2", "kernel=quintic", "hfact=1.0", "selfgravity=false", "tree_accuracy=0.3",
+                "accradius=3", "C_force=0.1", "tmax=50", "ndumps=2"]  # fmt: skip
+    d, _ = setup_and_run("tde", settings, tmp_path)
+    h = d.header
+    rp = float(h["tde_rt"]) / 2
+    energy, angmom, q = kerr.orbit_constants(rp, 0.5, np.radians(30), -0.5)
+    assert (h["tde_E"], h["tde_L"], h["tde_Q"]) == pytest.approx((energy, angmom, q), rel=1e-12)
+    assert float(h["tde_r0"]) == pytest.approx(1.2 * float(h["tde_rt"]), rel=1e-12)
+    x0 = np.asarray(h["tde_centre_x"])
+    assert abs(x0[2]) < 1e-9 and np.degrees(np.arctan2(x0[1], x0[0])) == pytest.approx(
+        45
+        + np.degrees(
+            np.arctan2(-0.5, float(h["tde_r0"]))
+        )  # Kerr-Schild: phi_KS - phi = atan(a/r), abs=1e-6
+    )
+    values = d.params
+    assert values["kernel"]["kernel"] == "quintic" and values["gravity"]["selfgravity"] is False
+    assert values["accretion"]["accradius1"] == 3 and values["timestep"]["C_force"] == 0.1
+    assert values["metric"] == {"metric": "kerrschild", "mass1": 1.0, "spin": -0.5}
+    assert d.time == pytest.approx(50) and np.all(np.isfinite(d.particles.fluid["dens"]))
