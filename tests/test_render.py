@@ -199,4 +199,5 @@ def test_grsph_plot_render_and_movie(tmp_path, capsys):
     with pytest.raises(SystemExit):
         plot_main([str(dumpfile), "--render", "rho", "--extent", "0,1"])
     assert plot_main([str(dumpfile), "--render", "rho", "--cgs"]) == 1
-    assert "code units" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "code units" in err and "blastwave_00000.h5" in err  # names the file

@@ -36,11 +36,15 @@ class View:
     log: bool | None = None  #: None: log for densities, pressure, energy and entropy
     limits: tuple[float, float] | None = None
 
-    def picture(self, d) -> Picture:
-        return render(
-            d, self.field, self.section, self.axis, self.npix, self.extent, self.depth,
-            self.azimuth, self.inclination, self.cgs,
-        )  # fmt: skip
+    def picture(self, d, path: str | Path = "") -> Picture:
+        """The rendering of dump d; a fault names the file ``path`` it came from."""
+        try:
+            return render(
+                d, self.field, self.section, self.axis, self.npix, self.extent, self.depth,
+                self.azimuth, self.inclination, self.cgs,
+            )  # fmt: skip
+        except (ValueError, DumpError) as exc:
+            raise type(exc)(f"{path}: {exc}" if path else str(exc)) from None
 
     def use_log(self, image: np.ndarray) -> bool:
         if self.log is not None:
@@ -85,7 +89,7 @@ def _colour_label(pic: Picture) -> str:
 def render_figure(dump_path: str | Path, out: str | Path, view: View) -> Path:
     """A PNG of the dump's rendering with its colour bar."""
     d = read_dump(dump_path)
-    pic = view.picture(d)
+    pic = view.picture(d, dump_path)
     fig, ax = plt.subplots(figsize=(6.4, 5.4))
     im = draw(ax, pic, _norm(pic.image, view.use_log(pic.image), view.limits))
     fig.colorbar(im, ax=ax, label=_colour_label(pic))
@@ -113,10 +117,10 @@ def render_movie(prefix: str | Path, out: str | Path, view: View) -> Path:
     if not dumps:
         raise DumpError(f"no dumps {prefix}_NNNNN.h5 found")
     first = read_dump(dumps[0])
-    pic0 = view.picture(first)
+    pic0 = view.picture(first, dumps[0])
     if view.extent is None:
         view = View(**{**view.__dict__, "extent": pic0.extent})
-    pics = [pic0] + [view.picture(read_dump(p)) for p in dumps[1:]]
+    pics = [pic0] + [view.picture(read_dump(p), p) for p in dumps[1:]]
     stack = np.stack([p.image for p in pics])
     log = view.use_log(stack)
     norm = _norm(stack, log, view.limits)
