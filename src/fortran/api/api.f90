@@ -480,7 +480,7 @@ end subroutine api_column_kernel
 !> Pictures of n particles (render.f90) on npx x npy pixels of width dpix from (xmin, ymin):
 !! isection = 0 the column (z unused), 1 the section through z = zslice. img sums wa, wimg w.
 subroutine api_render(isection, n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
- use render, only: render_column, render_section
+ use render, only: render_particles
  !f2py threadsafe
  integer,  intent(in)  :: isection, n, npx, npy
  real(dp), intent(in)  :: x(n), y(n), z(n), h(n), wa(n), w(n), zslice, xmin, ymin, dpix
@@ -488,11 +488,7 @@ subroutine api_render(isection, n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, 
  integer,  intent(out) :: ierr
  img = 0._dp
  wimg = 0._dp
- if (isection /= 0) then
-    call render_section(n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
- else
-    call render_column(n, x, y, h, wa, w, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
- endif
+ call render_particles(isection, n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
 end subroutine api_render
 
 end module api

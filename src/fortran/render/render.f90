@@ -21,7 +21,7 @@ module render
  integer, parameter :: ntab = 4096     !< table points in q^2 on [0, radkern^2]
  integer, parameter :: nsimpson = 600  !< Simpson intervals per piece of the line-of-sight integral
  integer, parameter :: nsmall = 64     !< widest footprint (pixels) spread exactly
- public :: column_kernel, render_column, render_section
+ public :: column_kernel, render_particles
 
 contains
 
@@ -59,97 +59,43 @@ pure subroutine column_kernel(n, q2, fcol)
  enddo
 end subroutine column_kernel
 
-!> Column images of n particles at picture coordinates (x, y) with smoothing lengths h (dead
-!! ones, h <= 0, skipped): img += sum of wa = w A, wimg += sum of w, over npx x npy pixels of
-!! width dpix whose lower-left corner is (xmin, ymin). OpenMP over particles, each thread
-!! summing into its own picture.
-subroutine render_column(n, x, y, h, wa, w, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
- integer,  intent(in)    :: n, npx, npy
- real(dp), intent(in)    :: x(n), y(n), h(n), wa(n), w(n), xmin, ymin, dpix
+!> Pictures of n particles with smoothing lengths h (dead ones, h <= 0, skipped) on npx x npy
+!! pixels of width dpix whose lower-left corner is (xmin, ymin): img += sum of wa = w A, wimg +=
+!! sum of w; isection = 0 the column at picture coordinates (x, y) (z unused), otherwise the
+!! section through z = zslice. OpenMP over particles, each thread summing into its own picture.
+subroutine render_particles(isection, n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
+ integer,  intent(in)    :: isection, n, npx, npy
+ real(dp), intent(in)    :: x(n), y(n), z(n), h(n), wa(n), w(n), zslice, xmin, ymin, dpix
  real(dp), intent(inout) :: img(npx, npy), wimg(npx, npy)
  integer,  intent(out)   :: ierr
- real(dp) :: tab(0:ntab), q2tab(0:ntab), dq2inv
+ real(dp) :: tab(0:ntab), q2tab(0:ntab)
  real(dp), allocatable :: mine(:,:), minew(:,:)
- real(dp) :: foot(nsmall, nsmall)
- real(dp) :: hi, rs, rs2, hinv2, dy2, dx, fsum, scale, fk
- integer :: i, k, ip, jp, ip1, ip2, jp1, jp2, nfx, nfy
- logical :: exact
+ integer :: i, k
 
  ierr = ierr_ok
  if (npx < 1 .or. npy < 1 .or. .not.(dpix > 0._dp)) then
     ierr = ierr_bad_param
     return
  endif
- do k = 0, ntab
-    q2tab(k) = radkern2*k/ntab
- enddo
- call column_kernel(ntab + 1, q2tab, tab)
- dq2inv = ntab/radkern2
-
- !$omp parallel default(none) shared(n, x, y, h, wa, w, xmin, ymin, dpix, npx, npy, img, wimg, tab, dq2inv) &
- !$omp shared(radkern, cnormk) &
- !$omp private(mine, minew, foot, hi, rs, rs2, hinv2, dy2, dx, fsum, scale, fk, i, k, ip, jp, ip1, ip2, jp1, jp2) &
- !$omp private(nfx, nfy, exact)
+ tab = 0._dp
+ if (isection == 0) then
+    do k = 0, ntab
+       q2tab(k) = radkern2*k/ntab
+    enddo
+    call column_kernel(ntab + 1, q2tab, tab)
+ endif
+ !$omp parallel default(none) shared(isection, n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy) &
+ !$omp shared(img, wimg, tab) private(mine, minew, i)
  allocate(mine(npx, npy), minew(npx, npy))
  mine = 0._dp
  minew = 0._dp
  !$omp do schedule(dynamic, 1024)
  do i = 1, n
-    hi = h(i)
-    if (.not.(hi > 0._dp)) cycle
-    rs = radkern*hi
-    rs2 = rs*rs
-    hinv2 = 1._dp/(hi*hi)
-    ! pixel centres (xmin + (ip - 1/2) dpix) within the support, unclipped
-    ip1 = ceiling((x(i) - rs - xmin)/dpix + 0.5_dp)
-    ip2 = floor((x(i) + rs - xmin)/dpix + 0.5_dp)
-    jp1 = ceiling((y(i) - rs - ymin)/dpix + 0.5_dp)
-    jp2 = floor((y(i) + rs - ymin)/dpix + 0.5_dp)
-    nfx = ip2 - ip1 + 1
-    nfy = jp2 - jp1 + 1
-    if (nfx >= 1 .and. nfy >= 1 .and. (ip2 < 1 .or. jp2 < 1 .or. ip1 > npx .or. jp1 > npy)) cycle
-    exact = nfx <= nsmall .and. nfy <= nsmall
-    fsum = 0._dp
-    if (exact) then
-       do jp = jp1, jp2
-          dy2 = (ymin + (jp - 0.5_dp)*dpix - y(i))**2
-          do ip = ip1, ip2
-             dx = xmin + (ip - 0.5_dp)*dpix - x(i)
-             fk = column_lookup((dx*dx + dy2)*hinv2)
-             foot(ip - ip1 + 1, jp - jp1 + 1) = fk
-             fsum = fsum + fk
-          enddo
-       enddo
-    endif
-    if (exact .and. .not.(fsum > 0._dp)) then
-       ! no pixel centre within the support: all of it into the pixel the particle is in
-       ip = floor((x(i) - xmin)/dpix) + 1
-       jp = floor((y(i) - ymin)/dpix) + 1
-       if (ip >= 1 .and. ip <= npx .and. jp >= 1 .and. jp <= npy) then
-          mine(ip, jp) = mine(ip, jp) + wa(i)/dpix**2
-          minew(ip, jp) = minew(ip, jp) + w(i)/dpix**2
-       endif
-    elseif (exact) then
-       scale = 1._dp/(fsum*dpix**2)
-       do jp = max(jp1, 1), min(jp2, npy)
-          do ip = max(ip1, 1), min(ip2, npx)
-             fk = foot(ip - ip1 + 1, jp - jp1 + 1)*scale
-             mine(ip, jp) = mine(ip, jp) + wa(i)*fk
-             minew(ip, jp) = minew(ip, jp) + w(i)*fk
-          enddo
-       enddo
+    if (.not.(h(i) > 0._dp)) cycle
+    if (isection == 0) then
+       call spread_column(x(i), y(i), h(i), wa(i), w(i), tab, xmin, ymin, dpix, npx, npy, mine, minew)
     else
-       scale = cnormk*hinv2
-       do jp = max(jp1, 1), min(jp2, npy)
-          dy2 = (ymin + (jp - 0.5_dp)*dpix - y(i))**2
-          if (dy2 >= rs2) cycle
-          do ip = max(ip1, 1), min(ip2, npx)
-             dx = xmin + (ip - 0.5_dp)*dpix - x(i)
-             fk = column_lookup((dx*dx + dy2)*hinv2)*scale
-             mine(ip, jp) = mine(ip, jp) + wa(i)*fk
-             minew(ip, jp) = minew(ip, jp) + w(i)*fk
-          enddo
-       enddo
+       call spread_section(x(i), y(i), z(i) - zslice, h(i), wa(i), w(i), xmin, ymin, dpix, npx, npy, mine, minew)
     endif
  enddo
  !$omp end do
@@ -159,6 +105,74 @@ subroutine render_column(n, x, y, h, wa, w, xmin, ymin, dpix, npx, npy, img, wim
  !$omp end critical (render_sum)
  deallocate(mine, minew)
  !$omp end parallel
+end subroutine render_particles
+
+!> One particle's column: wa C_3 F(q)/h^2 into mine (w into minew) at the pixel centres within
+!! its support; a footprint of at most nsmall pixels across is normalised over all its pixel
+!! centres (also those outside the picture), so that the picture gets exactly its share of wa.
+pure subroutine spread_column(xi, yi, hi, wai, wi, tab, xmin, ymin, dpix, npx, npy, mine, minew)
+ real(dp), intent(in)    :: xi, yi, hi, wai, wi, tab(0:ntab), xmin, ymin, dpix
+ integer,  intent(in)    :: npx, npy
+ real(dp), intent(inout) :: mine(npx, npy), minew(npx, npy)
+ real(dp) :: foot(nsmall, nsmall), rs, rs2, hinv2, dy2, dx, fsum, scale, fk, dq2inv
+ integer :: ip, jp, ip1, ip2, jp1, jp2, nfx, nfy
+ logical :: exact
+
+ dq2inv = ntab/radkern2
+ rs = radkern*hi
+ rs2 = rs*rs
+ hinv2 = 1._dp/(hi*hi)
+ ! pixel centres (xmin + (ip - 1/2) dpix) within the support, unclipped
+ ip1 = ceiling((xi - rs - xmin)/dpix + 0.5_dp)
+ ip2 = floor((xi + rs - xmin)/dpix + 0.5_dp)
+ jp1 = ceiling((yi - rs - ymin)/dpix + 0.5_dp)
+ jp2 = floor((yi + rs - ymin)/dpix + 0.5_dp)
+ nfx = ip2 - ip1 + 1
+ nfy = jp2 - jp1 + 1
+ if (nfx >= 1 .and. nfy >= 1 .and. (ip2 < 1 .or. jp2 < 1 .or. ip1 > npx .or. jp1 > npy)) return
+ exact = nfx <= nsmall .and. nfy <= nsmall
+ fsum = 0._dp
+ if (exact) then
+    do jp = jp1, jp2
+       dy2 = (ymin + (jp - 0.5_dp)*dpix - yi)**2
+       do ip = ip1, ip2
+          dx = xmin + (ip - 0.5_dp)*dpix - xi
+          fk = column_lookup((dx*dx + dy2)*hinv2)
+          foot(ip - ip1 + 1, jp - jp1 + 1) = fk
+          fsum = fsum + fk
+       enddo
+    enddo
+ endif
+ if (exact .and. .not.(fsum > 0._dp)) then
+    ! no pixel centre within the support: all of it into the pixel the particle is in
+    ip = floor((xi - xmin)/dpix) + 1
+    jp = floor((yi - ymin)/dpix) + 1
+    if (ip >= 1 .and. ip <= npx .and. jp >= 1 .and. jp <= npy) then
+       mine(ip, jp) = mine(ip, jp) + wai/dpix**2
+       minew(ip, jp) = minew(ip, jp) + wi/dpix**2
+    endif
+ elseif (exact) then
+    scale = 1._dp/(fsum*dpix**2)
+    do jp = max(jp1, 1), min(jp2, npy)
+       do ip = max(ip1, 1), min(ip2, npx)
+          fk = foot(ip - ip1 + 1, jp - jp1 + 1)*scale
+          mine(ip, jp) = mine(ip, jp) + wai*fk
+          minew(ip, jp) = minew(ip, jp) + wi*fk
+       enddo
+    enddo
+ else
+    scale = cnormk*hinv2
+    do jp = max(jp1, 1), min(jp2, npy)
+       dy2 = (ymin + (jp - 0.5_dp)*dpix - yi)**2
+       if (dy2 >= rs2) cycle
+       do ip = max(ip1, 1), min(ip2, npx)
+          dx = xmin + (ip - 0.5_dp)*dpix - xi
+          fk = column_lookup((dx*dx + dy2)*hinv2)*scale
+          mine(ip, jp) = mine(ip, jp) + wai*fk
+          minew(ip, jp) = minew(ip, jp) + wi*fk
+       enddo
+    enddo
+ endif
 
 contains
  !> F at q^2 by linear interpolation in the table (0 outside the support)
@@ -172,63 +186,34 @@ pure real(dp) function column_lookup(qq)
  kk = int(t)
  column_lookup = tab(kk) + (t - kk)*(tab(kk + 1) - tab(kk))
 end function column_lookup
-end subroutine render_column
+end subroutine spread_column
 
-!> Cross-section images on the plane z = zslice: img += sum of wa C_3 f(q)/h^3, wimg the same
-!! with w, q the 3D distance over h, at the centres of npx x npy pixels of width dpix from
-!! (xmin, ymin). Particles that do not reach the plane (|z - zslice| >= R h) add nothing.
-subroutine render_section(n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg, ierr)
- integer,  intent(in)    :: n, npx, npy
- real(dp), intent(in)    :: x(n), y(n), z(n), h(n), wa(n), w(n), zslice, xmin, ymin, dpix
- real(dp), intent(inout) :: img(npx, npy), wimg(npx, npy)
- integer,  intent(out)   :: ierr
- real(dp), allocatable :: mine(:,:), minew(:,:)
- real(dp) :: hi, rs2, hinv2, dz2, dy2, dx, q2, f, df, scale
- integer :: i, ip, jp, ip1, ip2, jp1, jp2
+!> One particle's section: wa C_3 f(q)/h^3 into mine (w into minew) at the pixel centres, q the
+!! 3D distance over h to the plane's point, dz the particle's distance from the plane.
+pure subroutine spread_section(xi, yi, dz, hi, wai, wi, xmin, ymin, dpix, npx, npy, mine, minew)
+ real(dp), intent(in)    :: xi, yi, dz, hi, wai, wi, xmin, ymin, dpix
+ integer,  intent(in)    :: npx, npy
+ real(dp), intent(inout) :: mine(npx, npy), minew(npx, npy)
+ real(dp) :: rs2, reach, hinv2, dz2, dy2, dx, q2, f, df, scale
+ integer :: ip, jp
 
- ierr = ierr_ok
- if (npx < 1 .or. npy < 1 .or. .not.(dpix > 0._dp)) then
-    ierr = ierr_bad_param
-    return
- endif
- !$omp parallel default(none) shared(n, x, y, z, h, wa, w, zslice, xmin, ymin, dpix, npx, npy, img, wimg) &
- !$omp shared(radkern2, cnormk) &
- !$omp private(mine, minew, hi, rs2, hinv2, dz2, dy2, dx, q2, f, df, scale, i, ip, jp, ip1, ip2, jp1, jp2)
- allocate(mine(npx, npy), minew(npx, npy))
- mine = 0._dp
- minew = 0._dp
- !$omp do schedule(dynamic, 1024)
- do i = 1, n
-    hi = h(i)
-    if (.not.(hi > 0._dp)) cycle
-    rs2 = radkern2*hi*hi
-    dz2 = (z(i) - zslice)**2
-    if (dz2 >= rs2) cycle
-    hinv2 = 1._dp/(hi*hi)
-    scale = cnormk*hinv2/hi
-    ip1 = max(1, ceiling((x(i) - sqrt(rs2 - dz2) - xmin)/dpix + 0.5_dp))
-    ip2 = min(npx, floor((x(i) + sqrt(rs2 - dz2) - xmin)/dpix + 0.5_dp))
-    jp1 = max(1, ceiling((y(i) - sqrt(rs2 - dz2) - ymin)/dpix + 0.5_dp))
-    jp2 = min(npy, floor((y(i) + sqrt(rs2 - dz2) - ymin)/dpix + 0.5_dp))
-    do jp = jp1, jp2
-       dy2 = (ymin + (jp - 0.5_dp)*dpix - y(i))**2
-       do ip = ip1, ip2
-          dx = xmin + (ip - 0.5_dp)*dpix - x(i)
-          q2 = (dx*dx + dy2 + dz2)*hinv2
-          if (q2 >= radkern2) cycle
-          call get_kernel(sqrt(q2), f, df)
-          mine(ip, jp) = mine(ip, jp) + wa(i)*f*scale
-          minew(ip, jp) = minew(ip, jp) + w(i)*f*scale
-       enddo
+ rs2 = radkern2*hi*hi
+ dz2 = dz*dz
+ if (dz2 >= rs2) return
+ hinv2 = 1._dp/(hi*hi)
+ scale = cnormk*hinv2/hi
+ reach = sqrt(rs2 - dz2)
+ do jp = max(1, ceiling((yi - reach - ymin)/dpix + 0.5_dp)), min(npy, floor((yi + reach - ymin)/dpix + 0.5_dp))
+    dy2 = (ymin + (jp - 0.5_dp)*dpix - yi)**2
+    do ip = max(1, ceiling((xi - reach - xmin)/dpix + 0.5_dp)), min(npx, floor((xi + reach - xmin)/dpix + 0.5_dp))
+       dx = xmin + (ip - 0.5_dp)*dpix - xi
+       q2 = (dx*dx + dy2 + dz2)*hinv2
+       if (q2 >= radkern2) cycle
+       call get_kernel(sqrt(q2), f, df)
+       mine(ip, jp) = mine(ip, jp) + wai*f*scale
+       minew(ip, jp) = minew(ip, jp) + wi*f*scale
     enddo
  enddo
- !$omp end do
- !$omp critical (render_sum)
- img = img + mine
- wimg = wimg + minew
- !$omp end critical (render_sum)
- deallocate(mine, minew)
- !$omp end parallel
-end subroutine render_section
+end subroutine spread_section
 
 end module render
