@@ -300,3 +300,26 @@ def test_every_key_of_the_scene_changed(tmp_path):
     assert values["accretion"]["accradius1"] == 3 and values["timestep"]["C_force"] == 0.1
     assert values["metric"] == {"metric": "kerrschild", "mass1": 1.0, "spin": -0.5}
     assert d.time == pytest.approx(50) and np.all(np.isfinite(d.particles.fluid["dens"]))
+
+
+@pytest.mark.slow(
+    reason="a 1e4-particle star relaxed (about 1.5 min) and disrupted (about 1.5 min) on 2 cores"
+)
+def test_full_disruption_at_1e4_particles(tmp_path):
+    """beta = 1, parabolic, a = 0, 1e4 particles to twice the time to pericentre: half the mass bound (0.45-0.55;
+    measured 0.500), the width of dM/d(epsilon), half the range holding the central 98 % of the mass, within
+    1-1.5 Delta-epsilon (measured 1.14; 0.63 at pericentre, where the rms is the frozen-in 0.32: measured 0.325),
+    and the total energy within 0.02 Delta-epsilon (measured 4e-4)."""
+    from grsph.setups.tde import specific_energies
+
+    d, _ = setup_and_run("tde", ["npart=10000", "beta=1", "ecc=1", "ndumps=4"], tmp_path)
+    eps, m = specific_energies(d)
+    deps = float(d.header["tde_deps"])
+    x = (eps - (float(d.header["tde_E"]) - 1)) / deps
+    order = np.argsort(x)
+    cum = np.cumsum(m[order]) / m.sum()
+    lo, hi = x[order][np.searchsorted(cum, [0.01, 0.99])]
+    assert 0.45 < m[eps < 0].sum() / m.sum() < 0.55
+    assert 1.0 < (hi - lo) / 2 < 1.5
+    ev = read_ev(tmp_path / "tde.ev")
+    assert np.abs(ev["etot"] - ev["etot"][0]).max() < 0.02 * float(d.header["star_mass"]) * deps
