@@ -30,6 +30,7 @@ from scipy.special import erfinv
 
 from grsph import core
 from grsph.analytic import coordinates, kerr
+from grsph.lattice import roberts_2d
 from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import Particles
 from grsph.variants import KERNELS, VISCOSITIES
@@ -70,8 +71,6 @@ SCHEMA: Schema = {
 }  # fmt: skip
 
 GROUP_DOCS = {"disc": "the disc and its hole (M = 1)", "run": "solver choices and output"}
-_PHI2 = 1.324717957244746  # the plastic number: Roberts' 2D recurrence (as the torus scene)
-_ALPHA2 = np.array([1 / _PHI2, 1 / _PHI2**2])
 
 
 def surface_density(R: np.ndarray, d: dict) -> np.ndarray:
@@ -118,7 +117,7 @@ def make(values: Values, directory: Path) -> Scene:
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (dm[1:] + dm[:-1]) * np.diff(grid))])
     sigma0 = mdisc / cum[-1]
     R = np.interp((np.arange(n) + 0.5) / n * cum[-1], cum, grid)
-    seq = np.mod(0.5 + np.outer(np.arange(1, n + 1), _ALPHA2), 1.0)
+    seq = roberts_2d(n)
     psi = 2 * np.pi * seq[:, 0]
     cs = sound_speed(R, d)
     H = cs * R**1.5

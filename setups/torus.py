@@ -37,6 +37,7 @@ from grsph.setups import Scene
 
 from grsph import core
 from grsph.analytic import torus
+from grsph.lattice import ROBERTS_2D
 from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import ITYPE_GAS, Particles
 from grsph.relax import relax
@@ -94,9 +95,6 @@ SCHEMA: Schema = {
 }  # fmt: skip
 
 GROUP_DOCS = {"torus": "the torus and its hole (M = 1)", "run": "solver choices and output"}
-# the 2D additive recurrence of Roberts (2018): alpha_k = 1/phi^k, phi^3 = phi + 1 (the plastic number)
-_PHI2 = 1.324717957244746
-_ALPHA2 = np.array([1 / _PHI2, 1 / _PHI2**2])
 
 
 def orbital_period(rmax: float, spin: float) -> float:
@@ -262,7 +260,7 @@ def _rings(
     nr, nz = int(np.ceil(rextent / d0)), int(np.ceil(zextent / d0))
     idx = np.array(np.meshgrid(np.arange(nr), np.arange(-nz, nz), indexing="ij")).reshape(2, -1).T
     rz = (idx + 0.5) * d0
-    rank = np.mod(0.5 + idx @ _ALPHA2, 1.0)
+    rank = np.mod(0.5 + idx @ ROBERTS_2D, 1.0)  # Roberts' recurrence over the site indices
     keep = rank < (rhostar(rz) / rhostar_max) ** (2 / 3)
     npts = int(keep.sum())
     points = Particles.zeros(npts, mass=1.0)

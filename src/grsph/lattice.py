@@ -40,3 +40,13 @@ def close_packed_box(n: int, side: float) -> np.ndarray:
     y = (j + (layer + 0.5) / 3) * dy
     z = (k + 0.5) * dz
     return np.column_stack([x, y, z]) - 0.5 * side
+
+
+#: Roberts' 2D additive recurrence (2018): alpha_k = 1/phi^k, phi the plastic number (phi^3 = phi + 1)
+PLASTIC = 1.324717957244746
+ROBERTS_2D = np.array([1 / PLASTIC, 1 / PLASTIC**2])
+
+
+def roberts_2d(n: int) -> np.ndarray:
+    """(n, 2) points of Roberts' quasi-random sequence in the unit square, frac(1/2 + i alpha), i = 1..n."""
+    return np.mod(0.5 + np.outer(np.arange(1, n + 1), ROBERTS_2D), 1.0)

@@ -194,12 +194,8 @@ def render(
     periodic = np.asarray(d.header.get("periodic", np.zeros(3))) != 0
     if extent is None and along.any() and periodic.any():
         # an axis-aligned view of a periodic box: the box itself (its images fill the edges)
-        lo = np.minimum(
-            basis @ np.asarray(d.header["xmin"], float), basis @ np.asarray(d.header["xmax"], float)
-        )
-        hi = np.maximum(
-            basis @ np.asarray(d.header["xmin"], float), basis @ np.asarray(d.header["xmax"], float)
-        )
+        corners = basis @ np.array([d.header["xmin"], d.header["xmax"]], dtype=float).T
+        lo, hi = corners.min(axis=1), corners.max(axis=1)
         extent = (lo[0], hi[0], lo[1], hi[1])
     if extent is None:
         lo, hi = xyz[:, :2].min(axis=0), xyz[:, :2].max(axis=0)

@@ -68,13 +68,21 @@ def _norm(image: np.ndarray, log: bool, limits: tuple[float, float] | None):
     return matplotlib.colors.Normalize(*limits)
 
 
+def shown(image: np.ndarray, log: bool) -> np.ma.MaskedArray:
+    """The image with its empty pixels (no particle; and <= 0 on a log scale) masked, drawn blank."""
+    masked = np.ma.masked_invalid(image)
+    return np.ma.masked_less_equal(masked, 0) if log else masked
+
+
 def draw(ax, pic: Picture, norm) -> matplotlib.image.AxesImage:
     """Draw a picture on ax (pixels with no particle left blank)."""
-    shown = np.ma.masked_invalid(pic.image)
-    if isinstance(norm, matplotlib.colors.LogNorm):
-        shown = np.ma.masked_less_equal(shown, 0)
     im = ax.imshow(
-        shown, origin="lower", extent=pic.extent, norm=norm, cmap="inferno", interpolation="none"
+        shown(pic.image, isinstance(norm, matplotlib.colors.LogNorm)),
+        origin="lower",
+        extent=pic.extent,
+        norm=norm,
+        cmap="inferno",
+        interpolation="none",
     )
     ax.set_xlabel(pic.xlabel)
     ax.set_ylabel(pic.ylabel)
@@ -132,8 +140,7 @@ def render_movie(prefix: str | Path, out: str | Path, view: View) -> Path:
     fig.tight_layout()
     with writer.saving(fig, str(out), dpi=100):
         for path, pic in zip(dumps, pics, strict=True):
-            shown = np.ma.masked_invalid(pic.image)
-            im.set_data(np.ma.masked_less_equal(shown, 0) if log else shown)
+            im.set_data(shown(pic.image, log))
             title.set_text(f"{Path(path).name}: t = {pic.time:.4g}")
             writer.grab_frame()
     plt.close(fig)

@@ -338,6 +338,7 @@ def tde_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) ->
     """A tidal disruption: the debris' column density in its orbital plane and edge-on, the
     distribution of specific orbital energy dM/d(epsilon) (in Delta-epsilon = G M_BH R_*/r_t^2),
     the fallback rate it maps to (Kepler's return times) with t^(-5/3), and the .ev's energy."""
+    from grsph.apps.pictures import shown
     from grsph.render import basis_along, render
     from grsph.setups.tde import energy_distribution, fallback_rate, orbital_normal
 
@@ -352,9 +353,9 @@ def tde_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) ->
         half = 0.55 * float((xy.max(axis=0) - xy.min(axis=0)).max())
         extent = (mid[0] - half, mid[0] + half, mid[1] - half, mid[1] + half)
         pic = render(d, "rho", npix=300, basis=basis, extent=extent)
-        shown = np.ma.masked_less_equal(pic.image, 0)
-        vmax = float(shown.max()) if shown.count() else 1.0
-        im = ax.imshow(shown, origin="lower", extent=pic.extent, cmap="inferno",
+        image = shown(pic.image, True)
+        vmax = float(image.max()) if image.count() else 1.0
+        im = ax.imshow(image, origin="lower", extent=pic.extent, cmap="inferno",
                        norm=matplotlib.colors.LogNorm(vmax * 1e-5, vmax))  # fmt: skip
         fig.colorbar(im, ax=ax, label=r"$\int\rho\,dz$ [code units]")
         if extent[0] < 0 < extent[1] and extent[2] < 0 < extent[3]:
