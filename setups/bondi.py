@@ -53,7 +53,13 @@ SCHEMA: Schema = {
         "rin": Key(7.0, "inner radius of the shell (geodesic)", "M", lo=2.2),
         "rout": Key(8.0, "outer radius of the shell (geodesic)", "M", lo=2.3),
         "npart": Key(10000, "number of particles, about (geodesic)", "", lo=100, hi=100_000_000),
-        "rc": Key(8.0, "sonic radius (michel)", "M", lo=6.0, lo_open=True),
+        "rc": Key(
+            8.0,
+            "sonic radius (michel): above (3 gamma - 2)/(2 (gamma - 1)) M, 2.25M for gamma 5/3",
+            "M",
+            lo=1.5,
+            lo_open=True,
+        ),
         "rinject": Key(18.1, "injection radius (michel)", "M", lo=3.0),
         "nfreq": Key(
             7, "shells are geodesic spheres of 10 nfreq^2 + 2 particles (michel)", "", lo=1, hi=1000
@@ -140,6 +146,12 @@ def make(values: Values, directory: Path) -> Scene:
 
 def _michel(b: Values, coords: str, accradius: float, hfact: float) -> tuple[Particles, dict, dict]:
     """The Michel flow from the accretion radius out to rinject, and its boundary shells."""
+    rmin = bondi.min_sonic_radius(b["gamma"])
+    if not b["rc"] > rmin * (1 + 1e-12):
+        raise ParamError(
+            f"&bondi rc = {b['rc']}: a transonic flow with gamma = {b['gamma']:g} needs "
+            f"rc > (3 gamma - 2)/(2 (gamma - 1)) M = {rmin:g}M"
+        )
     if not b["rinject"] > b["rc"]:
         raise ParamError(
             f"&bondi rinject = {b['rinject']}: inject outside the sonic radius rc = {b['rc']}"

@@ -3,10 +3,16 @@ in 1D or as a 2D/3D slab periodic across the tube.
 
 Particles of equal mass: nx spacings of the left state in [xleft, x0], the right state's
 spacing set by its density (rho* = Gamma rho), so the mass per particle is the same everywhere.
-In a slab both states sit on cubic lattices of nearly isotropic spacing; the width across the
-tube is nyz right-state spacings, rounded to a whole number of left-state spacings (the right
-lattice is stretched across by at most half a spacing and its x spacing set to keep the mass). Beyond each end, fixed particles of the same state (PHANTOM's boundary type 3) form
-walls as deep as the kernel's reach. Presets (Marti & Mueller 2003, Living Rev. Relativ. 6, 7, Sec. 6.2):
+In a slab both states sit on lattices of nearly isotropic spacing, close-packed by default (fcc
+layers with rows along x, as PHANTOM's srshock) or cubic; the cross section is about nyz
+right-state spacings wide, filled by the left lattice at its ideal spacings, and the right
+lattice is stretched across to the same section (its x spacing set to keep the mass). The cubic
+lattice fails in 3D: each lattice plane is a sheet whose in-plane neighbours fall inside the
+kernel's inflection point once a rarefaction stretches it along x (MM1: 3.8-fold), and the
+sheets buckle into clumps (MM1's plateau 38 % too dense at nx = 50); the close-packed rows, each
+offset by half a spacing along x from the next, do not. Beyond each end, fixed particles of
+the same state (PHANTOM's boundary type 3) form walls as deep as the kernel's reach. Presets
+(Marti & Mueller 2003, Living Rev. Relativ. 6, 7, Sec. 6.2):
 - ``mm1``: rho, P = (10, 40/3) | (1, 1e-6), gamma 5/3 (mildly relativistic; LP19's first tube)
 - ``mm2``: (1, 1000) | (1, 0.01), gamma 5/3 (blast wave, Lorentz factor 3.59 in the shell)
 - ``sod_nr``: (1, 1e-4) | (0.125, 1e-5), gamma 1.4: Sod's problem with c_s ~ 1e-2, the
@@ -24,6 +30,7 @@ from grsph.setups import Scene
 
 from grsph import core
 from grsph.analytic.riemann import State, solve_newtonian, solve_sr
+from grsph.lattice import close_packed, cubic
 from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import ITYPE_BOUNDARY, Particles
 from grsph.variants import ENERGY_VARIABLES, KERNELS
@@ -63,6 +70,11 @@ SCHEMA: Schema = {
         "ndim": Key(
             1, "dimensions: 1, or 2/3 for a slab periodic across the tube", "", choices=(1, 2, 3)
         ),
+        "lattice": Key(
+            "closepacked",
+            "slab lattice (ndim > 1): closepacked (fcc layers, as PHANTOM's srshock), or cubic",
+            choices=("closepacked", "cubic"),
+        ),
         "nyz": Key(
             6,
             "slab width across the tube, in particle spacings of the right state (ndim > 1)",
@@ -97,24 +109,39 @@ def states(values: Values) -> tuple[State, State, float]:
     )
 
 
-def _lattice(a: float, b: float, dx: float, nwall: int, right: bool) -> np.ndarray:
-    """Positions at spacing dx filling [a, b], plus nwall wall layers beyond the outer end."""
-    n = round((b - a) / dx)
-    k = np.arange(0, n + nwall) if right else np.arange(-nwall, n)
-    return a + (k + 0.5) * dx
-
-
-def _slab(x: np.ndarray, dy: float, width: float, ndim: int) -> np.ndarray:
-    """Positions (n, 3): the x values repeated on a lattice of spacing dy across a slab of that width."""
+def _cross_section(
+    dx: float, lattice: str, ndim: int, sides: tuple[float, float], stretch: bool
+) -> tuple[tuple[int, int], tuple[float, float]]:
+    """Rows along y and layers along z, (ny, nz) and (dy, dz), of a lattice of spacing dx along x
+    across a slab with these sides: at the lattice's ideal spacings, as many as fill about the
+    sides (stretch False), or stretched to fill them exactly (stretch True). A close-packed
+    lattice keeps an even number of rows and a multiple of three layers, so that it is periodic."""
     if ndim == 1:
-        return np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
-    ny = round(width / dy)
-    ys = (np.arange(ny) + 0.5) * dy
-    cross = np.array(np.meshgrid(ys, ys if ndim == 3 else [0.0], indexing="ij")).reshape(2, -1).T
-    out = np.zeros((len(x) * len(cross), 3))
-    out[:, 0] = np.repeat(x, len(cross))
-    out[:, 1:] = np.tile(cross, (len(x), 1))
-    return out
+        return (1, 1), (1.0, 1.0)
+    close = lattice == "closepacked"
+    ideal = (dx * np.sqrt(0.75), dx * np.sqrt(6.0) / 3) if close else (dx, dx)
+    multiple = (2, 3) if close else (1, 1)
+    counts = [
+        m * max(1, round(side / (m * d))) for side, d, m in zip(sides, ideal, multiple, strict=True)
+    ]
+    spacings = [side / c for side, c in zip(sides, counts, strict=True)] if stretch else list(ideal)
+    if ndim == 2:  # one layer
+        counts[1], spacings[1] = 1, 1.0
+    return (counts[0], counts[1]), (spacings[0], spacings[1])
+
+
+def _positions(
+    lattice: str, ndim: int, start: float, n: int, nwall: int, right: bool, dx: float, cross
+) -> np.ndarray:
+    """Points (n, 3) of one state: n planes of spacing dx from ``start`` (rightwards), plus nwall
+    wall planes beyond its outer end, each plane the cross section (counts, spacings) across."""
+    (ny, nz), (dy, dz) = cross
+    build = close_packed if lattice == "closepacked" else cubic
+    i0 = 0 if right else -nwall
+    x = build(n + nwall, ny, nz, (dx, dy, dz), i0)
+    x[:, 0] += start
+    x[:, ndim:] = 0.0
+    return x
 
 
 def _lorentz(v: float) -> float:
@@ -132,21 +159,24 @@ def make(values: Values, directory: Path) -> Scene:
     kernel, ien = run["kernel"], run["ien_type"]
     ndim = st["ndim"]
     hfact = KERNELS[kernel].hfact
+    lattice = st["lattice"] if ndim > 1 else "cubic"
     dxl = (st["x0"] - st["xleft"]) / st["nx"]
     dens_l, dens_r = left.rho * _lorentz(left.v), right.rho * _lorentz(right.v)  # rho* at t = 0
-    if ndim == 1:
-        width, dyl, dyr = 1.0, 1.0, 1.0
-    else:
-        dxr_iso = dxl * (dens_l / dens_r) ** (1.0 / ndim)
-        nyl = max(1, round(st["nyz"] * dxr_iso / dxl))
-        width = nyl * dxl
-        dyl, dyr = dxl, width / st["nyz"]
-    mass = dens_l * dxl * dyl ** (ndim - 1)  # rho* dV, equal for every particle
-    dxr = mass / (dens_r * dyr ** (ndim - 1))
+    width = st["nyz"] * dxl * (dens_l / dens_r) ** (1.0 / ndim)  # nyz right-state spacings
+    cross_l = _cross_section(dxl, lattice, ndim, (width, width), stretch=False)
+    sides = (cross_l[0][0] * cross_l[1][0], cross_l[0][1] * cross_l[1][1])
+    cross_r = _cross_section(width / st["nyz"], lattice, ndim, sides, stretch=True)
+    area_l, area_r = (np.prod(c[1][: ndim - 1]) for c in (cross_l, cross_r))
+    mass = dens_l * dxl * area_l  # rho* dV, equal for every particle
+    dxr = mass / (dens_r * area_r)
     nwall = int(np.ceil(KERNELS[kernel].radkern * hfact)) + 2
-    xl = _lattice(st["xleft"], st["x0"], dxl, nwall, right=False)
-    xr = _lattice(st["x0"], st["xright"], dxr, nwall, right=True)
-    x = np.concatenate([_slab(xl, dyl, width, ndim), _slab(xr, dyr, width, ndim)])
+    nxr = round((st["xright"] - st["x0"]) / dxr)
+    x = np.concatenate(
+        [
+            _positions(lattice, ndim, st["xleft"], st["nx"], nwall, False, dxl, cross_l),
+            _positions(lattice, ndim, st["x0"], nxr, nwall, True, dxr, cross_r),
+        ]
+    )
     p = Particles.zeros(len(x), mass=mass)
     p.add_fluid()
     p.xyz[:] = x
@@ -159,9 +189,7 @@ def make(values: Values, directory: Path) -> Scene:
     f["u"][:] = f["pr"] / ((gamma - 1) * f["dens"])
     f["w"][:] = 1 + gamma / (gamma - 1) * f["pr"] / f["dens"]
     p.vxyz[:, 0] = np.where(is_left, left.v, right.v)
-    p.h[:] = hfact * np.where(
-        is_left, (dxl * dyl ** (ndim - 1)) ** (1 / ndim), (dxr * dyr ** (ndim - 1)) ** (1 / ndim)
-    )
+    p.h[:] = hfact * np.where(is_left, dxl * area_l, dxr * area_r) ** (1 / ndim)
     core.set_metric("minkowski")
     core.set_eos(2, gamma)
     core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], ien, f["rhostar"], p.pxyz, f["en"])
@@ -170,7 +198,7 @@ def make(values: Values, directory: Path) -> Scene:
         "ndim": ndim,
         "periodic": np.array([0, int(ndim > 1), int(ndim > 2)], dtype=np.int32),
         "xmin": np.array([st["xleft"], 0.0, 0.0]),
-        "xmax": np.array([st["xright"], width, width]),
+        "xmax": np.array([st["xright"], *sides]),
         "ien_type": ien,
         "gamma": gamma,
         "ieos": 2,

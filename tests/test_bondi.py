@@ -54,6 +54,43 @@ def test_michel_solution_matches_reference_table():
     np.testing.assert_allclose(got, np.array(list(table.values())), rtol=2e-6)
 
 
+@pytest.mark.parametrize(
+    ("gamma", "rcs"),
+    [(5.0 / 3.0, (2.26, 2.5, 3.0, 4.0, 6.0, 8.0, 30.0)), (4.0 / 3.0, (3.01, 4.0, 8.0))],
+)
+def test_michel_sonic_point_is_a_critical_point_for_every_rc(gamma, rcs):
+    """For every sonic radius above (3 gamma - 2)/(2 (gamma - 1)) M, down to 1 % above it, (r_c, T_c) is a critical
+    point of Bernoulli's F(T, r) = (1 + (1+n) T)^2 (1 - 2M/r + C1^2/(r^4 T^2n)) - C2 (F = dF/dT = dF/dr = 0 to 1e-8
+    of its terms' size, central differences of step 1e-5), and the accretion branch is continuous through it."""
+    n = 1 / (gamma - 1)
+    for rc in rcs:
+        k = bondi.michel_constants(rc, gamma)
+
+        def f(t, r, k=k):
+            return (1 + (1 + n) * t) ** 2 * (1 - 2 / r + k.c1**2 / (r**4 * t ** (2 * n))) - k.c2
+
+        dt, dr = 1e-5 * k.tc, 1e-5 * rc
+        dfdt = (f(k.tc + dt, rc) - f(k.tc - dt, rc)) / (2 * dt) * k.tc
+        dfdr = (f(k.tc, rc + dr) - f(k.tc, rc - dr)) / (2 * dr) * rc
+        assert max(abs(f(k.tc, rc)), abs(dfdt), abs(dfdr)) < 1e-8 * k.c2, (rc, dfdt, dfdr)
+        t_in, t_out = bondi.michel(np.array([rc * (1 - 1e-4), rc * (1 + 1e-4)]), k).u / n
+        assert t_in > k.tc > t_out and (t_in - t_out) / k.tc < 1e-2, (rc, t_in, t_out)
+
+
+def test_michel_refuses_sonic_radii_at_or_below_the_bound(tmp_path):
+    """A sonic radius at or below (3 gamma - 2)/(2 (gamma - 1)) M has no transonic flow: the solver and the scene say so,
+    naming the limit (2.25M for gamma = 5/3, 3M for gamma = 4/3)."""
+    from grsph.params import ParamError
+    from grsph.scene import setup
+
+    assert bondi.min_sonic_radius(5.0 / 3.0) == pytest.approx(2.25)
+    assert bondi.min_sonic_radius(4.0 / 3.0) == pytest.approx(3.0)
+    with pytest.raises(ValueError, match=r"rc > .* = 2.25M"):
+        bondi.michel_constants(2.25, 5.0 / 3.0)
+    with pytest.raises(ParamError, match=r"&bondi rc = 2.9: .* gamma = 1.33333 .* = 3M"):
+        setup("bondi", ["solution=michel", "rc=2.9", "gamma=1.3333333333333333"], tmp_path)
+
+
 def test_kerr_schild_time_component_is_regular_at_the_horizon():
     """u^t of the geodesic inflow in Kerr-Schild coordinates is (1 - s^3)/(1 - s^2), s = sqrt(2M/r): finite at r = 2M."""
     r = np.array([2.0 + 1e-9, 3.0, 10.0])
@@ -190,6 +227,24 @@ def test_michel_flow_with_injection_stays_on_the_exact_solution(tmp_path):
         assert abs(mdot / bondi.michel_constants(8.0).mdot - 1) < 0.1
     for key in ("rho", "v", "u"):
         assert errs[10][key] < errs[7][key]
+
+
+def test_michel_flow_with_a_sonic_point_inside_6m(tmp_path):
+    """A Michel flow with r_c = 4M (below the 6M the scene once refused; gamma 5/3 allows 2.25M), Kerr-Schild, nfreq = 7,
+    to t = 20M: L1 relative errors over 3M-15M of rho and u below 0.055 and 0.036 (measured 0.0445, 0.0293, as at
+    r_c = 8M) and of v_r below 0.2 (measured 0.16, twice the 8M flow's: the flow is subsonic out from 4M, where |v_r|
+    is a small fraction of the sound speed and a percent of pressure noise is a large part of it), and the
+    accretion rate over 10M-20M within 10 % of the exact one (measured +4 %)."""
+    d, _ = setup_and_run(
+        "bondi",
+        ["solution=michel", "nfreq=7", "tmax=20", "ndumps=2", "rc=4", "metric=kerrschild"],
+        tmp_path,
+    )
+    errs = scene.l1_errors(d)
+    assert errs["rho"] < 0.055 and errs["u"] < 0.036 and errs["v"] < 0.2, errs
+    ev = read_ev(tmp_path / "bondi.ev")
+    mdot = (ev["macc"][2] - ev["macc"][1]) / (ev["time"][2] - ev["time"][1])
+    assert abs(mdot / bondi.michel_constants(4.0).mdot - 1) < 0.1, mdot
 
 
 def test_michel_flow_agrees_in_schwarzschild_and_kerr_schild(tmp_path):

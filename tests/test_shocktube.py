@@ -113,3 +113,31 @@ def test_3d_slab_agrees_with_1d(tmp_path):
             np.abs(three[key] - np.interp(x3, x1[order], one[key][order])) * vol3
         ) / np.sum(vol3)
         assert diff < err_1d, (key, diff, err_1d)
+
+
+def _plateau_and_transverse(tmp_path, lattice: str) -> tuple[float, float]:
+    """Median rest-mass density on MM1's post-rarefaction plateau (0.04 < x < 0.13 at t = 0.2,
+    exact 2.639) and the rms transverse speed over |x| < 0.4 of a 3D slab (nx = 50, 13k particles)."""
+    d, _ = setup_and_run(
+        "shocktube",
+        ["preset=mm1", "nx=50", "ndim=3", "tmax=0.2", "ndumps=1", f"lattice={lattice}"],
+        tmp_path,
+    )
+    x, live = d.xyz[:, 0], d.itype == 1
+    plateau = live & (x > 0.04) & (x < 0.13)
+    inside = live & (np.abs(x) < 0.4)
+    vperp2 = d.vxyz[inside, 1] ** 2 + d.vxyz[inside, 2] ** 2
+    return float(np.median(d.particles.fluid["dens"][plateau])), float(np.sqrt(vperp2.mean()))
+
+
+def test_3d_slab_plateau_needs_close_packed_layers(tmp_path):
+    """MM1 as a 3D slab: on the close-packed lattice the plateau behind the rarefaction holds its exact
+    density (median within 2 % of 2.639, measured +1.1 %) and the transverse speeds stay small (rms < 0.01,
+    measured 0.0068); on a cubic lattice it does not (measured +38 %): each lattice plane is a sheet whose
+    in-plane neighbours fall inside the kernel's inflection point (q < 0.76 for the quintic) once the
+    rarefaction has stretched it 3.8-fold along x, and the sheets buckle into clumps."""
+    exact = 2.6393
+    rho, vperp = _plateau_and_transverse(tmp_path / "fcc", "closepacked")
+    assert abs(rho / exact - 1) < 0.02 and vperp < 0.01, (rho, vperp)
+    rho_cubic, _ = _plateau_and_transverse(tmp_path / "cubic", "cubic")
+    assert rho_cubic / exact - 1 > 0.2, rho_cubic

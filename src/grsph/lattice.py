@@ -1,11 +1,12 @@
 """Uniform particle lattices filling a periodic cube of side ``side`` centred on the origin.
 
-- cubic: n^3 points at the centres of n^3 cells;
+- cubic: n^3 points at the centres of n^3 cells (``cubic`` for any box of cells);
 - close-packed: face-centred cubic, as triangular layers stacked ABC (each layer shifted by a
   third of a row spacing over the holes of the one below); n points along x, an even number of
   rows (spacing dx sqrt(3)/2) and a multiple of three layers (dx sqrt(6)/3), each stretched by
   less than a spacing so that the lattice is periodic in the box (PHANTOM's set_unifdis makes
-  the same choice of counts, so the two codes put the same number of particles in a box).
+  the same choice of counts, so the two codes put the same number of particles in a box);
+  ``close_packed`` lays the same lattice in any box of rows and layers.
 """
 
 from __future__ import annotations
@@ -13,10 +14,22 @@ from __future__ import annotations
 import numpy as np
 
 
+def cubic(
+    nx: int, ny: int, nz: int, spacing: tuple[float, float, float], i0: int = 0
+) -> np.ndarray:
+    """(nx ny nz, 3) cell centres of a rectangular lattice in [i0 dx, (i0 + nx) dx] x [0, ny dy]
+    x [0, nz dz] (spacing = dx, dy, dz)."""
+    axes = [
+        (np.arange(i0, i0 + nx) + 0.5) * spacing[0],
+        (np.arange(ny) + 0.5) * spacing[1],
+        (np.arange(nz) + 0.5) * spacing[2],
+    ]
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(3, -1).T
+
+
 def cubic_box(n: int, side: float) -> np.ndarray:
     """(n^3, 3) points of a cubic lattice of spacing side/n."""
-    g = ((np.arange(n) + 0.5) / n - 0.5) * side
-    return np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T
+    return cubic(n, n, n, (side / n,) * 3) - 0.5 * side
 
 
 def close_packed_counts(n: int) -> tuple[int, int, int]:
@@ -28,18 +41,29 @@ def close_packed_counts(n: int) -> tuple[int, int, int]:
     return n, 2 * (ny // 2), 3 * (nz // 3)
 
 
+def close_packed(
+    nx: int, ny: int, nz: int, spacing: tuple[float, float, float], i0: int = 0
+) -> np.ndarray:
+    """(nx ny nz, 3) points of a face-centred-cubic lattice in [i0 dx, (i0 + nx) dx] x [0, ny dy]
+    x [0, nz dz] (spacing = dx, dy, dz): rows along x, an even number ny of them per layer (each
+    row shifted by dx/2 from the last), nz layers stacked ABC (nz = 1: one triangular layer, the
+    2D close packing). Periodic in y and z when ny is even and nz a multiple of three (or 1)."""
+    dx, dy, dz = spacing
+    i, j, k = (
+        a.ravel()
+        for a in np.meshgrid(np.arange(i0, i0 + nx), np.arange(ny), np.arange(nz), indexing="ij")
+    )
+    layer = k % 3 if nz > 1 else np.zeros_like(k)  # A, B, C
+    x = (i + 0.25 + 0.5 * ((j + layer) % 2)) * dx
+    y = (j + (layer + 0.5) / 3 if nz > 1 else j + 0.5) * dy
+    z = (k + 0.5) * dz
+    return np.column_stack([x, y, z])
+
+
 def close_packed_box(n: int, side: float) -> np.ndarray:
     """(nx ny nz, 3) points of the periodic face-centred-cubic lattice with n points along x."""
-    nx, ny, nz = close_packed_counts(n)
-    dx, dy, dz = side / nx, side / ny, side / nz
-    i, j, k = (
-        a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
-    )
-    layer = k % 3  # A, B, C
-    x = (i + 0.25 + 0.5 * ((j + layer) % 2)) * dx
-    y = (j + (layer + 0.5) / 3) * dy
-    z = (k + 0.5) * dz
-    return np.column_stack([x, y, z]) - 0.5 * side
+    counts = close_packed_counts(n)
+    return close_packed(*counts, tuple(side / c for c in counts)) - 0.5 * side
 
 
 #: Roberts' 2D additive recurrence (2018): alpha_k = 1/phi^k, phi the plastic number (phi^3 = phi + 1)

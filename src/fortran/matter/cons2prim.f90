@@ -13,7 +13,8 @@
 !!   entropy:  P = K rho^gamma,                       f' = -1 + gamma P p^2/(rho Gamma^2 w^3)
 !!   energy:   P = (rho*/sqrt(-g)) (w Gamma alpha - e - p_i beta^i),
 !!             f' = -1 + gamma/(gamma-1) [1 - p^2 P/(rho Gamma^2 w^3)]
-!! (LP19 Sec. 7, derived for grsph in docs/theory.md), to |dw|/w < tol_c2p, safeguarded by bisection inside a bracket
+!! (LP19 Sec. 7, derived for grsph in docs/theory.md), to |dw|/w < tol_c2p or until f is within its
+!! own rounding noise (the energy form at high Lorentz factor, see residual), safeguarded by bisection inside a bracket
 !! (entropy: [1, 1 + gamma/(gamma-1) K rho_max^(gamma-1)], where f changes sign; energy: the
 !! sign change of f found by a geometric scan), so that it converges for every physical state.
 module cons2prim
@@ -130,7 +131,7 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
  real(dp), intent(inout) :: w
  real(dp), intent(out)   :: v(3), dens, u, pr
  integer,  intent(out)   :: ierr
- real(dp) :: alpha, betaup(3), gammaup(3,3), p2, pbeta, gfac, lo, hi, fhi, df, lorentz, u0
+ real(dp) :: alpha, betaup(3), gammaup(3,3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, lorentz, u0
  integer  :: k
  logical  :: converged
 
@@ -150,7 +151,7 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     if (en > 0._dp) then
        call safe_newton(lo, hi, w, converged, known_signs=.true.)
     else   ! cold gas, K = 0 to rounding (as the dissipation can leave it): w = 1 if f(1) = 0
-       call residual(lo, fhi, df)
+       call residual(lo, fhi, df, fnoise)
        converged = (fhi == 0._dp)
        w = lo
     endif
@@ -164,7 +165,7 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
        hi = 1._dp
        do k = 1, 1000
           hi = 1.05_dp*hi
-          call residual(hi, fhi, df)
+          call residual(hi, fhi, df, fnoise)
           if (fhi >= 0._dp) exit
           lo = hi
        enddo
@@ -188,19 +189,21 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
 
 contains
 
- !> Newton-Raphson from the guess w, kept at w >= 1; converged when |dw| < tol_c2p w.
+ !> Newton-Raphson from the guess w, kept at w >= 1; converged when |dw| < tol_c2p w or when
+ !! the step is within the rounding noise of the residual (|f| <= 2 fnoise: the state's
+ !! condition number, not the tolerance, limits the accuracy there).
 pure subroutine plain_newton(w, ok)
  real(dp), intent(inout) :: w
  logical,  intent(out)   :: ok
- real(dp) :: wnew, fw, dfw
+ real(dp) :: wnew, fw, dfw, fnoise
  integer  :: its
  ok = .false.
  w = max(w, 1._dp)
  do its = 1, itsmax_c2p
-    call residual(w, fw, dfw)
+    call residual(w, fw, dfw, fnoise)
     if (.not.(dfw > 0._dp)) return       ! off the physical branch: the bracketed solver decides
     wnew = max(w - fw/dfw, 0.5_dp*(1._dp + w))
-    if (abs(wnew - w) < tol_c2p*wnew) then
+    if (abs(wnew - w) < tol_c2p*wnew .or. abs(fw) <= 2._dp*fnoise) then
        w = wnew
        ok = .true.
        return
@@ -216,7 +219,7 @@ pure subroutine safe_newton(a, b, w, ok, known_signs)
  real(dp), intent(inout) :: w
  logical,  intent(out)   :: ok
  logical,  intent(in)    :: known_signs
- real(dp) :: wl, wh, fl, fh, fw, dfw, wnew
+ real(dp) :: wl, wh, fl, fh, fw, dfw, wnew, fnoise
  integer  :: its
  ok = .false.
  wl = a
@@ -224,8 +227,8 @@ pure subroutine safe_newton(a, b, w, ok, known_signs)
  if (known_signs) then
     fl = 1._dp
  else
-    call residual(wl, fl, dfw)
-    call residual(wh, fh, dfw)
+    call residual(wl, fl, dfw, fnoise)
+    call residual(wh, fh, dfw, fnoise)
     if (fl == 0._dp .or. fh == 0._dp) then
        w = merge(wl, wh, fl == 0._dp)
        ok = .true.
@@ -236,7 +239,7 @@ pure subroutine safe_newton(a, b, w, ok, known_signs)
  endif
  if (.not.(w > wl .and. w < wh)) w = 0.5_dp*(wl + wh)
  do its = 1, 4*itsmax_c2p
-    call residual(w, fw, dfw)
+    call residual(w, fw, dfw, fnoise)
     if (fw == 0._dp) then
        ok = .true.
        return
@@ -249,7 +252,7 @@ pure subroutine safe_newton(a, b, w, ok, known_signs)
     endif
     wnew = w - fw/dfw
     if (.not.(wnew > wl .and. wnew < wh)) wnew = 0.5_dp*(wl + wh)   ! Newton left the bracket
-    if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl) then
+    if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl .or. abs(fw) <= 2._dp*fnoise) then
        w = wnew
        ok = .true.
        return
@@ -258,19 +261,25 @@ pure subroutine safe_newton(a, b, w, ok, known_signs)
  enddo
 end subroutine safe_newton
 
- !> f(w) and f'(w) of the module header for the current conserved state.
-pure subroutine residual(wtry, fw, dfw)
+ !> f(w) and f'(w) of the module header for the current conserved state, and fnoise, the
+ !! rounding error of f: eps w for the entropy form; for the energy form the pressure is the
+ !! small difference of w Gamma alpha, e and p_i beta^i, so f carries eps gamma/(gamma-1)
+ !! (w Gamma alpha + |e| + |p_i beta^i|) Gamma/alpha, which at high Gamma (or a large shift, as
+ !! near a Kerr-Schild horizon) exceeds tol_c2p w and would keep Newton-Raphson stepping in noise.
+pure subroutine residual(wtry, fw, dfw, fnoise)
  real(dp), intent(in)  :: wtry
- real(dp), intent(out) :: fw, dfw
+ real(dp), intent(out) :: fw, dfw, fnoise
  real(dp) :: gam, rho, p
  gam = sqrt(1._dp + p2/(wtry*wtry))
  rho = rhostar*alpha/(sqrtg*gam)
  if (ien_type == ien_entropy) then
     p = pressure_from_entropy(en, rho)
     dfw = -1._dp + gamma*p*p2/(rho*gam*gam*wtry**3)
+    fnoise = epsilon(1._dp)*wtry
  else
     p = rhostar/sqrtg*(wtry*gam*alpha - en - pbeta)
     dfw = -1._dp + gfac*(1._dp - p2*p/(wtry**3*gam*gam*rho))
+    fnoise = epsilon(1._dp)*(wtry + gfac*(wtry*gam*alpha + abs(en) + abs(pbeta))*gam/alpha)
  endif
  fw = enthalpy(p, rho) - wtry
 end subroutine residual

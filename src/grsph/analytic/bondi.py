@@ -89,10 +89,27 @@ class MichelConstants:
         return 4 * np.pi * self.c1
 
 
+def min_sonic_radius(gamma: float = 5.0 / 3.0, m: float = 1.0) -> float:
+    """The smallest sonic radius of a transonic polytropic flow, (3 gamma - 2)/(2 (gamma - 1)) M.
+
+    At the sonic point the flow speed is the sound speed, V_c^2 = u_c^2/(1 - 3 u_c^2) with
+    u_c^2 = M/(2 r_c); a polytrope's sound speed a^2 = gamma T/(1 + (n+1) T) stays below
+    sqrt(gamma - 1) however hot it is (T -> infinity), so V_c^2 < gamma - 1 = 1/n, that is
+    r_c > (3 gamma - 2)/(2 (gamma - 1)) M: 2.25M for gamma = 5/3, 3M for 4/3 (and the speed
+    bound u_c^2 < 1/3, r_c > 1.5M, is then met). T_c diverges as r_c falls to it."""
+    return m * (3 * gamma - 2) / (2 * (gamma - 1))
+
+
 def michel_constants(rc: float = 8.0, gamma: float = 5.0 / 3.0, m: float = 1.0) -> MichelConstants:
-    """u_c^2 = M/(2 r_c), V_c^2 = u_c^2/(1 - 3 u_c^2), T_c = n V_c^2/((1 + n)(1 - n V_c^2))."""
-    if not rc > 6 * m:
-        raise ValueError(f"sonic radius rc = {rc}: must exceed 6M for a transonic accretion flow")
+    """u_c^2 = M/(2 r_c), V_c^2 = u_c^2/(1 - 3 u_c^2), T_c = n V_c^2/((1 + n)(1 - n V_c^2)), for
+    any r_c above min_sonic_radius."""
+    rmin = min_sonic_radius(gamma, m)
+    if not rc > rmin * (1 + 1e-12):  # at the bound to rounding: T_c would be a rounding error
+        raise ValueError(
+            f"sonic radius rc = {rc}: a transonic flow with gamma = {gamma:g} needs rc > "
+            f"(3 gamma - 2)/(2 (gamma - 1)) M = {rmin:g}M (there the sound speed at the sonic "
+            "point reaches its bound sqrt(gamma - 1) and the temperature diverges)"
+        )
     n = 1 / (gamma - 1)
     uc2 = m / (2 * rc)
     vc2 = uc2 / (1 - 3 * uc2)
@@ -114,7 +131,7 @@ def michel_temperature(r: float, k: MichelConstants) -> float:
     def f(t: float) -> float:
         return (1 + (1 + n) * t) ** 2 * (1 - 2 * k.m / r + k.c1**2 / (r**4 * t ** (2 * n))) - k.c2
 
-    lo, hi = 1e-12, 1e3
+    lo, hi = 1e-12, 1e3 * (1 + k.tc)  # near the smallest sonic radius T_c grows without bound
     tmin = minimize_scalar(
         lambda lt: f(np.exp(lt)),
         bounds=(np.log(lo), np.log(hi)),

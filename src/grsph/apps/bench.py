@@ -109,34 +109,51 @@ def throughput(n: int, threads: int, tend: float = 200.0) -> float:
     return steps / wall
 
 
-def shocktube_row(preset: str, nx: int) -> tuple[dict[str, float], float, int]:
-    """(L1 errors, wall seconds, particle-updates) of a 1D shock tube run to t = 0.4."""
+def shocktube_row(preset: str, nx: int, tmax: float = 0.4) -> tuple[dict[str, float], float, int]:
+    """(L1 errors, wall seconds, particle-updates) of a 1D shock tube run to tmax."""
     import tempfile
 
     from grsph.scene import setup_and_run
     from grsph.setups import shocktube
 
+    settings = [f"preset={preset}", f"nx={nx}", "ndumps=1", f"tmax={tmax}"]
     with tempfile.TemporaryDirectory() as tmp:
-        d, result = setup_and_run("shocktube", [f"preset={preset}", f"nx={nx}", "ndumps=1"], tmp)
+        d, result = setup_and_run("shocktube", settings, tmp)
     return shocktube.l1_errors(d), result.walltime, result.nsteps
+
+
+def slab_run(
+    preset: str, nx: int, nyz: int, tmax: float, threads: int, lattice: str = "closepacked"
+) -> tuple[object, object]:
+    """(last dump, RunResult) of a 3D shock-tube slab (quintic) run to tmax."""
+    import tempfile
+
+    from grsph.scene import setup_and_run
+
+    core.set_num_threads(threads)
+    settings = [f"preset={preset}", f"nx={nx}", f"nyz={nyz}", "ndim=3", f"tmax={tmax}", "ndumps=1"]
+    with tempfile.TemporaryDirectory() as tmp:
+        d, result = setup_and_run("shocktube", [*settings, f"lattice={lattice}"], tmp)
+    core.set_num_threads(os.cpu_count() or 1)
+    return d, result
 
 
 def slab_speed(
     preset: str, nx: int, nyz: int, tmax: float, threads: int
 ) -> tuple[int, float, float, float]:
     """(particles, wall seconds, particle-updates/s, L1(rho)) of a 3D shock-tube slab (quintic) run to tmax."""
-    import tempfile
-
-    from grsph.scene import setup_and_run
     from grsph.setups import shocktube
 
-    core.set_num_threads(threads)
-    settings = [f"preset={preset}", f"nx={nx}", f"nyz={nyz}", "ndim=3", f"tmax={tmax}", "ndumps=1"]
-    with tempfile.TemporaryDirectory() as tmp:
-        d, result = setup_and_run("shocktube", settings, tmp)
-    core.set_num_threads(os.cpu_count() or 1)
+    d, result = slab_run(preset, nx, nyz, tmax, threads)
     rate = result.nsteps / result.walltime
     return d.particles.n, result.walltime, rate, shocktube.l1_errors(d)["rho"]
+
+
+def transverse_speeds(d, window: float = 0.4) -> tuple[float, float]:
+    """(rms, max) of sqrt(v_y^2 + v_z^2) over the live gas within ``window`` of the tube's centre."""
+    inside = (np.abs(d.xyz[:, 0] - d.header["x0"]) < window) & (d.itype == 1)
+    vperp = np.hypot(d.vxyz[inside, 1], d.vxyz[inside, 2])
+    return float(np.sqrt(np.mean(vperp**2))), float(vperp.max())
 
 
 def hydro_throughput(npartx: int, threads: int, nsteps: int = 3) -> tuple[int, float]:
@@ -738,6 +755,76 @@ def tde_section() -> str:
     )
 
 
+def cons2prim_states(
+    metric: str, spin: float, r: float, lorentz: float, u: float, n: int, seed: int = 1
+) -> tuple[np.ndarray, ...]:
+    """(xyz, v, rho, u) of n gas states at radius r (random directions of position and motion)
+    whose normal-frame Lorentz factor is ``lorentz``: V^i of norm sqrt(1 - 1/W^2) in the spatial
+    metric, v^i = alpha V^i - beta^i."""
+    from grsph.analytic.coordinates import position
+
+    rng = np.random.default_rng(seed)
+    th, ph = np.arccos(rng.uniform(-0.95, 0.95, n)), rng.uniform(0, 2 * np.pi, n)
+    core.set_metric(metric, 1.0, spin)
+    xyz = np.array([position(metric, spin, r, t, p) for t, p in zip(th, ph, strict=True)])
+    gcov, gcon, _ = core.metric_at(xyz)
+    alpha = 1 / np.sqrt(-gcon[:, 0, 0])
+    beta = -gcon[:, 1:, 0] / gcon[:, 0, 0][:, None]
+    d = rng.normal(size=(n, 3))
+    d /= np.sqrt(np.einsum("ni,nij,nj->n", d, gcov[:, 1:, 1:], d))[:, None]
+    v = alpha[:, None] * np.sqrt(1 - 1 / lorentz**2) * d - beta
+    return np.ascontiguousarray(xyz), np.ascontiguousarray(v), np.ones(n), np.full(n, u)
+
+
+def cons2prim_cost(
+    states: tuple[np.ndarray, ...], ien: str, gamma: float = 5.0 / 3.0, repeats: int = 3
+) -> tuple[float, float]:
+    """(us per state on one thread, best of ``repeats``; max |u/u_exact - 1|) of recovering the
+    states from their conserved variables, each guess 1 % off (as a previous step leaves it)."""
+    xyz, v, rho, u = states
+    n = len(rho)
+    rs, p, en = np.zeros(n), np.zeros((n, 3)), np.zeros(n)
+    core.prim2cons(xyz, v, rho, u, ien, rs, p, en)
+    core.set_num_threads(1)
+    best = np.inf
+    for _ in range(repeats):
+        w = (1 + gamma * u) * 1.01
+        v2, d2, u2, pr = np.zeros((n, 3)), np.zeros(n), np.zeros(n), np.zeros(n)
+        t0 = time.perf_counter()
+        core.cons2prim(xyz, rs, p, en, ien, w, v2, d2, u2, pr)
+        best = min(best, time.perf_counter() - t0)
+    core.set_num_threads(os.cpu_count() or 1)
+    return best / n * 1e6, float(np.abs(u2 / u - 1).max())
+
+
+def cons2prim_section() -> str:
+    """Section 17: cons2prim's cost per state against the Lorentz factor, both energy variables."""
+    core.set_eos(2, 5.0 / 3.0)
+    rows = []
+    for metric, spin, r in (("minkowski", 0.0, 5.0), ("kerrschild", 0.9, 1.6), ("kerr", 0.9, 2.5)):
+        for lorentz in (1.5, 10.0, 100.0, 1000.0):
+            for u in (1.0, 1e-4):
+                states = cons2prim_states(metric, spin, r, lorentz, u, 20000)
+                cells = []
+                for ien in ("entropy", "energy"):
+                    cost, err = cons2prim_cost(states, ien)
+                    cells += [f"{cost:.3f}", f"{err:.1e}"]
+                rows.append([metric, f"{r:g}", f"{lorentz:g}", f"{u:g}", *cells])
+    return _table(
+        [
+            "metric",
+            "r [M]",
+            "Gamma",
+            "u",
+            "entropy [us/state]",
+            "max du/u",
+            "energy [us/state]",
+            "max du/u",
+        ],
+        rows,
+    )
+
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     """A Markdown table."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -810,7 +897,7 @@ def density_section() -> str:
 
 
 def slab_section() -> str:
-    """Section 5: 3D MM1 and MM2 slabs, speed and error."""
+    """Section 5: 3D MM1 and MM2 slabs, speed and error; then the lattices' accuracy, 3D against 1D."""
     rows, one, maxthreads = [], None, core.omp_max_threads()
     for preset, nx, nyz, tmax, threads in (
         ("mm1", 256, 8, 0.1, 1),
@@ -834,7 +921,7 @@ def slab_section() -> str:
                 f"{l1:.3e}",
             ]
         )
-    return _table(
+    speed = _table(
         [
             "problem",
             "nx",
@@ -845,6 +932,50 @@ def slab_section() -> str:
             "particle-updates/s",
             "speed-up",
             "L1(rho)",
+        ],
+        rows,
+    )
+    return speed + "\n\n" + slab_accuracy_table()
+
+
+def slab_accuracy_table() -> str:
+    """The slab on each lattice against the 1D tube at the same nx: L1 errors and transverse speeds."""
+    from grsph.setups import shocktube
+
+    rows = []
+    for preset, nx, nyz, tmax in (("mm1", 128, 10, 0.2), ("mm2", 100, 6, 0.4)):
+        err1, _, _ = shocktube_row(preset, nx, tmax)
+        rows.append(
+            [preset, "1D", str(nx), "", *(f"{err1[k]:.3e}" for k in ("rho", "v", "p")), "", "", ""]
+        )
+        for lattice in ("cubic", "closepacked"):
+            d, result = slab_run(preset, nx, nyz, tmax, core.omp_max_threads(), lattice)
+            err = shocktube.l1_errors(d)
+            rms, vmax = transverse_speeds(d)
+            rows.append(
+                [
+                    preset,
+                    lattice,
+                    str(nx),
+                    str(d.particles.n),
+                    *(f"{err[k]:.3e}" for k in ("rho", "v", "p")),
+                    f"{rms:.4f}",
+                    f"{vmax:.3f}",
+                    f"{result.walltime:.0f}",
+                ]
+            )
+    return _table(
+        [
+            "problem",
+            "lattice",
+            "nx",
+            "particles",
+            "L1(rho)",
+            "L1(v)",
+            "L1(P)",
+            "rms v_perp",
+            "max v_perp",
+            "wall [s]",
         ],
         rows,
     )
@@ -1079,6 +1210,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "render": render_section,
     "lp19": lp19_section,
     "tde": tde_section,
+    "cons2prim": cons2prim_section,
 }
 
 
