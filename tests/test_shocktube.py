@@ -48,19 +48,55 @@ def test_mm2_blast_wave(tmp_path):
     assert errs["rho"] < 0.173 and errs["v"] < 0.0144 and errs["p"] < 7.3
 
 
-def test_mm2_energy_form_fails_loudly(tmp_path):
-    """A known limit, stated rather than hidden: in the energy form the first half kick of MM2 gives the cold gas
-    next to the 1e5 pressure jump a momentum whose kinetic energy its energy variable has not received (the
-    work term vanishes at v = 0), so e < sqrt(1 + p^2) there; the run stops with the particle and that state."""
-    from grsph.core import GrsphError
+def _energy_drift(tmp_path, *settings) -> tuple[dict[str, float], float]:
+    """(L1 errors, relative change of the total energy) of a 1D tube run to its end."""
+    from grsph.evfile import read_ev
 
-    with pytest.raises(GrsphError) as err:
-        _l1(tmp_path, "preset=mm2", "nx=100", "ien_type=energy")
-    msg = str(err.value)
-    assert "stopped at t=0.0" in msg and "at particle" in msg
-    pmom = float(msg.split("pxyz=[")[1].split()[0])
-    energy = float(msg.split("energy=")[1].rstrip(")"))
-    assert energy < np.sqrt(1 + pmom**2)
+    errs = _l1(tmp_path, *settings)
+    etot = read_ev(tmp_path / "shocktube.ev")["etot"]
+    return errs, float(etot[-1] / etot[0] - 1)
+
+
+def test_mm2_energy_form(tmp_path):
+    """MM2 (P ratio 1e5) in the energy form, nx = 200: L1 errors as the entropy form's (measured 0.1354, 0.0180, 5.70
+    against 0.1355, 0.0180, 5.67; bounds +20 %) and the total energy conserved to 1e-5 (measured 4.8e-6; entropy form
+    2.2e-5). The first half kick gives the cold gas beside the jump a momentum whose work its energy has not yet
+    received (e^2 < 1 + p^2, no solution): there, and only there, the primitives come from the entropy and e is
+    reset (cons2prim:dual_energy_primitive); those resets are the energy error left."""
+    errs, drift = _energy_drift(tmp_path, "preset=mm2", "nx=200", "ien_type=energy")
+    assert errs["rho"] < 0.163 and errs["v"] < 0.0216 and errs["p"] < 6.84, errs
+    assert abs(drift) < 1e-5, drift
+
+
+# to t = 0.2: the streams leave the fixed walls at the ends behind, and by then their tails are at
+# |x| = 0.3, still outside the shocked region the errors are measured over
+WALL_SHOCK = ["preset=custom", "rhol=1", "rhor=1", "tmax=0.2"]
+
+
+def test_ultrarelativistic_wall_shock_converges_in_the_energy_form(tmp_path):
+    """Cold streams colliding at v = +-0.99 (Gamma = 7.09; the planar shock reflection of Marti & Mueller 2003, Sec.
+    6.2.3) to t = 0.2, energy form: L1(rho) falls at order > 0.85 from nx = 200 to 400 (measured 0.277 -> 0.131, order 1.08), is
+    below the entropy form's (0.347 -> 0.201) and the total energy is conserved to 2e-6 (measured 7.3e-7, 3.7e-7; the
+    entropy form gains 0.4 %): the post-shock density is (gamma Gamma + 1)/(gamma - 1) = 19.2."""
+    streams = [*WALL_SHOCK, "pl=0.01", "pr=0.01", "vxl=0.99", "vxr=-0.99", "ien_type=energy"]
+    runs = {nx: _energy_drift(tmp_path / str(nx), *streams, f"nx={nx}") for nx in (200, 400)}
+    assert runs[400][0]["rho"] < 0.157, runs[400]
+    assert np.log2(runs[200][0]["rho"] / runs[400][0]["rho"]) > 0.85
+    assert all(abs(drift) < 2e-6 for _, drift in runs.values()), runs
+
+
+def test_wall_shock_at_lorentz_224_needs_the_energy_form(tmp_path):
+    """Streams at v = +-0.99999 (Gamma = 224, P/rho = 1e-4): in the energy form the shocked density 560.6 is reached
+    with L1(rho) below 3.5 % of it at nx = 200 and 2 % at 400 (measured 2.8 %, 1.5 %) and the energy is conserved
+    to 1e-10 (measured 7e-12); the entropy form, which conserves energy only to its truncation error, gains 94 % of
+    it at nx = 200 and its L1(rho) is 67 % of the shocked density (asserted: more than 30 %)."""
+    streams = [*WALL_SHOCK, "pl=1e-4", "pr=1e-4", "vxl=0.99999", "vxr=-0.99999"]
+    rho2 = (5.0 / 3.0 / np.sqrt(1 - 0.99999**2) + 1) / (2.0 / 3.0)
+    for nx, bound in ((200, 0.035), (400, 0.02)):
+        errs, drift = _energy_drift(tmp_path / str(nx), *streams, f"nx={nx}", "ien_type=energy")
+        assert errs["rho"] < bound * rho2 and abs(drift) < 1e-10, (nx, errs, drift)
+    errs, drift = _energy_drift(tmp_path / "entropy", *streams, "nx=200")
+    assert drift > 0.2 and errs["rho"] > 0.3 * rho2, (errs, drift)
 
 
 @pytest.mark.slow(reason="MM2 at nx = 400 and 800 to t = 0.4: about a minute on 2 cores")

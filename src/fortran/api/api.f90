@@ -268,14 +268,15 @@ subroutine api_cons2prim(n, xyz, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, 
  real(dp), intent(inout) :: w(n), vxyz(3,n), dens(n), u(n), pr(n)
  integer,  intent(out)   :: ierr, ibad
  integer  :: ierrs(n)
- real(dp) :: hall(n)
+ real(dp) :: hall(n), enw(n)
  type(metric_cache_t) :: mc
  hall = 1._dp
+ enw = en
  call allocate_metric_cache(mc, n)
  call fill_metric_cache(mc, n, xyz, hall, ierrs)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
- call cons2prim_fluid(n, mc, hall, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs)
+ call cons2prim_fluid(n, mc, hall, rhostar, pxyz, enw, ien_type, w, vxyz, dens, u, pr, ierrs)
  call first_error(ierrs, ierr, ibad)
 end subroutine api_cons2prim
 

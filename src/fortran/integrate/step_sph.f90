@@ -48,7 +48,8 @@ module step_sph
  use boundary,     only: wrap_position
  use metric,       only: has_gravity, metric_radius, get_metric, get_metric_derivs
  use metric_cache, only: metric_cache_t, slot
- use cons2prim,    only: cons2prim_fluid, conservative_to_primitive
+ use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy
+ use eos,          only: entropy_from_pressure
  use density,      only: get_density
  use force,        only: get_force
  use fluid_state,  only: fluid_t
@@ -61,14 +62,15 @@ module step_sph
  integer, parameter :: itsmax_corr = 10
 
  !> What a particle's step keeps while it spans several substeps (individual timesteps): its
- !! state at the start of the step (x0, p0, en0), the momentum after the half kick and the metric
+ !! state at the start of the step (x0, p0, en0, and its entropy ent0 for the energy form's
+!! fall-back, cons2prim:dual_energy_primitive), the momentum after the half kick and the metric
  !! part (pm) and the energy variable after the half kick (enhalf), the position at the end of
  !! the step (xend, wrapped into a periodic box) and the displacement dx to it (unwrapped), the
  !! velocities (v0, v1) and metric forces (g0, g1) at the start and end of the metric part (the
  !! path between, module header), and its self-gravity from the last time it was computed
  !! (gself, the grad-h coefficients gradh).
  type, public :: step_state_t
-    real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), pm(:,:), enhalf(:), xend(:,:), dx(:,:)
+    real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), ent0(:), pm(:,:), enhalf(:), xend(:,:), dx(:,:)
     real(dp), allocatable :: v0(:,:), v1(:,:), g0(:,:), g1(:,:), gself(:,:), gradh(:)
  end type step_state_t
 
@@ -87,11 +89,12 @@ contains
 subroutine allocate_step_state(st, n)
  type(step_state_t), intent(out) :: st
  integer,            intent(in)  :: n
- allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%dx(3,n), &
+ allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%ent0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%dx(3,n), &
           st%v0(3,n), st%v1(3,n), st%g0(3,n), st%g1(3,n), st%gself(3,n), st%gradh(n))
  st%x0 = 0._dp
  st%p0 = 0._dp
  st%en0 = 0._dp
+ st%ent0 = 0._dp
  st%pm = 0._dp
  st%enhalf = 0._dp
  st%xend = 0._dp
@@ -195,16 +198,23 @@ subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsu
        st%x0(:,i) = fl%xyz(:,i)
        st%p0(:,i) = fl%pxyz(:,i)
        st%en0(i) = fl%en(i)
+       if (fl%dens(i) > 0._dp) st%ent0(i) = entropy_from_pressure(fl%pr(i), fl%dens(i))
     endif
     st%pm(:,i) = st%p0(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)
     st%enhalf(i) = st%en0(i) + 0.5_dp*dtstep(i)*fl%den(i)
  enddo
  !$omp end parallel do
  if (has_gravity()) then
-    call metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
+    ! the energy form's half-kicked state checked (and en reset where it cannot be trusted)
+    ! before the sub-steps solve it at fixed en
+    ierrs = ierr_ok
+    if (fl%ien_type == ien_energy) call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, &
+                                                       fl%w, fl%vxyz, fl%dens, fl%u, fl%pr, ierrs, begin, st%ent0)
+    if (all(ierrs == ierr_ok .or. .not. begin)) &
+       call metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
  else
     call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
-                         fl%pr, ierrs, begin)
+                         fl%pr, ierrs, begin, st%ent0)
     !$omp parallel do default(none) shared(n, fl, st, begin, dtstep, ierrs) private(i)
     do i = 1, n
        if (.not. begin(i) .or. ierrs(i) /= ierr_ok) cycle
@@ -307,7 +317,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  call density_and_gravity(fl, st%gself, st%gradh, ierr, ibad, upd)
  if (ierr /= ierr_ok) return
  call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
-                      fl%pr, ierrs, live)
+                      fl%pr, ierrs, live, st%ent0)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
  if (.not. any(upd)) return
@@ -336,13 +346,13 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
     if (errmax <= tolv*sum(p2)/max(count(fin), 1)) exit
     ppred = fl%pxyz
     call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
-                         fl%pr, ierrs, fin)
+                         fl%pr, ierrs, fin, st%ent0)
     call first_error(ierrs, ierr, ibad)
     if (ierr /= ierr_ok) return
  enddo
  ! primitives of the final state
  call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
-                      fl%pr, ierrs, upd)
+                      fl%pr, ierrs, upd, st%ent0)
  call first_error(ierrs, ierr, ibad)
 
 contains

@@ -866,7 +866,7 @@ def throughput_section() -> str:
 
 
 def shocktube_section() -> str:
-    """Section 3: 1D MM1 and MM2 errors against wall time."""
+    """Section 3: 1D MM1 and MM2 errors against wall time; then both energy variables side by side."""
     rows = []
     for preset, nxs in (("mm1", (100, 200, 400, 800)), ("mm2", (100, 200, 400))):
         for nx in nxs:
@@ -882,8 +882,54 @@ def shocktube_section() -> str:
                     f"{nup / wall:.3e}",
                 ]
             )
-    return _table(
+    table = _table(
         ["problem", "nx", "L1(rho)", "L1(v)", "L1(P)", "wall [s]", "particle-updates/s"], rows
+    )
+    return table + "\n\n" + energy_forms_table()
+
+
+#: the tubes of the energy-variable comparison: name, settings, end time
+ENERGY_FORM_TUBES = (
+    ("mm1", ["preset=mm1"], 0.4),
+    ("mm2", ["preset=mm2"], 0.4),
+    *(
+        (f"wall shock, Gamma = {1 / np.sqrt(1 - v * v):.3g}", [
+            "preset=custom", "rhol=1", "rhor=1", f"pl={p}", f"pr={p}", f"vxl={v}", f"vxr={-v}",
+        ], 0.2)
+        for v, p in ((0.99, 0.01), (0.99999, 1e-4))
+    ),
+)  # fmt: skip
+
+
+def energy_forms_table(nx: int = 400) -> str:
+    """L1 errors, the total energy's relative change and wall time of each tube of
+    ENERGY_FORM_TUBES in the entropy and the energy form."""
+    import tempfile
+
+    from grsph.evfile import read_ev
+    from grsph.scene import setup_and_run
+    from grsph.setups import shocktube
+
+    rows = []
+    for name, settings, tmax in ENERGY_FORM_TUBES:
+        for ien in ("entropy", "energy"):
+            with tempfile.TemporaryDirectory() as tmp:
+                args = [*settings, f"nx={nx}", f"tmax={tmax}", "ndumps=1", f"ien_type={ien}"]
+                d, result = setup_and_run("shocktube", args, tmp)
+                etot = read_ev(Path(tmp) / "shocktube.ev")["etot"]
+            err = shocktube.l1_errors(d)
+            rows.append(
+                [
+                    name,
+                    ien,
+                    *(f"{err[k]:.3e}" for k in ("rho", "v", "p")),
+                    f"{etot[-1] / etot[0] - 1:.1e}",
+                    f"{result.walltime:.2f}",
+                ]
+            )
+    return _table(
+        ["problem (nx = 400)", "energy variable", "L1(rho)", "L1(v)", "L1(P)", "dE/E", "wall [s]"],
+        rows,
     )
 
 
