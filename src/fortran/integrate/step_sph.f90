@@ -208,10 +208,13 @@ subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsu
     ! the energy form's half-kicked state checked (and en reset where it cannot be trusted)
     ! before the sub-steps solve it at fixed en
     ierrs = ierr_ok
-    if (fl%ien_type == ien_energy) call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, &
-                                                       fl%w, fl%vxyz, fl%dens, fl%u, fl%pr, ierrs, begin, st%ent0)
-    if (all(ierrs == ierr_ok .or. .not. begin)) &
+    if (fl%ien_type == ien_energy) then
+       call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
+                            fl%pr, ierrs, begin, st%ent0)
+    endif
+    if (all(ierrs == ierr_ok .or. .not. begin)) then
        call metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
+    endif
  else
     call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                          fl%pr, ierrs, begin, st%ent0)
