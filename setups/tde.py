@@ -75,9 +75,9 @@ SCHEMA: Schema = {
         "selfgravity": Key(True, "the star's Newtonian self-gravity (.false.: the mock disruption)"),
         "tree_accuracy": Key(0.5, "opening angle of the gravity tree", "", lo=0.0, hi=1.0),
         "accradius": Key(0.0, "accretion radius (0: the metric's default, just outside the horizon)", "M", lo=0.0),
-        "C_force": Key(0.0, "force timestep factor (0: 0.25, PHANTOM's, in Boyer-Lindquist; 0.05 in Kerr-Schild, "
-                       "where the geodesic step's energy error through a close pericentre is 100 times larger at "
-                       "equal steps: docs/design-notes.md)", "", lo=0.0, hi=10.0),
+        "C_force": Key(0.25, "force timestep factor (PHANTOM's 0.25; Kerr-Schild's metric sub-steps are a fifth "
+                       "of Boyer-Lindquist's at the same C_force, for the same orbital accuracy: "
+                       "docs/design-notes.md)", "", lo=0.0, hi=10.0, lo_open=True),
         "tmax": Key(0.0, "end time (0: twice the time to pericentre)", "M", lo=0.0),
         "ndumps": Key(50, "number of dumps", "", lo=1, hi=100000),
     },
@@ -223,7 +223,7 @@ def make(values: Values, directory: Path) -> Scene:
         "accretion": {"accradius1": racc},
         "timestep": {
             "ind_timesteps": True,
-            "C_force": run["C_force"] or (0.05 if metric == "kerrschild" else 0.25),
+            "C_force": run["C_force"],
         },
     }
     return Scene(p, header, run_values, warnings, notes)

@@ -280,3 +280,26 @@ def test_minkowski_straight_lines_are_exact():
     n = core.evolve_dust(0.0, 100.0, xyz, pxyz, vxyz, h)
     assert n == 1
     np.testing.assert_allclose(xyz, x0 + 100.0 * np.array([[0.3, -0.2, 0.5]]), rtol=1e-15)
+
+
+@pytest.mark.parametrize("iorder", [2, 4])
+def test_kerr_schild_default_step_is_as_accurate_as_boyer_lindquist(iorder):
+    """An eccentric Kerr orbit (a = 0.9, r_p = 8M, e = 0.5) at the default C_force: in Kerr-Schild coordinates (whose
+    metric steps are 1/5, 1/3 of Boyer-Lindquist's for the leapfrog, the 4th-order step) the energy error over three
+    radial periods is below 2.5 times Boyer-Lindquist's (measured 1.9, 0.32; 44 and 24 at equal steps) and the
+    periapsis phase after one radial period is no worse (measured 0.29, 0.80 of it)."""
+    spin, rp, ecc = 0.9, 8.0, 0.5
+    energy, angmom, carter_q = kerr.orbit_constants(rp, ecc, 0.0, spin)
+    ra = rp * (1 + ecc) / (1 - ecc)
+    period, dphi = kerr.orbit_periods(energy, angmom, carter_q, spin, rp, ra)
+    r0, th, ph, _, thd, phd = kerr.orbit_start(energy, angmom, carter_q, spin, ra * (1 - 1e-12))
+    errors = {}
+    for metric in ("kerr", "kerrschild"):
+        _setup(metric, spin)
+        core.set_integrator(iorder=iorder)
+        s = sample(*state(metric, spin, r0, th, ph, 0.0, thd, phd), np.linspace(0, 3 * period, 301))
+        e = s["e"][:, 0]
+        turned = unwrapped_azimuth(s["x"][:, 0])[100] - unwrapped_azimuth(s["x"][:, 0])[0]
+        errors[metric] = (np.abs(e / e[0] - 1).max(), abs(turned - dphi))
+    assert errors["kerrschild"][0] < 2.5 * errors["kerr"][0], errors
+    assert errors["kerrschild"][1] <= errors["kerr"][1], errors

@@ -244,7 +244,7 @@ def test_full_disruption_binds_half_and_freezes_the_tidal_spread(star_dump, tmp_
 def test_hard_cases_spinning_holes_inclined_kerr_schild(star_dump, tmp_path, spin):
     """A hard case: beta = 8, parabolic, inclined 60 deg to the equator of an a = +-0.99 hole in Kerr-Schild
     coordinates (1000 particles, pericentre 5.9M, to twice the time to it): no NaN, no cons2prim failure, and the
-    total energy within 0.02 Delta-epsilon (measured 0.006 with the scene's Kerr-Schild C_force = 0.05)."""
+    total energy within 0.02 Delta-epsilon (measured 0.006 with Kerr-Schild metric steps a fifth of Boyer-Lindquist's)."""
     d, _ = setup_and_run("tde", [f"relaxed_dump={star_dump}", "npart=1000", "beta=8", "ecc=1", f"spin={spin}",
                                  "inclination=60", "metric=kerrschild", "r0=2", "ndumps=4"], tmp_path)  # fmt: skip
     f = d.particles.fluid

@@ -3,15 +3,18 @@
 !! predictor-corrector (tolv, step_sph.f90), and the steps of particles moving under the metric force.
 !!
 !! dt = dtfixed if dtfixed > 0 (a fixed step, for symplectic long-term integration and for
-!! convergence studies); otherwise dt = dt_grforce(C_force, M, r) (extern_gr: at least
-!! 100/C_force steps per local Keplerian orbit) in a curved metric, and no limit in Minkowski
+!! convergence studies); otherwise dt = dt_grforce(C C_force, M, r) (extern_gr: at least
+!! 100/C_force steps per local Keplerian orbit; C the metric's step_factor, 1 in Boyer-Lindquist
+!! coordinates and below 1 in Kerr-Schild's, where orbits need more steps for the same accuracy)
+!! in a curved metric, and no limit in Minkowski
 !! (geodesics are straight lines, integrated exactly in one step). The last step of an output
 !! interval is shortened (or stretched by at most a fraction dt_snap) to land exactly on it.
 module timestep
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param
- use metric,      only: mass1, has_gravity
+ use metric,      only: mass1, has_gravity, step_factor
  use extern_gr,   only: dt_grforce
+ use step_leapfrog, only: iorder
  implicit none
  private
  real(dp), public, protected :: c_cour = 0.3_dp    !< Courant factor (PHANTOM's C_cour)
@@ -51,7 +54,7 @@ pure real(dp) function get_dt_geodesic(r, t, tout) result(dt)
  if (dtfixed > 0._dp) then
     dt = dtfixed
  elseif (has_gravity()) then
-    dt = dt_grforce(c_force, mass1, r)
+    dt = dt_grforce(c_force*step_factor(iorder), mass1, r)
  else
     dt = tout - t
  endif
@@ -77,11 +80,14 @@ end function time_after
 
 !> Metric-force sub-step of an SPH particle at metric radius r, smoothing length h, under a
 !! metric force of magnitude fmag = |f_i| (PHANTOM's dt_ext; docs/theory.md):
-!! C_force min(sqrt(h/|f|), 2 pi r^(3/2)/(100 sqrt M)).
+!! C C_force min(sqrt(h/|f|), 2 pi r^(3/2)/(100 sqrt M)), C the metric's step_factor for the
+!! leapfrog the sub-steps take.
 pure real(dp) function dt_metric_substep(r, h, fmag) result(dt)
  real(dp), intent(in) :: r, h, fmag
- dt = dt_grforce(c_force, mass1, r)
- if (fmag > 1.e-300_dp*h) dt = min(dt, c_force*sqrt(h/fmag))
+ real(dp) :: cf
+ cf = c_force*step_factor(2)
+ dt = dt_grforce(cf, mass1, r)
+ if (fmag > 1.e-300_dp*h) dt = min(dt, cf*sqrt(h/fmag))
 end function dt_metric_substep
 
 end module timestep

@@ -27,6 +27,7 @@ module metric
  real(dp), public, protected :: spin = 0._dp    !< dimensionless spin a/M, |a/M| <= 1
 
  public :: set_metric, metric_properties, get_metric, get_metric_derivs, metric_radius, horizon_radius, has_gravity
+ public :: step_factor
 
 contains
 
@@ -66,6 +67,21 @@ subroutine set_metric(imet, mass, a, ierr)
  mass1 = mass
  spin = a
 end subroutine set_metric
+
+!> Factor on the metric-force steps (C_force) that gives orbits of this metric's coordinates the
+!! accuracy the Boyer-Lindquist forms have at C_force, for the test-particle scheme of order
+!! iorder (2 or 4). Measured, not derived: at equal steps the energy error of eccentric and
+!! inclined Kerr orbits (a = 0.9, r_p = 5-8M, e = 0.5-0.7, inclinations 0-60 deg) is 30-45 times
+!! larger in Kerr-Schild coordinates with the leapfrog and 24-77 times with the 4th-order step,
+!! and the phase error 7-9 and 60-200 times (both schemes at their design order there: the
+!! shift's terms in H = -p_0 raise the error constant); 1/5 and 1/3 bring the energy errors
+!! to 0.3-4 times Boyer-Lindquist's and the phase errors below them (docs/design-notes.md).
+!! 1 for the other metrics.
+pure real(dp) function step_factor(iorder)
+ integer, intent(in) :: iorder
+ step_factor = 1._dp
+ if (imetric == imet_kerrschild) step_factor = merge(1._dp/3._dp, 0.2_dp, iorder == 4)
+end function step_factor
 
 !> True when the spacetime is curved (metric forces must be computed).
 pure logical function has_gravity()
