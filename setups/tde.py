@@ -24,6 +24,7 @@ specific orbital energy frozen in at pericentre, Delta-epsilon = G M_BH R_*/r_t^
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -293,18 +294,50 @@ def energy_distribution(d, nbins: int = 60, width: float = 4.0) -> tuple[np.ndar
     return (x - centre) / deps, hist / np.diff(edges) / (mstar / deps)
 
 
-def fallback_rate(d, nbins: int = 60) -> tuple[np.ndarray, np.ndarray]:
-    """(t, dM/dt) of the bound debris returning to pericentre, from dM/d(epsilon) and Kepler's
-    return time t - t_peri = 2 pi GM/(-2 epsilon)^(3/2) (times from the pericentre passage;
-    the geodesic return times of the debris are not yet computed); dM/dt in M_*/(GM/c^3)."""
+def fallback_rate(d, nbins: int = 60, geodesic: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(t, dM/dt) of the bound debris returning to pericentre, mapped from its specific energies,
+    times from the star's pericentre passage t_peri; dM/dt in M_*/(GM/c^3). The return time of
+    debris of energy epsilon is Kepler's, t - t_peri = 2 pi GM/(-2 epsilon)^(3/2), or (geodesic)
+    the radial period of the Kerr geodesic with energy E = 1 + epsilon and the star's L_z and Q
+    (kerr.return_time, on a grid of energies and interpolated in log |epsilon|): the debris leaves
+    pericentre with the star's angular momentum to within R_*/r_p, and relativity makes the return
+    of the most bound debris, whose apocentres are closest to the hole, differ most from Kepler's."""
     eps, m = specific_energies(d)
     bound = eps < 0
     if not bound.any():
         return np.zeros(0), np.zeros(0)
-    t_return = float(d.header["tde_tperi"]) + 2 * np.pi / (-2 * eps[bound]) ** 1.5
+    if geodesic:
+        period = geodesic_return_times(d, eps[bound])
+    else:
+        period = 2 * np.pi / (-2 * eps[bound]) ** 1.5
+    ok = np.isfinite(period)
+    t_return = float(d.header["tde_tperi"]) + period[ok]
     edges = np.geomspace(t_return.min(), t_return.max() * 1.0001, nbins + 1)
-    hist, _ = np.histogram(t_return, edges, weights=m[bound])
+    hist, _ = np.histogram(t_return, edges, weights=m[bound][ok])
     return np.sqrt(edges[1:] * edges[:-1]), hist / np.diff(edges) / float(d.header["star_mass"])
+
+
+def geodesic_return_times(d, eps: np.ndarray, ngrid: int = 64, eps_far: float = 1e-5) -> np.ndarray:
+    """Radial periods of the Kerr geodesics with E = 1 + eps (< 0) and the star's L_z and Q,
+    computed on a grid in log(-eps) and interpolated (NaN where no bound orbit has them: debris
+    that would plunge). Beyond -eps < eps_far (apocentres beyond ~1e5 M, where relativity changes
+    the period by less than 1e-4) Kepler's period with the first post-Newtonian correction
+    scaled from eps_far, T/T_Kepler - 1 proportional to -eps."""
+    from grsph.analytic import kerr
+
+    angmom, carter_q, spin = (float(d.header[k]) for k in ("tde_L", "tde_Q", "spin"))
+    x = -np.asarray(eps, dtype=float)
+    lo, hi = max(x.min(), eps_far), max(x.max(), eps_far)
+    grid = np.geomspace(lo, hi, ngrid) if hi > lo else np.array([lo])
+    periods = np.full(len(grid), np.nan)
+    for k, g in enumerate(grid):
+        with contextlib.suppress(ValueError):
+            periods[k] = kerr.return_time(1 - g, angmom, carter_q, spin)
+    ratio = periods * (2 * grid) ** 1.5 / (2 * np.pi)  # geodesic over Kepler
+    if len(grid) > 1:
+        ratio = np.interp(np.log(np.maximum(x, lo)), np.log(grid), ratio)
+    ratio = np.where(x < lo, 1 + (ratio - 1) * x / lo, ratio)
+    return ratio * 2 * np.pi / (2 * x) ** 1.5
 
 
 def orbital_normal(d) -> np.ndarray:

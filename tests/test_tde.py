@@ -57,6 +57,25 @@ def test_orbit_constants_solve_for_the_turning_points():
     assert abs(dphi - exact) < 1e-12 * exact
 
 
+def test_geodesic_return_times():
+    """radial_turning_points recovers the r_p, r_a of orbit_constants to 1e-12 (any spin, inclination), and the radial
+    period (the debris' return time) exceeds Kepler's 2 pi/(-2 epsilon)^(3/2) by a relative 1.5-3.5 M/a_orbit
+    (a_orbit = M/(-2 epsilon); measured 1.9-3.1, the most for a retrograde a = -0.9), the first post-Newtonian
+    order, so that it tends to it far out."""
+    for a in (0.0, 0.9, -0.9):
+        for rp, ecc, incl in ((10.0, 0.5, 0.0), (6.0, 0.9, 60.0), (20.0, 0.99, 30.0)):
+            energy, angmom, q = kerr.orbit_constants(rp, ecc, np.radians(incl), a)
+            ra = rp * (1 + ecc) / (1 - ecc)
+            found = kerr.radial_turning_points(energy, angmom, q, a)
+            assert abs(found[0] / rp - 1) < 1e-12 and abs(found[1] / ra - 1) < 1e-12
+            period = kerr.return_time(energy, angmom, q, a)
+            m_over_a = -2 * (energy - 1)
+            excess = (period / (2 * np.pi / m_over_a**1.5) - 1) / m_over_a
+            assert 1.5 < excess < 3.5, (a, rp, ecc, excess)
+    with pytest.raises(ValueError, match="no bound orbit"):
+        kerr.radial_turning_points(1.01, 4.0, 0.0, 0.0)
+
+
 def test_plunging_orbits_are_refused_naming_the_limit(star_dump, tmp_path):
     """beta = 20 parabolic around a = 0 puts r_p = 2.4M inside the marginally bound radius 4M: refused, naming it."""
     with pytest.raises(ParamError, match="marginally bound radius, 4M"):
@@ -238,6 +257,15 @@ def test_full_disruption_binds_half_and_freezes_the_tidal_spread(star_dump, tmp_
         assert abs(rms / 0.32 - 1) < 0.25
     else:
         assert 0.5 < rms / 0.32 < 2
+    # geodesic return times of the bound debris: later than Kepler's, by the first post-Newtonian order
+    from grsph.setups.tde import fallback_rate, geodesic_return_times
+
+    eps, m = specific_energies(d)
+    eps = eps[eps < 0]
+    excess = (geodesic_return_times(d, eps) / (2 * np.pi / (-2 * eps) ** 1.5) - 1) / (-2 * eps)
+    assert np.all((excess > 1.0) & (excess < 3.5)), (excess.min(), excess.max())
+    t, mdot = fallback_rate(d, geodesic=True)
+    assert len(t) and np.all(mdot >= 0) and mdot.max() > 0
 
 
 @pytest.mark.parametrize("spin", [0.99, -0.99])

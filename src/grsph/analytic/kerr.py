@@ -90,6 +90,33 @@ def radial_potential(r, energy: float, angmom: float, carter_q: float, a: float)
     return pr * pr - delta * (r * r + (angmom - a * energy) ** 2 + carter_q)
 
 
+def radial_turning_points(
+    energy: float, angmom: float, carter_q: float, a: float
+) -> tuple[float, float]:
+    """(r_p, r_a) of a bound geodesic (E < 1): the two largest roots of R(r), which as a quartic
+    is (E^2 - 1) r^4 + 2 r^3 + [a^2 (E^2 - 1) - L^2 - Q] r^2 + 2 [(L - aE)^2 + Q] r - a^2 Q (M = 1).
+    ValueError when R has no bound interval there (the orbit plunges or is unbound)."""
+    k = (angmom - a * energy) ** 2 + carter_q
+    e21 = energy * energy - 1
+    roots = np.roots([e21, 2.0, a * a * e21 - angmom**2 - carter_q, 2 * k, -a * a * carter_q])
+    real = np.sort(roots[np.abs(roots.imag) <= 1e-9 * np.abs(roots)].real)[::-1]
+    if not energy < 1 or len(real) < 2 or real[1] <= horizon(a):
+        raise ValueError(
+            f"E = {energy}, L = {angmom}, Q = {carter_q}: no bound orbit outside the horizon"
+        )
+    return float(real[1]), float(real[0])
+
+
+def return_time(energy: float, angmom: float, carter_q: float, a: float) -> float:
+    """The BL coordinate time between two pericentre passages of the bound geodesic (E, L, Q):
+    its radial period (orbit_periods between radial_turning_points). The quadrature points grow
+    as sqrt(r_a/r_p): the integrand gathers at apocentre as the orbit grows (256 points lose
+    digits beyond r_a/r_p ~ 1000)."""
+    rp, ra = radial_turning_points(energy, angmom, carter_q, a)
+    npts = max(256, int(32 * np.sqrt(ra / rp)))
+    return orbit_periods(energy, angmom, carter_q, a, rp, ra, npts)[0]
+
+
 def mino_rates(r, theta, energy: float, angmom: float, a: float) -> tuple:
     """dt/dlambda and dphi/dlambda (Mino time) at (r, theta)."""
     delta = r * r - 2 * r + a * a

@@ -337,7 +337,7 @@ def disc_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -
 def tde_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) -> Path:
     """A tidal disruption: the debris' column density in its orbital plane and edge-on, the
     distribution of specific orbital energy dM/d(epsilon) (in Delta-epsilon = G M_BH R_*/r_t^2),
-    the fallback rate it maps to (Kepler's return times) with t^(-5/3), and the .ev's energy."""
+    the fallback rate it maps to (Kepler's and geodesic return times) with t^(-5/3), and the .ev's energy."""
     from grsph.apps.pictures import shown
     from grsph.render import basis_along, render
     from grsph.setups.tde import energy_distribution, fallback_rate, orbital_normal
@@ -367,15 +367,17 @@ def tde_figure(d, dump_path: str | Path, out: str | Path, exact: bool = True) ->
     axes[1, 0].step(x, dmde, where="mid")
     axes[1, 0].set_xlabel(r"$(\epsilon - \epsilon_*)/\Delta\epsilon$")
     axes[1, 0].set_ylabel(r"$dM/d\epsilon$ [$M_*/\Delta\epsilon$]")
-    t, mdot = fallback_rate(d)
-    ok = mdot > 0
-    if ok.any():
-        axes[1, 1].loglog(t[ok], mdot[ok], label="Kepler return times")
-        tp = t[ok][np.argmax(mdot[ok])]
-        axes[1, 1].loglog(
-            t[ok], mdot[ok].max() * (t[ok] / tp) ** (-5 / 3), "k--", lw=0.8, label=r"$t^{-5/3}$"
-        )
-        axes[1, 1].legend(fontsize=8)
+    for geodesic, label in ((False, "Kepler return times"), (True, "geodesic return times")):
+        t, mdot = fallback_rate(d, geodesic=geodesic)
+        ok = mdot > 0
+        if not ok.any():
+            continue
+        axes[1, 1].loglog(t[ok], mdot[ok], label=label)
+        if geodesic:
+            tp = t[ok][np.argmax(mdot[ok])]
+            law = mdot[ok].max() * (t[ok] / tp) ** (-5 / 3)
+            axes[1, 1].loglog(t[ok], law, "k--", lw=0.8, label=r"$t^{-5/3}$")
+            axes[1, 1].legend(fontsize=8)
     _plain_log_labels(axes[1, 1].xaxis)
     axes[1, 1].set_xlabel("t [GM/c^3]")
     axes[1, 1].set_ylabel(r"$dM/dt$ [$M_*$ c^3/GM]")
