@@ -151,9 +151,10 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     ! (a pow each, a third of the cost of a solve from a good guess)
     if (en > 0._dp) then
        call safe_newton(lo, hi, w, converged, known_signs=.true.)
-    else   ! cold gas, K = 0 to rounding (as the dissipation can leave it): w = 1 if f(1) = 0
+    else   ! cold gas, K = 0 to rounding (as the dissipation can leave it, a little either side of
+       ! 0): w = 1 if f(1) = gamma u is within f's rounding noise (u below ~1e-16 of the rest mass)
        call residual(lo, fhi, df, fnoise)
-       converged = (fhi == 0._dp)
+       converged = (abs(fhi) <= 2._dp*fnoise)
        w = lo
     endif
     if (.not. converged) ierr = ierr_c2p_noconv
