@@ -76,3 +76,21 @@ def test_tde_row_runs(tmp_path):
     """Section 16's row runs on a tiny star and gives finite numbers."""
     row = bench.tde_row(300, 0.9, 60.0, tmp_path)
     assert len(row) == 8 and np.isfinite(float(row[6]))
+
+
+def test_only_some_sections_are_measured_again(tmp_path, monkeypatch):
+    """grsph-bench --only replaces just the sections holding the named tables, marked as re-measured alone, and
+    keeps every other section of the existing report as it was."""
+    from grsph.apps import bench
+
+    out = tmp_path / "benchmarks.md"
+    monkeypatch.setattr(bench, "SECTIONS", {k: (lambda k=k: f"OLD-{k}") for k in bench.SECTIONS})
+    bench.main(out)
+    monkeypatch.setattr(bench, "SECTIONS", {k: (lambda k=k: f"NEW-{k}") for k in bench.SECTIONS})
+    bench.main(out, only=["slabs", "cons2prim"])
+    text = out.read_text()
+    assert "NEW-slabs" in text and "NEW-cons2prim" in text and "OLD-slabs" not in text
+    assert "OLD-torus" in text and "OLD-machine" in text and "NEW-torus" not in text
+    assert text.count("*Re-measured alone (") == 2
+    with pytest.raises(SystemExit, match="unknown section"):
+        bench.main(out, only=["slab"])

@@ -35,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import os
 import platform
+import re
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -1260,12 +1261,54 @@ SECTIONS: dict[str, Callable[[], str]] = {
 }
 
 
-def main(out: Path) -> None:
+def _chunks(text: str) -> list[str]:
+    """The report (or template) cut before each '## N.' section heading; the first is the preamble."""
+    parts = re.split(r"(?m)^(?=## \d+\.)", text)
+    return [p for p in parts if p]
+
+
+def _number(chunk: str) -> str | None:
+    """The section number of a chunk ('## 3. ...' -> '3'), None for the preamble."""
+    m = re.match(r"## (\d+)\.", chunk)
+    return m.group(1) if m else None
+
+
+def main(out: Path, only: list[str] | None = None) -> None:
     """Run every section and write the report to ``out``: the prose is the template
-    (benchmarks_template.md beside this module), the numbers are this run's."""
-    text = (Path(__file__).with_name("benchmarks_template.md")).read_text()
-    for name, section in SECTIONS.items():
-        text = text.replace("{{" + name + "}}", section())
+    (benchmarks_template.md beside this module), the numbers are this run's. With ``only``
+    (names of SECTIONS) just the report's sections holding those tables are measured again and
+    replaced in the existing report, each marked with where and when it was re-measured; the
+    others are kept as they were."""
+    template = (Path(__file__).with_name("benchmarks_template.md")).read_text()
+    if only is None:
+        text = template
+        for name, section in SECTIONS.items():
+            text = text.replace("{{" + name + "}}", section())
+    else:
+        unknown = sorted(set(only) - set(SECTIONS) | ({"machine"} & set(only)))
+        if unknown:
+            raise SystemExit(f"grsph-bench --only: unknown section(s) {', '.join(unknown)}; "
+                             f"expected some of {', '.join(k for k in SECTIONS if k != 'machine')}")  # fmt: skip
+        if not out.exists():
+            raise SystemExit(f"grsph-bench --only: {out} does not exist; run make bench first")
+        kept = {_number(c): c for c in _chunks(out.read_text())}
+        where = machine()
+        chunks = []
+        for chunk in _chunks(template):
+            names = [n for n in SECTIONS if "{{" + n + "}}" in chunk]
+            if not set(names) & set(only):
+                names = []
+            number = _number(chunk)
+            if not names:
+                if number not in kept:
+                    raise SystemExit(f"grsph-bench --only: {out} has no section {number}")
+                chunks.append(kept[number])
+                continue
+            for name in names:
+                chunk = chunk.replace("{{" + name + "}}", SECTIONS[name]())
+            heading, _, body = chunk.partition("\n")
+            chunks.append(f"{heading}\n\n*Re-measured alone ({where}).*\n{body}")
+        text = "".join(chunks)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     print(text)

@@ -322,13 +322,19 @@ def _view(ap: argparse.ArgumentParser, args):
 
 
 def bench_main(argv: list[str] | None = None) -> int:
-    """grsph-bench [-o docs/benchmarks.md]."""
+    """grsph-bench [-o docs/benchmarks.md] [--only NAME,NAME,...]."""
     ap = argparse.ArgumentParser(
         prog="grsph-bench", description="Measure speed against error; write a Markdown report."
     )
     ap.add_argument("-o", "--output", default="docs/benchmarks.md")
+    ap.add_argument(
+        "--only",
+        default=None,
+        help="comma-separated tables to measure again (e.g. shocktubes,slabs,cons2prim), replacing "
+        "their sections in the existing report and keeping the others",
+    )
     args = ap.parse_args(argv)
     from grsph.apps.bench import main
 
-    main(Path(args.output))
+    main(Path(args.output), args.only.split(",") if args.only else None)
     return 0
