@@ -62,8 +62,8 @@ module step_sph
  integer, parameter :: itsmax_corr = 10
 
  !> What a particle's step keeps while it spans several substeps (individual timesteps): its
- !! state at the start of the step (x0, p0, en0, and its entropy ent0 for the energy form's
-!! fall-back, cons2prim:dual_energy_primitive), the momentum after the half kick and the metric
+ !! state at the start of the step (x0, p0, en0, and for the energy form its entropy ent0, the
+ !! fall-back of cons2prim:dual_energy_primitive), the momentum after the half kick and the metric
  !! part (pm) and the energy variable after the half kick (enhalf), the position at the end of
  !! the step (xend, wrapped into a periodic box) and the displacement dx to it (unwrapped), the
  !! velocities (v0, v1) and metric forces (g0, g1) at the start and end of the metric part (the
@@ -188,17 +188,19 @@ subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsu
  integer,              intent(out)   :: nsub, ierr, ibad
  integer, allocatable :: ierrs(:)
  integer :: i, n
+ logical :: energy_form
  n = fl%n
+ energy_form = (fl%ien_type == ien_energy)
  nsub = 0
  allocate(ierrs(n))
- !$omp parallel do default(none) shared(n, fl, st, begin, restart, dtstep) private(i)
+ !$omp parallel do default(none) shared(n, fl, st, begin, restart, dtstep, energy_form) private(i)
  do i = 1, n
     if (.not. begin(i)) cycle
     if (.not. restart(i)) then
        st%x0(:,i) = fl%xyz(:,i)
        st%p0(:,i) = fl%pxyz(:,i)
        st%en0(i) = fl%en(i)
-       if (fl%dens(i) > 0._dp) st%ent0(i) = entropy_from_pressure(fl%pr(i), fl%dens(i))
+       if (energy_form .and. fl%dens(i) > 0._dp) st%ent0(i) = entropy_from_pressure(fl%pr(i), fl%dens(i))
     endif
     st%pm(:,i) = st%p0(:,i) + 0.5_dp*dtstep(i)*fl%fxyz(:,i)
     st%enhalf(i) = st%en0(i) + 0.5_dp*dtstep(i)*fl%den(i)
@@ -208,7 +210,7 @@ subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsu
     ! the energy form's half-kicked state checked (and en reset where it cannot be trusted)
     ! before the sub-steps solve it at fixed en
     ierrs = ierr_ok
-    if (fl%ien_type == ien_energy) then
+    if (energy_form) then
        call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                             fl%pr, ierrs, begin, st%ent0)
     endif

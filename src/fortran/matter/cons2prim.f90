@@ -34,7 +34,6 @@ module cons2prim
  public :: velocity_from_momentum, momentum_from_velocity
  public :: prim2cons_dust, cons2prim_dust
  public :: primitive_to_conservative, conservative_to_primitive, prim2cons_fluid, cons2prim_fluid
- public :: dual_energy_primitive
 
 contains
 
@@ -309,8 +308,8 @@ end subroutine prim2cons_fluid
 
 !> Primitives of an energy-form state (rho*, p_i, e), with the entropy K as the fall-back where
 !! e has no physical solution (ierr_c2p_noconv from e alone): the primitives then come from
-!! (rho*, p_i, K) and e is reset to the canonical energy of that state, e = p_i v^i + (1 + u)/U^0
-!! (flagged in reset). The energy form fails this way where a step changes the momentum faster
+!! (rho*, p_i, K) and e is reset to the canonical energy of that state, e = p_i v^i + (1 + u)/U^0.
+!! The energy form fails this way where a step changes the momentum faster
 !! than its work term follows (the pressure force's work is evaluated with the velocities at the
 !! start of the step): a 1e5 pressure jump kicks the cold gas beside it to p ~ 1 in a half step
 !! that gives its energy nothing, e^2 < 1 + p^2. The entropy, which a kick does not change, is
@@ -319,31 +318,27 @@ end subroutine prim2cons_fluid
 !! of Gamma - 1, reset the cold streams of a Gamma = 7 collision at every step and cost 0.2 % of
 !! the energy for no gain in accuracy). Where e is kept, the sum of m e is exactly conserved as
 !! before, and the resets are the only energy the scheme adds or removes.
-pure subroutine dual_energy_primitive(gcon, sqrtg, rhostar, pmom, en, ent, w, v, dens, u, pr, reset, ierr)
+pure subroutine dual_energy_primitive(gcon, sqrtg, rhostar, pmom, en, ent, w, v, dens, u, pr, ierr)
  real(dp), intent(in)    :: gcon(0:3,0:3), sqrtg, rhostar, pmom(3), ent
  real(dp), intent(inout) :: en, w
  real(dp), intent(out)   :: v(3), dens, u, pr
- logical,  intent(out)   :: reset
  integer,  intent(out)   :: ierr
- real(dp) :: wguess, lorentz, u0
+ real(dp) :: wguess
  wguess = w
- reset = .false.
  call conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_energy, w, v, dens, u, pr, ierr)
  if (ierr /= ierr_c2p_noconv) return
  w = wguess
  call conservative_to_primitive(gcon, sqrtg, rhostar, pmom, ent, ien_entropy, w, v, dens, u, pr, ierr)
  if (ierr /= ierr_ok) return
- call velocity_from_momentum(gcon, w, pmom, v, lorentz, u0)
- en = dot_product(pmom, v) + (1._dp + u)/u0
- reset = .true.
+ en = dot_product(pmom, v) + (1._dp + u)*sqrtg*dens/rhostar   ! 1/U^0 = sqrt(-g) rho/rho*
 end subroutine dual_energy_primitive
 
 !> Array driver: primitive variables of the live fluid particles (h > 0) from the metric held in
 !! the cache mc, or of those with active set (individual timesteps); w holds the guesses on
 !! entry. Dead (accreted) particles are skipped, so their frozen state stays as it was. With ent
 !! (the entropies K to fall back on) an energy-form state is solved by dual_energy_primitive,
-!! which may reset en; nreset, if present, counts the resets.
-subroutine cons2prim_fluid(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs, active, ent, nreset)
+!! which may reset en.
+subroutine cons2prim_fluid(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs, active, ent)
  integer,  intent(in)    :: n, ien_type
  type(metric_cache_t), intent(in) :: mc
  real(dp), intent(in)    :: h(n), rhostar(n), pxyz(3,n)
@@ -351,32 +346,28 @@ subroutine cons2prim_fluid(n, mc, h, rhostar, pxyz, en, ien_type, w, vxyz, dens,
  integer,  intent(out)   :: ierrs(n)
  logical,  intent(in), optional :: active(n)
  real(dp), intent(in), optional :: ent(n)
- integer,  intent(out), optional :: nreset
- integer  :: i, k, nres
- logical  :: dual, reset
+ integer  :: i, k
+ logical  :: dual
  logical, allocatable :: solve(:)
  allocate(solve(n))
  solve = (h > 0._dp)
  if (present(active)) solve = solve .and. active
  dual = present(ent) .and. ien_type == ien_energy
- nres = 0
  !$omp parallel do default(none) shared(n, mc, rhostar, pxyz, en, ien_type, w, vxyz, dens, u, pr, ierrs, solve, dual, ent) &
- !$omp private(i, k, reset) reduction(+:nres)
+ !$omp private(i, k)
  do i = 1, n
     ierrs(i) = ierr_ok
     if (.not. solve(i)) cycle
     k = slot(mc, i)
     if (dual) then
        call dual_energy_primitive(mc%gcon(:,:,k), mc%sqrtg(k), rhostar(i), pxyz(:,i), en(i), ent(i), w(i), vxyz(:,i), &
-                                  dens(i), u(i), pr(i), reset, ierrs(i))
-       if (reset) nres = nres + 1
+                                  dens(i), u(i), pr(i), ierrs(i))
     else
        call conservative_to_primitive(mc%gcon(:,:,k), mc%sqrtg(k), rhostar(i), pxyz(:,i), en(i), ien_type, &
                                       w(i), vxyz(:,i), dens(i), u(i), pr(i), ierrs(i))
     endif
  enddo
  !$omp end parallel do
- if (present(nreset)) nreset = nres
 end subroutine cons2prim_fluid
 
 end module cons2prim
