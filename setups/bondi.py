@@ -30,7 +30,7 @@ from grsph.inject import MichelInflow
 from grsph.params import Key, ParamError, Schema, Values, solver_groups
 from grsph.particles import ITYPE_GAS, Particles
 from grsph.spheres import shell_mass, stretched_shell
-from grsph.variants import KERNELS
+from grsph.variants import ENERGY_VARIABLES, KERNELS
 
 SUMMARY = (
     "spherical accretion onto a Schwarzschild hole: geodesic shell, or Michel flow with injection"
@@ -78,6 +78,11 @@ SCHEMA: Schema = {
             1e-9, "internal energy normalisation: u = en0 rho^(gamma-1)", "", lo=0.0, lo_open=True
         ),
         "gamma": Key(5.0 / 3.0, "adiabatic index", "", lo=1.0, hi=3.0, lo_open=True),
+        "ien_type": Key(
+            "entropy",
+            "evolved energy variable (energy: sum m e conserved, accreted gas included)",
+            choices=tuple(ENERGY_VARIABLES),
+        ),
         "accradius": Key(
             0.0, "accretion radius (0: 2.1M in schwarzschild, M in kerrschild)", "M", lo=0.0
         ),
@@ -126,7 +131,7 @@ def make(values: Values, directory: Path) -> Scene:
         {
             "ndim": 3,
             "periodic": np.zeros(3, dtype=np.int32),
-            "ien_type": "entropy",
+            "ien_type": b["ien_type"],
             "gamma": b["gamma"],
             "ieos": 2,
             "hfact": hfact,
@@ -138,7 +143,7 @@ def make(values: Values, directory: Path) -> Scene:
         "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
         "metric": {"metric": coords, "mass1": 1.0, "spin": 0.0},
         "eos": {"ieos": 2, "gamma": b["gamma"]},
-        **solver_groups(run["kernel"], hfact, "entropy", **hydro),
+        **solver_groups(run["kernel"], hfact, b["ien_type"], **hydro),
         "accretion": {"accradius1": accradius},
     }
     return Scene(p, header, run_values)
@@ -158,7 +163,7 @@ def _michel(b: Values, coords: str, accradius: float, hfact: float) -> tuple[Par
         )
     inflow = MichelInflow(
         rinj=b["rinject"], rc=b["rc"], gamma=b["gamma"], nfreq=b["nfreq"], nboundary=b["nboundary"],
-        coords=coords, rmin=accradius, hfact=hfact,
+        coords=coords, rmin=accradius, hfact=hfact, ien_type=b["ien_type"],
     )  # fmt: skip
     p = inflow.initial()
     header = {
@@ -197,7 +202,7 @@ def _geodesic_shell(b: Values, coords: str, hfact: float) -> tuple[Particles, di
     f["pr"][:] = (b["gamma"] - 1) * flow.rho * flow.u
     f["w"][:] = 1 + b["gamma"] * flow.u
     p.h[:] = hfact * (mass / n / flow.rhostar) ** (1 / 3)
-    core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], "entropy", f["rhostar"], p.pxyz, f["en"])
+    core.prim2cons(p.xyz, p.vxyz, f["dens"], f["u"], b["ien_type"], f["rhostar"], p.pxyz, f["en"])
     header = {
         "xmin": np.full(3, -rout),
         "xmax": np.full(3, rout),

@@ -3,6 +3,7 @@ exact geodesic (pressureless, E = 1) Bondi inflow of grsph.analytic.bondi."""
 
 from __future__ import annotations
 
+import f90nml
 import numpy as np
 import pytest
 from grsph.setups import bondi as scene
@@ -10,6 +11,8 @@ from grsph.setups import bondi as scene
 from grsph.analytic import bondi
 from grsph.dump import latest_dump, read_dump, split_dump_name
 from grsph.evfile import read_ev
+from grsph.run import run
+from grsph.scene import setup as scene_setup
 from grsph.scene import setup_and_run
 
 # a thick shell (4M-12M) so that particles more than 3h from both surfaces exist at these resolutions
@@ -205,28 +208,76 @@ def test_michel_run_with_injection_restarts_bitwise(tmp_path):
         )
 
 
-def test_michel_flow_with_injection_stays_on_the_exact_solution(tmp_path):
-    """Michel flow (r_c = 8M, gamma 5/3), Boyer-Lindquist, injected at 18.1M, to t = 20M: L1 relative errors of rho,
-    v_r and u over 3M-15M below the bounds at 3.6e3 and 9.8e3 particles (nfreq 7, 10; measured 6.6/7.8/4.3 % and
-    5.1/5.8/3.4 %, +20 %), falling with resolution, and the accretion rate over 10M-20M within 10 % of the exact
-    Mdot = 2.396 (measured -3 % and -7 %). The flow starts on the exact solution: this measures how well SPH keeps
-    it, not how it settles."""
-    bounds = {7: {"rho": 0.08, "v": 0.094, "u": 0.052}, 10: {"rho": 0.062, "v": 0.07, "u": 0.041}}
+@pytest.fixture(scope="module")
+def michel_bl(tmp_path_factory):
+    """The Michel flow (r_c = 8M, gamma 5/3) in Boyer-Lindquist coordinates, injected at 18.1M, to t = 20M at
+    nfreq 7 and 10 (3.6e3 and 9.8e3 particles): {nfreq: (last dump, .ev)}, shared by the tests below."""
+    runs = {}
+    for nfreq in (7, 10):
+        directory = tmp_path_factory.mktemp(f"michel{nfreq}")
+        d, _ = setup_and_run(
+            "bondi", ["solution=michel", f"nfreq={nfreq}", "tmax=20", "ndumps=2"], directory
+        )
+        runs[nfreq] = (d, read_ev(directory / "bondi.ev"))
+    return runs
+
+
+def _median_density_ratio(d, rmin: float, rmax: float) -> float:
+    """Median rho/rho_exact of the live gas with rmin < r < rmax."""
+    p = d.particles
+    gas = p.alive & (p.itype == 1)
+    r = np.linalg.norm(p.xyz[gas], axis=1)
+    inside = (r > rmin) & (r < rmax)
+    exact = scene.exact_solution(d.header, r[inside], d.time)
+    return float(np.median(p.fluid["dens"][gas][inside] / exact.rho))
+
+
+def test_michel_flow_with_injection_stays_on_the_exact_solution(michel_bl):
+    """Michel flow in Boyer-Lindquist coordinates to t = 20M: L1 relative errors of rho, v_r and u over 3M-15M below
+    the bounds at nfreq 7 and 10 (measured 3.0/7.4/2.0 % and 3.1/5.6/2.1 %, +20 %), that of v_r falling with
+    resolution, and the accretion rate over 10M-20M within 10 % of the exact Mdot = 2.396. The rho and u errors
+    sit at a floor that does not fall with resolution (and grows with time: 1.3 % at t = 5M, 1.6 % at 10M): the
+    gas over 6M-15M drifts 1-2 % dense and slow in Kerr-Schild coordinates too. The flow starts on the exact
+    solution: this measures how well SPH keeps it, not how it settles."""
+    bounds = {7: {"rho": 0.036, "v": 0.089, "u": 0.024}, 10: {"rho": 0.037, "v": 0.067, "u": 0.025}}
     errs = {}
     for nfreq, bound in bounds.items():
-        d, _ = setup_and_run(
-            "bondi",
-            ["solution=michel", f"nfreq={nfreq}", "tmax=20", "ndumps=2"],
-            tmp_path / str(nfreq),
-        )
+        d, ev = michel_bl[nfreq]
         errs[nfreq] = scene.l1_errors(d)
         for key in bound:
             assert errs[nfreq][key] < bound[key], (nfreq, key, errs[nfreq][key])
-        ev = read_ev(tmp_path / str(nfreq) / "bondi.ev")
         mdot = (ev["macc"][2] - ev["macc"][1]) / (ev["time"][2] - ev["time"][1])
         assert abs(mdot / bondi.michel_constants(8.0).mdot - 1) < 0.1
-    for key in ("rho", "v", "u"):
-        assert errs[10][key] < errs[7][key]
+    assert errs[10]["v"] < errs[7]["v"]
+
+
+def test_boyer_lindquist_michel_density_converges_all_the_way_in(michel_bl):
+    """The lapse-weighted density sum (the default in Boyer-Lindquist coordinates) lets the Michel flow's density
+    converge down to the accretion radius (2.1M): the median error of rho over 2.5M-3M falls from 24 % (nfreq 7)
+    to 10 % (nfreq 10) and 5 % (nfreq 14, not run here), and over 3M-3.5M from 15 % to 0.7 % (0.7 %), the
+    remainder the missing neighbours inside the accretion radius, within 3h of it. With the plain sum the
+    same bins were 6 % low / 18 % high (nfreq 7), 12 % / 26 % high (10), 19 % / 14 % high (14): the
+    bias of smoothing rho* = sqrt(-g) rho u^t, which diverges at the horizon."""
+    err = {
+        n: [abs(_median_density_ratio(michel_bl[n][0], *b) - 1) for b in ((2.5, 3.0), (3.0, 3.5))]
+        for n in (7, 10)
+    }
+    assert err[7][0] < 0.3 and err[10][0] < 0.13 and err[10][0] < 0.6 * err[7][0], err
+    assert err[7][1] < 0.18 and err[10][1] < 0.03 and err[10][1] < 0.3 * err[7][1], err
+
+
+@pytest.mark.parametrize(("weight", "lo", "hi"), [("lapse", 0.97, 1.03), ("none", 1.15, 1.25)])
+def test_lapse_weighted_density_sum_has_no_bias_near_the_horizon(tmp_path, weight, lo, hi):
+    """The density sum of the exact Michel flow (nfreq 7, Boyer-Lindquist, h = 1.1M at 3.5M) after one step, before
+    the flow can move: over 3.5M-4.5M the lapse-weighted sum is within 3 % of the exact rho (measured 0.975),
+    the plain sum 15-25 % high (measured 1.186), the smoothing bias h^2 rho*''/rho* of the steep BL rho*."""
+    files = scene_setup("bondi", ["solution=michel", "nfreq=7", "tmax=0.01", "ndumps=1"], tmp_path)
+    nml = f90nml.read(files.infile)
+    nml["density"]["weight"] = weight
+    nml.write(files.infile, force=True)
+    run(files.infile, progress=False)
+    d = read_dump(latest_dump(tmp_path / "bondi"))
+    assert lo < _median_density_ratio(d, 3.5, 4.5) < hi
 
 
 def test_michel_flow_with_a_sonic_point_inside_6m(tmp_path):
@@ -247,18 +298,16 @@ def test_michel_flow_with_a_sonic_point_inside_6m(tmp_path):
     assert abs(mdot / bondi.michel_constants(4.0).mdot - 1) < 0.1, mdot
 
 
-def test_michel_flow_agrees_in_schwarzschild_and_kerr_schild(tmp_path):
+def test_michel_flow_agrees_in_schwarzschild_and_kerr_schild(tmp_path, michel_bl):
     """The same Michel flow (nfreq = 7, t = 20M) in Boyer-Lindquist and Kerr-Schild coordinates: each within its bounds
     of the exact solution over 3M-15M, and the mean density in three radial bins over 5M-15M the same to 5 %
-    (measured 3 %). Inside 5M they part: there BL's rho* = rho u^t is steep (u^t diverges at the horizon) and u^t
-    is sensitive to v_r, so BL's density is 18-23 % high at 3M-5M against KS's 3-5 % at this resolution. In
-    Kerr-Schild the gas crosses r = 2M without a cons2prim failure and is accreted at r = M."""
-    runs = {}
-    for metric in ("schwarzschild", "kerrschild"):
-        settings = ["solution=michel", "nfreq=7", "tmax=20", "ndumps=1", f"metric={metric}"]
-        runs[metric], _ = setup_and_run("bondi", settings, tmp_path / metric)
-        errs = scene.l1_errors(runs[metric])
-        assert errs["rho"] < 0.08 and errs["v"] < 0.094 and errs["u"] < 0.052, (metric, errs)
+    (measured 2 %). In Kerr-Schild the gas crosses r = 2M without a cons2prim failure and is accreted at r = M."""
+    runs = {"schwarzschild": michel_bl[7][0]}
+    settings = ["solution=michel", "nfreq=7", "tmax=20", "ndumps=1", "metric=kerrschild"]
+    runs["kerrschild"], _ = setup_and_run("bondi", settings, tmp_path)
+    for metric, d in runs.items():
+        errs = scene.l1_errors(d)
+        assert errs["rho"] < 0.036 and errs["v"] < 0.094 and errs["u"] < 0.024, (metric, errs)
     edges = np.array([5.0, 7.0, 10.0, 15.0])
     means = []
     for d in runs.values():

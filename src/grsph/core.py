@@ -332,15 +332,25 @@ def neighbour_count(xyz: np.ndarray, h: np.ndarray, symmetric: bool = False) -> 
     return nneigh
 
 
-def set_density_params(hfact: float, tolh: float = 1e-4) -> None:
-    """h = hfact (m/rho*)^(1/d), iterated to |dh|/h < tolh."""
+#: the density sum's weights (sph/density.f90:iweight_*): none, the squared lapse, or the lapse
+#: where the horizon is a coordinate singularity (Boyer-Lindquist forms) and none elsewhere
+DENSITY_WEIGHTS: dict[str, int] = {"none": 0, "lapse": 1, "auto": 2}
+
+
+def set_density_params(hfact: float, tolh: float = 1e-4, weight: str = "auto") -> None:
+    """h = hfact (m/rho*)^(1/d), iterated to |dh|/h < tolh; rho* summed with the weight
+    ``weight`` (DENSITY_WEIGHTS; docs/theory.md)."""
     _require_finite("set_density_params", hfact=hfact, tolh=tolh)
+    if weight not in DENSITY_WEIGHTS:
+        raise ValueError(
+            f"set_density_params: weight {weight!r} is not one of {tuple(DENSITY_WEIGHTS)}"
+        )
     check(
-        api.api_set_density_params(float(hfact), float(tolh)),
+        api.api_set_density_params(float(hfact), float(tolh), DENSITY_WEIGHTS[weight]),
         0,
-        f"set_density_params({hfact}, {tolh})",
+        f"set_density_params({hfact}, {tolh}, {weight!r})",
     )
-    _record("density", hfact=hfact, tolh=tolh)
+    _record("density", hfact=hfact, tolh=tolh, weight=weight)
 
 
 def density(
@@ -429,7 +439,7 @@ _DEFAULTS: dict[str, dict] = {
     "eos": {"ieos": 2, "gamma": 5.0 / 3.0},
     "kernel": {"name": "cubic", "ndim": 3},
     "boundaries": {"periodic": (False, False, False), "xmin": (0.0,) * 3, "xmax": (1.0,) * 3},
-    "density": {"hfact": 1.2, "tolh": 1e-4},
+    "density": {"hfact": 1.2, "tolh": 1e-4, "weight": "auto"},
     "viscosity": {"alpha": 1.0, "alphau": 0.1, "beta": 1.0, "viscosity": "standard"},
     "gravity": {"selfgravity": False, "tree_accuracy": 0.5},
 }

@@ -41,6 +41,7 @@ class MichelInflow:
     rmin: float = 2.1  #: innermost radius the table of s(r) must reach (the accretion radius)
     seed: int = 1
     hfact: float = 1.0
+    ien_type: str = "entropy"  #: the run's energy variable (grsph.variants.ENERGY_VARIABLES)
     constants: bondi.MichelConstants = field(init=False)
 
     def __post_init__(self) -> None:
@@ -73,6 +74,7 @@ class MichelInflow:
             rmin=header["accradius1"],
             seed=int(header["inject_seed"]),
             hfact=header["hfact"],
+            ien_type=header["ien_type"],
         )
 
     def header_entries(self) -> dict:
@@ -159,7 +161,7 @@ class MichelInflow:
 
     def _set_exact(self, p: Particles, idx: np.ndarray, units: np.ndarray, r: np.ndarray) -> None:
         """Put particles idx at radii r along the unit vectors units, with the exact velocity, density
-        and internal energy there, and their conserved p and K (rho* and h stay the SPH ones)."""
+        and internal energy there, and their conserved p and energy variable (rho* and h stay the SPH ones)."""
         flow = self.flow(r)
         f = p.fluid
         xyz = np.ascontiguousarray(units * r[:, None])
@@ -169,7 +171,7 @@ class MichelInflow:
         with core.saved_settings():  # the flow's own metric and gas, whatever the core holds
             core.set_metric(self.coords)
             core.set_eos(2, self.gamma)
-            core.prim2cons(xyz, vxyz, dens, u, "entropy", rhostar, pxyz, en)
+            core.prim2cons(xyz, vxyz, dens, u, self.ien_type, rhostar, pxyz, en)
         p.xyz[idx], p.vxyz[idx], p.pxyz[idx] = xyz, vxyz, pxyz
         f["en"][idx], f["dens"][idx], f["u"][idx] = en, dens, u
         f["pr"][idx] = (self.gamma - 1) * dens * u

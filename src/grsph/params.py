@@ -131,6 +131,13 @@ RUN_SCHEMA: Schema = {
             hi=0.1,
             lo_open=True,
         ),
+        "weight": Key(
+            "auto",
+            "weight of the density sum: lapse (alpha^2: no bias from the steep rho* at a "
+            "Boyer-Lindquist horizon), none, or auto (lapse in schwarzschild and kerr, none "
+            "elsewhere)",
+            choices=("auto", "lapse", "none"),
+        ),
     },
     "cons2prim": {
         "ien_type": Key("entropy", "evolved energy variable", choices=tuple(ENERGY_VARIABLES)),

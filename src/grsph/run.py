@@ -91,7 +91,8 @@ def configure_core(values: params.Values, header: dict | None = None) -> None:
     if "ndim" in header:  # an SPH scene
         core.set_kernel(values["kernel"]["kernel"], int(header["ndim"]))
         core.set_boundaries(np.asarray(header["periodic"]) != 0, header["xmin"], header["xmax"])
-        core.set_density_params(values["density"]["hfact"], values["density"]["tolh"])
+        d = values["density"]
+        core.set_density_params(d["hfact"], d["tolh"], d["weight"])
         v = values["viscosity"]
         core.set_viscosity(v["alpha"], v["alphau"], v["beta"], v["viscosity"])
         g = values["gravity"]

@@ -300,12 +300,13 @@ subroutine api_neighbour_count(n, xyz, h, isym, nneigh, ierr)
  if (ierr == 0) call count_neighbours(n, xyz, h, isym /= 0, nneigh)
 end subroutine api_neighbour_count
 
-!> hfact and the h tolerance of the density iteration.
-subroutine api_set_density_params(hfact, tolh, ierr)
+!> hfact, the h tolerance of the density iteration and the weight (density.f90:iweight_*).
+subroutine api_set_density_params(hfact, tolh, iweight, ierr)
  use density, only: set_density_params
  real(dp), intent(in)  :: hfact, tolh
+ integer,  intent(in)  :: iweight
  integer,  intent(out) :: ierr
- call set_density_params(hfact, tolh, ierr)
+ call set_density_params(hfact, tolh, iweight, ierr)
 end subroutine api_set_density_params
 
 !> Density summation with self-consistent h (h: guesses in, solutions out), Omega.

@@ -1,45 +1,90 @@
 !> SPH density summation with variable smoothing length (LP19 Sec. 3; Price & Monaghan 2007):
 !!
-!!   rho*_a = sum_b m W(|x_a - x_b|, h_a),   h_a = hfact (m/rho*_a)^(1/d),
-!!   Omega_a = 1 - (dh_a/drho*_a) sum_b m dW_ab(h_a)/dh_a = 1 + h_a/(d rho*_a) sum_b m dW_ab/dh_a,
+!!   rho*_a = (1/phi_a) sum_b m phi_b W(|x_a - x_b|, h_a),   h_a = hfact (m/rho*_a)^(1/d),
+!!   Omega_a = 1 - (dh_a/drho*_a) drho*_a/dh_a = 1 + h_a/(d rho*_a) (1/phi_a) sum_b m phi_b dW_ab(h_a)/dh_a,
 !!
 !! solved for h_a by Newton-Raphson on f(h) = rho*_sum(h) - m (hfact/h)^d, f'(h) = (d rho*_h/h) Omega,
 !! to |dh|/h < tolh. When Newton fails (a non-positive f', or no convergence in itsmax_h steps)
 !! the root is bracketed by doubling/halving h and bisected, which always converges. The
 !! particles of a tree leaf share one candidate list, fetched with a margin so that h may grow
 !! during the iteration; a particle whose h outgrows it is solved again with a wider list.
+!!
+!! The weight phi is 1 (the standard sum) or the squared lapse alpha^2 = -1/g^00 of the metric
+!! (density_weight). Where the horizon is a coordinate singularity (Boyer-Lindquist), u^t of
+!! infalling gas grows as 1/alpha^2 and so does rho* = sqrt(-g) rho u^t: the kernel sum of so
+!! steep a profile is biased high by ~ h^2 rho*''/rho* (20 % at 3.25M in a Michel flow with
+!! h = 1.1M), and the bias grows toward the horizon at any resolution. alpha^2 rho* stays smooth
+!! there, and summing it and dividing by alpha^2_a removes that bias (docs/theory.md). The forces
+!! that go with it come from the same Lagrangian (force.f90).
 module density
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
  use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
  use neighbours,  only: build_tree, fetch_candidates, neighbour_distances, leaf_count, leaf_range, tree_particle
+ use metric,      only: imetric, metric_properties, lapse_squared
  implicit none
  private
+ !> density weights: none (phi = 1), lapse (phi = alpha^2), auto (lapse where the horizon is a
+ !! coordinate singularity, none elsewhere)
+ integer, parameter, public :: iweight_none = 0, iweight_lapse = 1, iweight_auto = 2
  real(dp), public, protected :: hfact = 1.2_dp    !< h = hfact (m/rho*)^(1/d)
  real(dp), public, protected :: tolh = 1.e-4_dp   !< relative tolerance on h (PHANTOM's default)
+ integer,  public, protected :: iweight = iweight_auto
  integer,  parameter :: itsmax_h = 50
  real(dp), parameter :: hmargin = 1.2_dp          !< candidate radius, in units of the leaf's max h
- public :: set_density_params, get_density
+ public :: set_density_params, get_density, weighted_density, density_weights
 
 contains
 
-!> Set hfact (> 0) and tolh (0 < tolh < 0.1).
-subroutine set_density_params(hfact_in, tolh_in, ierr)
+!> Set hfact (> 0), tolh (0 < tolh < 0.1) and the weight (iweight_*).
+subroutine set_density_params(hfact_in, tolh_in, iweight_in, ierr)
  real(dp), intent(in)  :: hfact_in, tolh_in
+ integer,  intent(in)  :: iweight_in
  integer,  intent(out) :: ierr
  ierr = ierr_ok
- if (.not.(hfact_in > 0._dp) .or. .not.(tolh_in > 0._dp .and. tolh_in < 0.1_dp)) then
+ if (.not.(hfact_in > 0._dp) .or. .not.(tolh_in > 0._dp .and. tolh_in < 0.1_dp) .or. &
+     .not. any(iweight_in == [iweight_none, iweight_lapse, iweight_auto])) then
     ierr = ierr_bad_param
     return
  endif
  hfact = hfact_in
  tolh = tolh_in
+ iweight = iweight_in
 end subroutine set_density_params
+
+!> True when the sums carry the lapse weight in the run's metric (always 1 in Minkowski).
+logical function weighted_density()
+ logical :: rotating, singular_horizon, curved
+ integer :: ierr
+ call metric_properties(imetric, rotating, singular_horizon, curved, ierr)
+ weighted_density = curved .and. (iweight == iweight_lapse .or. (iweight == iweight_auto .and. singular_horizon))
+end function weighted_density
+
+!> The weights phi = alpha^2 and their gradients dphi of the live particles (h > 0) when the
+!! sums are weighted, 1 and 0 otherwise (and for dead particles). ierrs(i) /= 0 where the
+!! metric is singular at particle i.
+subroutine density_weights(n, xyz, h, phi, dphi, ierrs)
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: xyz(3,n), h(n)
+ real(dp), intent(out) :: phi(n), dphi(3,n)
+ integer,  intent(out) :: ierrs(n)
+ integer :: i
+ phi = 1._dp
+ dphi = 0._dp
+ ierrs = ierr_ok
+ if (.not. weighted_density()) return
+ !$omp parallel do default(none) shared(n, xyz, h, phi, dphi, ierrs) private(i)
+ do i = 1, n
+    if (h(i) > 0._dp) call lapse_squared(xyz(:,i), phi(i), dphi(:,i), ierrs(i))
+ enddo
+ !$omp end parallel do
+end subroutine density_weights
 
 !> rho*, Omega and h of every live particle (h > 0) of mass pmass, or of those with active
 !! set (individual timesteps: the others keep theirs); h holds the guesses on entry. Dead
 !! particles (h <= 0, accreted) keep their values. Builds the neighbour tree of all particles.
-!! ierr names the first failing particle in ibad.
+!! The weights (module header) are evaluated here, at every live particle. ierr names the first
+!! failing particle in ibad.
 subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active)
  integer,  intent(in)    :: n
  real(dp), intent(in)    :: xyz(3,n), pmass
@@ -48,23 +93,25 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active)
  integer,  intent(out)   :: ierr, ibad
  logical,  intent(in), optional :: active(n)
  integer,  allocatable :: cand(:), nbr(:), ierrs(:)
- real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:)
+ real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:), wcand(:), wnb(:), phi(:), dphi(:,:)
  integer  :: ileaf, ncand, k, k1, k2, i, ntry, nloc
  real(dp) :: rsearch, rcand
  logical  :: fits, exact
  logical, allocatable :: solve(:)
 
  ibad = 0
+ allocate(ierrs(n), solve(n), phi(n), dphi(3,n))
+ call density_weights(n, xyz, h, phi, dphi, ierrs)
+ call first_error(ierrs, ierr, ibad)
+ if (ierr /= ierr_ok) return
  call build_tree(n, xyz, h, ierr)
  if (ierr /= ierr_ok) return
- allocate(ierrs(n), solve(n))
- ierrs = ierr_ok
  solve = .true.
  if (present(active)) solve = active
- !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, radkern, solve) &
+ !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, radkern, solve, phi) &
  !$omp private(cand, xcand, nbr, dxnb, r2nb, rad2cand, ileaf, ncand, k, k1, k2, i, rsearch, rcand, fits, exact, &
- !$omp ntry, nloc)
- allocate(cand(2048), xcand(3,2048), nbr(2048), dxnb(3,2048), r2nb(2048), rad2cand(2048))
+ !$omp ntry, nloc, wcand, wnb)
+ allocate(cand(2048), xcand(3,2048), nbr(2048), dxnb(3,2048), r2nb(2048), rad2cand(2048), wcand(2048), wnb(2048))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
     call leaf_range(ileaf, k1, k2)
@@ -74,33 +121,52 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active)
     enddo
     if (.not. (rsearch > 0._dp)) cycle      ! no particle of the leaf to solve
     call fetch_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
+    call gather_weights(phi, cand, ncand, wcand, wnb)
     do k = k1, k2
        i = tree_particle(k)
        if (.not. solve(i)) cycle
        rcand = min(rsearch, hmargin*radkern*h(i))
        do ntry = 1, 30
           ! the distances that can matter, once: the h iteration then touches no other memory
-          call neighbour_distances(xyz(:,i), rcand*rcand, xcand, ncand, exact, r2nb, nloc)
-          call solve_h(r2nb(1:nloc), pmass, rcand, h(i), rhostar(i), omega(i), fits, ierrs(i))
+          call neighbour_distances(xyz(:,i), rcand*rcand, xcand, ncand, exact, r2nb, nloc, wcand, wnb)
+          call solve_h(r2nb(1:nloc), wnb(1:nloc), phi(i), pmass, rcand, h(i), rhostar(i), omega(i), fits, ierrs(i))
           if (fits .or. ierrs(i) /= ierr_ok) exit
           rcand = 1.5_dp*rcand                ! h outgrew the list: widen it and redo
           if (rcand > rsearch) then
              rsearch = rcand
              call fetch_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
+             call gather_weights(phi, cand, ncand, wcand, wnb)
           endif
        enddo
     enddo
  enddo
  !$omp end do
- deallocate(cand, xcand, nbr, dxnb, r2nb, rad2cand)
+ deallocate(cand, xcand, nbr, dxnb, r2nb, rad2cand, wcand, wnb)
  !$omp end parallel
  call first_error(ierrs, ierr, ibad)
 end subroutine get_density
 
-!> h, rho* and Omega of one particle from the squared distances r2 (self included) to every
-!! particle closer than rcand. fits = .false. when the solution needs neighbours beyond rcand.
-pure subroutine solve_h(r2, pmass, rcand, h, rhostar, omega, fits, ierr)
- real(dp), intent(in)    :: r2(:), pmass, rcand
+!> wcand(1:ncand) = the weights of the candidates cand (tree positions), the buffers grown to
+!! the candidate list's size.
+subroutine gather_weights(phi, cand, ncand, wcand, wnb)
+ real(dp), intent(in) :: phi(:)
+ integer,  intent(in) :: cand(:), ncand
+ real(dp), allocatable, intent(inout) :: wcand(:), wnb(:)
+ integer :: k
+ if (size(wcand) < size(cand)) then
+    deallocate(wcand, wnb)
+    allocate(wcand(size(cand)), wnb(size(cand)))
+ endif
+ do k = 1, ncand
+    wcand(k) = phi(tree_particle(cand(k)))
+ enddo
+end subroutine gather_weights
+
+!> h, rho* and Omega of one particle of weight phii from the squared distances r2 (self
+!! included) to every particle closer than rcand and their weights w. fits = .false. when the
+!! solution needs neighbours beyond rcand.
+pure subroutine solve_h(r2, w, phii, pmass, rcand, h, rhostar, omega, fits, ierr)
+ real(dp), intent(in)    :: r2(:), w(:), phii, pmass, rcand
  real(dp), intent(inout) :: h
  real(dp), intent(out)   :: rhostar, omega
  logical,  intent(out)   :: fits
@@ -116,7 +182,7 @@ pure subroutine solve_h(r2, pmass, rcand, h, rhostar, omega, fits, ierr)
  converged = .false.
  do its = 1, itsmax_h
     if (radkern*hi > rcand) exit
-    call density_sums(r2, pmass, hi, rho, drhodh)
+    call density_sums(r2, w, phii, pmass, hi, rho, drhodh)
     rhoh = pmass*(hfact/hi)**ndim
     f = rho - rhoh
     df = drhodh + ndim*rhoh/hi
@@ -171,7 +237,7 @@ pure subroutine solve_h(r2, pmass, rcand, h, rhostar, omega, fits, ierr)
  h = hi
  fits = (radkern*hi <= rcand)
  if (.not. fits .or. ierr /= ierr_ok) return
- call density_sums(r2, pmass, hi, rho, drhodh)
+ call density_sums(r2, w, phii, pmass, hi, rho, drhodh)
  rhostar = rho
  omega = 1._dp + hi/(ndim*rho)*drhodh
 
@@ -180,15 +246,16 @@ contains
 pure real(dp) function residual(hh)
  real(dp), intent(in) :: hh
  real(dp) :: rr, dr
- call density_sums(r2, pmass, hh, rr, dr)
+ call density_sums(r2, w, phii, pmass, hh, rr, dr)
  residual = rr - pmass*(hfact/hh)**ndim
 end function residual
 
 end subroutine solve_h
 
-!> sum_b m W(r_b, hh) and sum_b m dW(r_b, hh)/dh from the squared distances r2.
-pure subroutine density_sums(r2, pmass, hh, rho, drhodh)
- real(dp), intent(in)  :: r2(:), pmass, hh
+!> (1/phii) sum_b m w_b W(r_b, hh) and (1/phii) sum_b m w_b dW(r_b, hh)/dh from the squared
+!! distances r2 and the weights w.
+pure subroutine density_sums(r2, w, phii, pmass, hh, rho, drhodh)
+ real(dp), intent(in)  :: r2(:), w(:), phii, pmass, hh
  real(dp), intent(out) :: rho, drhodh
  real(dp) :: q2, q, f, df, h1
  integer  :: kk
@@ -200,11 +267,11 @@ pure subroutine density_sums(r2, pmass, hh, rho, drhodh)
     if (q2 >= radkern2) cycle
     q = sqrt(q2)
     call get_kernel(q, f, df)
-    rho = rho + f
-    drhodh = drhodh - (ndim*f + q*df)
+    rho = rho + w(kk)*f
+    drhodh = drhodh - w(kk)*(ndim*f + q*df)
  enddo
- rho = pmass*cnormk*h1**ndim*rho
- drhodh = pmass*cnormk*h1**(ndim + 1)*drhodh
+ rho = pmass*cnormk*h1**ndim*rho/phii
+ drhodh = pmass*cnormk*h1**(ndim + 1)*drhodh/phii
 end subroutine density_sums
 
 end module density

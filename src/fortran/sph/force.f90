@@ -12,6 +12,13 @@
 !! F_ab(h_a)/Omega_a >= 0 its heating (viscosity.f90: the variants and their signal speeds), and
 !! the conductivity of e~ = alpha u/Gamma,
 !!   L^cond_a = sum_b alpha_u v_sig^u (e~_a - e~_b) 1/2 m [F_ab(h_a)/(Omega_a rho*_a) + F_ab(h_b)/(Omega_b rho*_b)].
+!! With the lapse-weighted density (density.f90: rho*_a = (1/phi_a) sum_b m phi_b W_ab(h_a)), the
+!! same Lagrangian gives the pressure pairs the weights phi_b/phi_a and phi_a/phi_b and two terms
+!! in the gradient of phi (derived in docs/theory.md):
+!!   dp_a/dt += - grad phi_a S_a + A_a rho*_a grad phi_a/phi_a,   S_a = sum_b m (A_b/phi_b) W_ab(h_b),
+!!   de_a/dt += - (v_a.grad phi_a) S_a + (A_a/phi_a) sum_b m W_ab(h_a) (v_b.grad phi_b),
+!! the sums over b including b = a (W(0)); the two cancel to leading order, and sum_a m e_a stays
+!! exactly conserved. Viscosity and conductivity are not weighted.
 !! Self-gravity (selfgravity.f90), when switched on, adds its Newtonian acceleration g_a to
 !! dp_a/dt and v_a.g_a to de_a/dt: the Newtonian force of the gas on itself in the coordinates
 !! of the fixed metric, the approach of Tejeda et al. (2017, MNRAS 469, 4483), fair where the
@@ -36,6 +43,8 @@ module force
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: ien_entropy
  use fluid_state,  only: fluid_t
+ use density,      only: weighted_density, density_weights
+ use errors,       only: first_error
  use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, reconstruct_to_midpoint, &
                          conduction_speed, velocity_gradient
  use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, leaf_count, leaf_range, leaf_hmax, &
@@ -57,6 +66,8 @@ module force
  integer, parameter :: jh1 = 15       !< 1/h
  integer, parameter :: jgh = 16       !< c = zeta/(2 Omega) of the self-gravity's grad-h terms
  integer, parameter :: nj = 16
+ ! and, for the weighted density only, a second block: phi, 1/phi, grad phi
+ integer, parameter :: kphi = 1, kphi1 = 2, kdphi = 3, nk = 5
  integer, parameter :: pass_gradient = 1, pass_force = 2
  public :: get_force
 
@@ -84,12 +95,12 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  integer,  intent(in),    optional   :: ibin(:)
  integer,  intent(out),   optional   :: ibin_neigh(:)
  integer,  intent(inout), optional   :: ibin_wake(:)
- real(dp), allocatable :: pj(:,:), entfac(:), dvn(:,:,:), dtp(:)
- integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:)
+ real(dp), allocatable :: pj(:,:), pw(:,:), phi(:), dphi(:,:), entfac(:), dvn(:,:,:), dtp(:)
+ integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:), ierrs(:)
  logical,  allocatable :: solve(:)
  real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz
  integer  :: i, k, m, n, ntree
- logical  :: gravitating, limiting
+ logical  :: gravitating, limiting, weighted
 
  ierr = ierr_ok
  ibad = 0
@@ -112,6 +123,22 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  bin_neigh = 0
  bin_wake = 0
  if (limiting) bin_wake = ibin_wake
+ ! the density's weights, at the same positions (density.f90)
+ weighted = weighted_density()
+ if (weighted) then
+    allocate(phi(n), dphi(3,n), ierrs(n), pw(nk,max(ntree, 1)))
+    call density_weights(n, fl%xyz, fl%h, phi, dphi, ierrs)
+    call first_error(ierrs, ierr, ibad)
+    if (ierr /= ierr_ok) return
+    do k = 1, ntree
+       i = tree_particle(k)
+       pw(kphi,k) = phi(i)
+       pw(kphi1,k) = 1._dp/phi(i)
+       pw(kdphi:kdphi+2,k) = dphi(:,i)
+    enddo
+ else
+    allocate(pw(nk,1))
+ endif
  ! per-particle quantities, once, in tree order (column k is particle tree_particle(k))
  allocate(pj(nj,max(ntree, 1)), entfac(n))
  entfac = 0._dp
@@ -145,12 +172,13 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
     ! the velocity gradients of the computed particles and of their neighbours (which need theirs)
     allocate(dvn(3,3,max(ntree, 1)))
     dvn = 0._dp
-    call pair_pass(pass_gradient, fl, within_reach(n, solve), gravitating, pj, entfac, dvn, c_cour, dtp, limiting, &
-                   binj, bin_neigh, bin_wake)
+    call pair_pass(pass_gradient, fl, within_reach(n, solve), gravitating, weighted, pj, pw, entfac, dvn, c_cour, &
+                   dtp, limiting, binj, bin_neigh, bin_wake)
  else
     allocate(dvn(3,3,1))   ! not read by the standard viscosity
  endif
- call pair_pass(pass_force, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, bin_neigh, bin_wake)
+ call pair_pass(pass_force, fl, solve, gravitating, weighted, pj, pw, entfac, dvn, c_cour, dtp, limiting, binj, &
+                bin_neigh, bin_wake)
  call add_gravity_and_force_step(fl, solve, gself, c_force, dtp)
  where (fl%h <= 0._dp) fl%den = 0._dp
  dtcourant = minval(dtp, mask=solve)
@@ -217,12 +245,13 @@ end subroutine add_gravity_and_force_step
 !> One pass over the computed particles (solve), leaf by leaf (OpenMP): pass_gradient fills dvn
 !! with the velocity gradients (neighbours inside h_i), pass_force the forces, den and each
 !! particle's Courant step in dtp (neighbours inside either kernel), and, when limiting, the
-!! limiter's neighbour bins (get_force). Columns of pj, dvn and binj are tree positions.
-subroutine pair_pass(pass, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp, limiting, binj, bin_neigh, bin_wake)
+!! limiter's neighbour bins (get_force). Columns of pj, pw (weighted only), dvn and binj are tree positions.
+subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn, c_cour, dtp, limiting, binj, &
+                     bin_neigh, bin_wake)
  integer,       intent(in)    :: pass
  type(fluid_t), intent(inout) :: fl
- logical,       intent(in)    :: solve(:), gravitating, limiting
- real(dp),      intent(in)    :: pj(:,:), entfac(:), c_cour
+ logical,       intent(in)    :: solve(:), gravitating, weighted, limiting
+ real(dp),      intent(in)    :: pj(:,:), pw(:,:), entfac(:), c_cour
  integer,       intent(in)    :: binj(:)
  real(dp),      intent(inout) :: dvn(:,:,:), dtp(:)
  integer,       intent(inout) :: bin_neigh(:), bin_wake(:)
@@ -231,8 +260,8 @@ subroutine pair_pass(pass, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp,
  integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake
  logical  :: exact
  ntree = tree_size()
- !$omp parallel default(none) shared(pass, fl, solve, pj, entfac, dvn, radkern, gravitating, ntree, c_cour, dtp) &
- !$omp shared(limiting, binj, bin_neigh, bin_wake) &
+ !$omp parallel default(none) shared(pass, fl, solve, pj, pw, entfac, dvn, radkern, gravitating, ntree, c_cour, dtp) &
+ !$omp shared(limiting, binj, bin_neigh, bin_wake, weighted) &
  !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, nnb, k, k1, k2, i, exact, kk, j, binwake)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096))
  !$omp do schedule(dynamic, 2)
@@ -257,8 +286,8 @@ subroutine pair_pass(pass, fl, solve, gravitating, pj, entfac, dvn, c_cour, dtp,
        endif
        call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
        if (pass == pass_force) then
-          call force_on(k, ntree, fl%pmass, fl%h(i), entfac(i), pj, size(dvn, 3), dvn, jnb(1:nnb), dxnb(:,1:nnb), &
-                        fl%ien_type, gravitating, c_cour, fl%fxyz(:,i), fl%den(i), dtp(i))
+          call force_on(k, ntree, fl%pmass, fl%h(i), fl%rhostar(i), entfac(i), pj, weighted, pw, size(dvn, 3), dvn, &
+                        jnb(1:nnb), dxnb(:,1:nnb), fl%ien_type, gravitating, c_cour, fl%fxyz(:,i), fl%den(i), dtp(i))
           if (limiting) then
              ! Saitoh & Makino (2009): no neighbour more than one bin (a factor 2) slower
              binwake = binj(k) - 1
@@ -281,16 +310,17 @@ end subroutine pair_pass
 
 !> The pair sums for the particle in tree position i over its neighbours jnb (tree positions)
 !! at separations dxnb (module header equations), and its Courant step dti;
-!! dvn holds the velocity gradients of the reconstructed viscosity (nd = 1, unread, with the standard one).
-pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_type, gravitating, c_cour, &
-                         fi, deni, dti)
+!! dvn holds the velocity gradients of the reconstructed viscosity (nd = 1, unread, with the standard one);
+!! pw the weights of the weighted density (unread without).
+pure subroutine force_on(i, n, pmass, hi, rhostari, entfaci, pj, weighted, pw, nd, dvn, jnb, dxnb, ien_type, &
+                         gravitating, c_cour, fi, deni, dti)
  integer,  intent(in)    :: i, n, nd, jnb(:), ien_type
- real(dp), intent(in)    :: pmass, hi, entfaci, pj(nj,n), dvn(3,3,nd), dxnb(:,:), c_cour
- logical,  intent(in)    :: gravitating
+ real(dp), intent(in)    :: pmass, hi, rhostari, entfaci, pj(nj,n), pw(:,:), dvn(3,3,nd), dxnb(:,:), c_cour
+ logical,  intent(in)    :: gravitating, weighted
  real(dp), intent(out)   :: fi(3), deni, dti
  real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, vab
  real(dp) :: vsiga, vsigb, vsigmax, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, csi, qfaca
- real(dp) :: vra, vrb, vvis, gsa, gsb, dmom, gh(3)
+ real(dp) :: vra, vrb, vvis, gsa, gsb, dmom, gh(3), wa, wb, sphi, svphi, w0
  integer  :: kk, j
  logical  :: recon
 
@@ -306,6 +336,8 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
  hi1 = pj(jh1,i)
  qfaca = -0.5_dp*alpha_av*pj(jwor,i)     ! q_a/(Omega_a rho*_a^2) = qfaca vsig_a dmom
  recon = reconstructing()
+ sphi = 0._dp
+ svphi = 0._dp
  do kk = 1, size(jnb)
     j = jnb(kk)
     r = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)
@@ -314,13 +346,17 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
     qj = r*pj(jh1,j)
     fa = 0._dp
     fb = 0._dp
+    wa = 0._dp
+    wb = 0._dp
     if (qi < radkern) then
        call get_kernel(qi, f, df)
        fa = pj(jgrad,i)*df
+       wa = f
     endif
     if (qj < radkern) then
        call get_kernel(qj, f, df)
        fb = pj(jgrad,j)*df
+       wb = f
     endif
     ! relativistic relative speed of the projected normal-frame velocities, and signal speed
     vstara = dot_product(vni, rhat)
@@ -331,6 +367,14 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
     dvr = dot_product(vi - pj(jv:jv+2,j), rhat)
     aterm = pj(jptil,i)
     bterm = pj(jptil,j)
+    if (weighted) then
+       ! the pressure pairs' weights and the sums of the grad phi terms (module header);
+       ! W_ab(h) = jgrad f/h1
+       aterm = aterm*pw(kphi,j)*pw(kphi1,i)
+       bterm = bterm*pw(kphi,i)*pw(kphi1,j)
+       sphi = sphi + pmass*pj(jptil,j)*pw(kphi1,j)*pj(jgrad,j)*wb/pj(jh1,j)
+       svphi = svphi + pmass*pj(jgrad,i)*wa/hi1*dot_product(pj(jv:jv+2,j), pw(kdphi:kdphi+2,j))
+    endif
     if (dvr < 0._dp) then
        ! the viscosity of an approaching pair (viscosity.f90: what it sees of V*_a, V*_b, and their
        ! relative speed, for its signal speeds)
@@ -362,6 +406,16 @@ pure subroutine force_on(i, n, pmass, hi, entfaci, pj, nd, dvn, jnb, dxnb, ien_t
     vsigu = conduction_speed(gravitating, vab, pj(jpr,i), pj(jpr,j), pj(jwrho,i), pj(jwrho,j))
     lcond = lcond + alphau*vsigu*(pj(jetil,i) - pj(jetil,j))*0.5_dp*pmass*(fa*pj(jorho,i) + fb*pj(jorho,j))
  enddo
+ if (weighted) then            ! the grad phi terms, with their b = a parts (module header)
+    call get_kernel(0._dp, f, df)
+    w0 = pmass*pj(jgrad,i)*f/hi1
+    sphi = sphi + w0*pj(jptil,i)*pw(kphi1,i)
+    svphi = svphi + w0*dot_product(vi, pw(kdphi:kdphi+2,i))
+    fi = fi - sphi*pw(kdphi:kdphi+2,i) + pj(jptil,i)*rhostari*pw(kphi1,i)*pw(kdphi:kdphi+2,i)
+    if (ien_type /= ien_entropy) then
+       de = de - sphi*dot_product(vi, pw(kdphi:kdphi+2,i)) + pj(jptil,i)*pw(kphi1,i)*svphi
+    endif
+ endif
  if (use_selfgravity) then     ! the grad-h part of g: in dp/dt, and v.g in de/dt (see get_force)
     fi = fi + gh
     if (ien_type /= ien_entropy) de = de + dot_product(vi, gh)

@@ -67,12 +67,12 @@ pure subroutine select_neighbours(xi, rad2i, cand, xcand, rad2cand, ncand, exact
 end subroutine select_neighbours
 
 !> The squared distances r2nb(1:nnb) < rad2 from x_i to the candidates xcand, i itself included
-!! (the self term of the density sums).
-pure subroutine neighbour_distances(xi, rad2, xcand, ncand, exact, r2nb, nnb)
- real(dp), intent(in)  :: xi(3), rad2, xcand(:,:)
+!! (the self term of the density sums), and the candidates' weights wcand of those, in wnb.
+pure subroutine neighbour_distances(xi, rad2, xcand, ncand, exact, r2nb, nnb, wcand, wnb)
+ real(dp), intent(in)  :: xi(3), rad2, xcand(:,:), wcand(:)
  integer,  intent(in)  :: ncand
  logical,  intent(in)  :: exact
- real(dp), intent(out) :: r2nb(:)
+ real(dp), intent(out) :: r2nb(:), wnb(:)
  integer,  intent(out) :: nnb
  real(dp) :: x0(3), dx(3), r2
  integer  :: kk
@@ -86,6 +86,7 @@ pure subroutine neighbour_distances(xi, rad2, xcand, ncand, exact, r2nb, nnb)
     if (r2 < rad2) then
        nnb = nnb + 1
        r2nb(nnb) = r2
+       wnb(nnb) = wcand(kk)
     endif
  enddo
 end subroutine neighbour_distances
