@@ -298,6 +298,24 @@ def test_michel_flow_with_a_sonic_point_inside_6m(tmp_path):
     assert abs(mdot / bondi.michel_constants(4.0).mdot - 1) < 0.1, mdot
 
 
+def test_energy_form_keeps_the_entropy_of_the_boyer_lindquist_michel_flow(tmp_path):
+    """The Michel flow is adiabatic: evolved in the energy form (nfreq 7, Boyer-Lindquist, to t = 20M) with the
+    lapse-weighted density, whose grad alpha^2 terms enter de/dt, the entropy P/rho^gamma at 3M-3.5M stays within
+    5 % of that at 12M-15M (measured 2.3 %; 0.5 % at 3.5M-4.5M; with the plain sum 12 % and 2.3 %)."""
+    d, _ = setup_and_run(
+        "bondi",
+        ["solution=michel", "nfreq=7", "tmax=20", "ndumps=1", "ien_type=energy"],
+        tmp_path,
+    )
+    p = d.particles
+    gas = p.alive & (p.itype == 1)
+    r = np.linalg.norm(p.xyz[gas], axis=1)
+    entropy = p.fluid["pr"][gas] / p.fluid["dens"][gas] ** d.header["gamma"]
+    outer = np.median(entropy[(r > 12) & (r < 15)])
+    assert abs(np.median(entropy[(r > 3) & (r < 3.5)]) / outer - 1) < 0.05
+    assert abs(np.median(entropy[(r > 3.5) & (r < 4.5)]) / outer - 1) < 0.015
+
+
 def test_michel_flow_agrees_in_schwarzschild_and_kerr_schild(tmp_path, michel_bl):
     """The same Michel flow (nfreq = 7, t = 20M) in Boyer-Lindquist and Kerr-Schild coordinates: each within its bounds
     of the exact solution over 3M-15M, and the mean density in three radial bins over 5M-15M the same to 5 %
