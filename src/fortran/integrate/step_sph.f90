@@ -50,7 +50,7 @@ module step_sph
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy
  use eos,          only: entropy_from_pressure
- use density,      only: get_density
+ use density,      only: get_density, weighted_density
  use force,        only: get_force
  use fluid_state,  only: fluid_t
  use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
@@ -121,7 +121,7 @@ subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad, dtpart)
  allocate(gself(3,fl%n), gradh(fl%n))
  gself = 0._dp
  gradh = 0._dp
- call density_and_gravity(fl, gself, gradh, ierr, ibad)
+ call density_and_gravity(fl, mc, gself, gradh, ierr, ibad)
  if (ierr /= ierr_ok) return
  allocate(ierrs(fl%n))
  call cons2prim_fluid(fl%n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
@@ -134,13 +134,26 @@ end subroutine derivs_hydro
 !> Density at the current positions (which builds the tree the pair loops use) of the particles
 !! with active set (all, if absent) and, with self-gravity on, their potential fl%phi,
 !! acceleration gself on that tree and the coefficients gradh of its grad-h terms, which the
-!! force pass adds (the others keep theirs; zero without gravity).
-subroutine density_and_gravity(fl, gself, gradh, ierr, ibad, active)
- type(fluid_t), intent(inout) :: fl
- real(dp),      intent(inout) :: gself(:,:), gradh(:)
- integer,       intent(out)   :: ierr, ibad
- logical,       intent(in), optional :: active(:)
- call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active)
+!! force pass adds (the others keep theirs; zero without gravity). The density's weights, if
+!! any, are the lapse of the metric cache mc (valid at the current positions).
+subroutine density_and_gravity(fl, mc, gself, gradh, ierr, ibad, active)
+ type(fluid_t),        intent(inout) :: fl
+ type(metric_cache_t), intent(in)    :: mc
+ real(dp),             intent(inout) :: gself(:,:), gradh(:)
+ integer,              intent(out)   :: ierr, ibad
+ logical,              intent(in), optional :: active(:)
+ real(dp), allocatable :: weight(:)
+ integer :: i
+ if (weighted_density()) then
+    allocate(weight(fl%n))
+    weight = 1._dp
+    do i = 1, fl%n
+       if (fl%h(i) > 0._dp) weight(i) = -1._dp/mc%gcon(0,0,slot(mc, i))
+    enddo
+    call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active, weight)
+ else
+    call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active)
+ endif
  if (ierr /= ierr_ok .or. .not. use_selfgravity) return
  call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh, active)
 end subroutine density_and_gravity
@@ -319,7 +332,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
     endif
  enddo
  !$omp end parallel do
- call density_and_gravity(fl, st%gself, st%gradh, ierr, ibad, upd)
+ call density_and_gravity(fl, mc, st%gself, st%gradh, ierr, ibad, upd)
  if (ierr /= ierr_ok) return
  call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                       fl%pr, ierrs, live, st%ent0)

@@ -7,10 +7,9 @@
 !!   get_metric(x, gcov, gcon, sqrtg, ierr)    g_{mu nu}, g^{mu nu}, sqrt(-g)
 !!   get_metric_derivs(x, dgcov, ierr)         dgcov(mu,nu,i) = d g_{mu nu}/d x^i
 !!   metric_radius(x)                          the metric's radial coordinate r
-!! and, from those for any metric, lapse_squared(x, a2, da2, ierr): alpha^2 = -1/g^00 and its gradient.
 module metric
  use grsph_kinds,          only: dp
- use errors,               only: ierr_ok, ierr_bad_metric, ierr_bad_mass, ierr_bad_spin, ierr_metric_singular
+ use errors,               only: ierr_ok, ierr_bad_metric, ierr_bad_mass, ierr_bad_spin
  use metric_minkowski,     only: get_metric_minkowski, get_metric_derivs_minkowski, radius_minkowski
  use metric_schwarzschild, only: get_metric_schwarzschild, get_metric_derivs_schwarzschild, &
                                  radius_schwarzschild
@@ -28,7 +27,7 @@ module metric
  real(dp), public, protected :: spin = 0._dp    !< dimensionless spin a/M, |a/M| <= 1
 
  public :: set_metric, metric_properties, get_metric, get_metric_derivs, metric_radius, horizon_radius, has_gravity
- public :: step_factor, lapse_squared
+ public :: step_factor
 
 contains
 
@@ -122,32 +121,6 @@ pure subroutine get_metric_derivs(x, dgcov, ierr)
     call get_metric_derivs_minkowski(mass1, spin, x, dgcov, ierr)
  end select
 end subroutine get_metric_derivs
-
-!> The squared lapse alpha^2 = -1/g^00 at x and its gradient da2(i) = d alpha^2/dx^i =
-!! (d g^00/dx^i)/(g^00)^2, with d g^00 = -g^0mu g^0nu d g_mu nu (the derivative of the inverse).
-!! It vanishes on a Boyer-Lindquist horizon, where u^t of infalling gas diverges (density.f90).
-!! ierr from the metric, or ierr_metric_singular where g^00 >= 0 (on or inside such a horizon).
-pure subroutine lapse_squared(x, a2, da2, ierr)
- real(dp), intent(in)  :: x(3)
- real(dp), intent(out) :: a2, da2(3)
- integer,  intent(out) :: ierr
- real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
- integer  :: i
- a2 = 1._dp
- da2 = 0._dp
- call get_metric(x, gcov, gcon, sqrtg, ierr)
- if (ierr /= ierr_ok) return
- if (.not. (gcon(0,0) < 0._dp)) then
-    ierr = ierr_metric_singular
-    return
- endif
- call get_metric_derivs(x, dgcov, ierr)
- if (ierr /= ierr_ok) return
- a2 = -1._dp/gcon(0,0)
- do i = 1, 3
-    da2(i) = -dot_product(gcon(0,:), matmul(dgcov(:,:,i), gcon(:,0)))/gcon(0,0)**2
- enddo
-end subroutine lapse_squared
 
 !> The metric's radial coordinate at x (|x| for Minkowski and Schwarzschild, Kerr r otherwise).
 pure real(dp) function metric_radius(x) result(r)

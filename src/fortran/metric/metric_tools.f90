@@ -8,7 +8,7 @@ module metric_tools
  use errors,      only: ierr_ok, ierr_superluminal
  implicit none
  private
- public :: unpack_metric, get_u0
+ public :: unpack_metric, get_u0, lapse_squared_from
 
 contains
 
@@ -25,6 +25,19 @@ pure subroutine unpack_metric(gcon, alpha, betaup, gammaup)
     enddo
  enddo
 end subroutine unpack_metric
+
+!> alpha^2 = -1/g^00 and its gradient da2(i) = (d g^00/dx^i)/(g^00)^2 from g^{mu nu} and
+!! dgcov(mu,nu,i) = d g_{mu nu}/dx^i, with d g^00 = -g^0mu g^0nu d g_{mu nu} (the derivative of
+!! the inverse). g^00 < 0 is the caller's to ensure (outside a Boyer-Lindquist horizon).
+pure subroutine lapse_squared_from(gcon, dgcov, a2, da2)
+ real(dp), intent(in)  :: gcon(0:3,0:3), dgcov(0:3,0:3,3)
+ real(dp), intent(out) :: a2, da2(3)
+ integer :: i
+ a2 = -1._dp/gcon(0,0)
+ do i = 1, 3
+    da2(i) = -dot_product(gcon(0,:), matmul(dgcov(:,:,i), gcon(:,0)))/gcon(0,0)**2
+ enddo
+end subroutine lapse_squared_from
 
 !> U^0 for coordinate velocity v^i; ierr_superluminal if v^mu is not timelike.
 pure subroutine get_u0(gcov, v, u0, ierr)

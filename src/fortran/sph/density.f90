@@ -21,7 +21,8 @@ module density
  use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
  use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
  use neighbours,  only: build_tree, fetch_candidates, neighbour_distances, leaf_count, leaf_range, tree_particle
- use metric,      only: imetric, metric_properties, lapse_squared
+ use metric,      only: imetric, metric_properties, get_metric
+ use errors,      only: ierr_metric_singular
  implicit none
  private
  !> density weights: none (phi = 1), lapse (phi = alpha^2), auto (lapse where the horizon is a
@@ -60,22 +61,25 @@ logical function weighted_density()
  weighted_density = curved .and. (iweight == iweight_lapse .or. (iweight == iweight_auto .and. singular_horizon))
 end function weighted_density
 
-!> The weights phi = alpha^2 and their gradients dphi of the live particles (h > 0) when the
-!! sums are weighted, 1 and 0 otherwise (and for dead particles). ierrs(i) /= 0 where the
-!! metric is singular at particle i.
-subroutine density_weights(n, xyz, h, phi, dphi, ierrs)
+!> The weights phi = alpha^2 = -1/g^00 of the live particles (h > 0) when the sums are
+!! weighted, 1 otherwise (and for dead particles): for callers without a metric cache.
+!! ierrs(i) /= 0 where the metric is singular at particle i.
+subroutine density_weights(n, xyz, h, phi, ierrs)
  integer,  intent(in)  :: n
  real(dp), intent(in)  :: xyz(3,n), h(n)
- real(dp), intent(out) :: phi(n), dphi(3,n)
+ real(dp), intent(out) :: phi(n)
  integer,  intent(out) :: ierrs(n)
+ real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), sqrtg
  integer :: i
  phi = 1._dp
- dphi = 0._dp
  ierrs = ierr_ok
  if (.not. weighted_density()) return
- !$omp parallel do default(none) shared(n, xyz, h, phi, dphi, ierrs) private(i)
+ !$omp parallel do default(none) shared(n, xyz, h, phi, ierrs) private(i, gcov, gcon, sqrtg)
  do i = 1, n
-    if (h(i) > 0._dp) call lapse_squared(xyz(:,i), phi(i), dphi(:,i), ierrs(i))
+    if (.not. (h(i) > 0._dp)) cycle
+    call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
+    if (ierrs(i) == ierr_ok .and. .not. (gcon(0,0) < 0._dp)) ierrs(i) = ierr_metric_singular
+    if (ierrs(i) == ierr_ok) phi(i) = -1._dp/gcon(0,0)
  enddo
  !$omp end parallel do
 end subroutine density_weights
@@ -83,27 +87,33 @@ end subroutine density_weights
 !> rho*, Omega and h of every live particle (h > 0) of mass pmass, or of those with active
 !! set (individual timesteps: the others keep theirs); h holds the guesses on entry. Dead
 !! particles (h <= 0, accreted) keep their values. Builds the neighbour tree of all particles.
-!! The weights (module header) are evaluated here, at every live particle. ierr names the first
-!! failing particle in ibad.
-subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active)
+!! The weights (module header) are weight when given (from the caller's metric cache), else
+!! evaluated here. ierr names the first failing particle in ibad.
+subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active, weight)
  integer,  intent(in)    :: n
  real(dp), intent(in)    :: xyz(3,n), pmass
  real(dp), intent(inout) :: h(n)
  real(dp), intent(inout) :: rhostar(n), omega(n)
  integer,  intent(out)   :: ierr, ibad
  logical,  intent(in), optional :: active(n)
+ real(dp), intent(in), optional :: weight(n)
  integer,  allocatable :: cand(:), nbr(:), ierrs(:)
- real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:), wcand(:), wnb(:), phi(:), dphi(:,:)
+ real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:), wcand(:), wnb(:), phi(:)
  integer  :: ileaf, ncand, k, k1, k2, i, ntry, nloc
  real(dp) :: rsearch, rcand
  logical  :: fits, exact
  logical, allocatable :: solve(:)
 
  ibad = 0
- allocate(ierrs(n), solve(n), phi(n), dphi(3,n))
- call density_weights(n, xyz, h, phi, dphi, ierrs)
- call first_error(ierrs, ierr, ibad)
- if (ierr /= ierr_ok) return
+ allocate(ierrs(n), solve(n), phi(n))
+ ierrs = ierr_ok
+ if (present(weight)) then
+    phi = weight
+ else
+    call density_weights(n, xyz, h, phi, ierrs)
+    call first_error(ierrs, ierr, ibad)
+    if (ierr /= ierr_ok) return
+ endif
  call build_tree(n, xyz, h, ierr)
  if (ierr /= ierr_ok) return
  solve = .true.

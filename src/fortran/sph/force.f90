@@ -39,12 +39,11 @@ module force
  use eos,          only: sound_speed, entropy_factor
  use metric,       only: has_gravity
  use selfgravity,  only: use_selfgravity
- use metric_tools, only: unpack_metric
+ use metric_tools, only: unpack_metric, lapse_squared_from
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: ien_entropy
  use fluid_state,  only: fluid_t
- use density,      only: weighted_density, density_weights
- use errors,       only: first_error
+ use density,      only: weighted_density
  use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, reconstruct_to_midpoint, &
                          conduction_speed, velocity_gradient
  use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, leaf_count, leaf_range, leaf_hmax, &
@@ -95,8 +94,8 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  integer,  intent(in),    optional   :: ibin(:)
  integer,  intent(out),   optional   :: ibin_neigh(:)
  integer,  intent(inout), optional   :: ibin_wake(:)
- real(dp), allocatable :: pj(:,:), pw(:,:), phi(:), dphi(:,:), entfac(:), dvn(:,:,:), dtp(:)
- integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:), ierrs(:)
+ real(dp), allocatable :: pj(:,:), pw(:,:), entfac(:), dvn(:,:,:), dtp(:)
+ integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:)
  logical,  allocatable :: solve(:)
  real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz
  integer  :: i, k, m, n, ntree
@@ -123,19 +122,20 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  bin_neigh = 0
  bin_wake = 0
  if (limiting) bin_wake = ibin_wake
- ! the density's weights, at the same positions (density.f90)
+ ! the density's weights (density.f90) from the metric cache: alpha^2 of every particle at its
+ ! position; its gradient is current for the particles computed (their steps end here, where
+ ! the sub-steps left the derivatives), while a neighbour between its steps (individual
+ ! timesteps) lends the gradient of its last step's end, read only by de/dt
  weighted = weighted_density()
  if (weighted) then
-    allocate(phi(n), dphi(3,n), ierrs(n), pw(nk,max(ntree, 1)))
-    call density_weights(n, fl%xyz, fl%h, phi, dphi, ierrs)
-    call first_error(ierrs, ierr, ibad)
-    if (ierr /= ierr_ok) return
+    allocate(pw(nk,max(ntree, 1)))
+    !$omp parallel do default(none) shared(ntree, mc, pw) private(k, m)
     do k = 1, ntree
-       i = tree_particle(k)
-       pw(kphi,k) = phi(i)
-       pw(kphi1,k) = 1._dp/phi(i)
-       pw(kdphi:kdphi+2,k) = dphi(:,i)
+       m = slot(mc, tree_particle(k))
+       call lapse_squared_from(mc%gcon(:,:,m), mc%dgcov(:,:,:,m), pw(kphi,k), pw(kdphi:kdphi+2,k))
+       pw(kphi1,k) = 1._dp/pw(kphi,k)
     enddo
+    !$omp end parallel do
  else
     allocate(pw(nk,1))
  endif
