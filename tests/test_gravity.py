@@ -116,9 +116,10 @@ def _with_density(x, hfact=1.2, kernel="cubic"):
 
 #: (set, tree_accuracy) -> bounds on the (median, 99th percentile) relative force error against
 #: direct summation, 2000 particles, about twice the measured values: uniform sphere 0.3 round-off
-#: (every pair in the near field), 0.5 (9.5e-5, 6.0e-4), 0.7 (6.5e-4, 5.1e-3); Plummer sphere 0.3
+#: (every pair in the near field), 0.5 (1.0e-4, 7.4e-4), 0.7 (6.8e-4, 5.1e-3); Plummer sphere 0.3
 #: (1.8e-15, 2.0e-5), 0.5 (1.8e-5, 1.3e-4), 0.7 (1.0e-4, 4.9e-4); n = 1.5 polytrope 0.3 and 0.5
-#: (round-off, 8.8e-5), 0.7 (1.3e-4, 4.3e-4). PHANTOM's own test allows 1e-2 per particle at 0.5.
+#: (round-off, 8.8e-5), 0.7 (1.3e-4, 4.4e-4), with the far field's Taylor series about each leaf
+#: (selfgravity.f90). PHANTOM's own test allows 1e-2 per particle at 0.5.
 FORCE_BOUNDS = {
     ("uniform", 0.3): (1e-4, 1e-3),
     ("uniform", 0.5): (2e-4, 1.5e-3),

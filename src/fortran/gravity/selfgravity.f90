@@ -17,8 +17,17 @@
 !! at 0.5 on 2e4 particles rises from 5.6e-4 to 1.25e-3, uniform, and 2.2e-4 to 1.0e-3, polytrope,
 !! for a fifth less time: the same trade as a larger tree_accuracy.) Its
 !! field is the monopole and the traceless quadrupole Q = sum m (3 x x - |x|^2 1) about its
-!! centre of mass, evaluated at each particle of A:
-!!   phi = -M/r - (r.Q.r)/(2 r^5),   g = -M r/r^3 + Q.r/r^5 - (5/2) (r.Q.r) r/r^7.
+!! centre of mass,
+!!   phi = -M/r - (r.Q.r)/(2 r^5),   g = -M r/r^3 + Q.r/r^5 - (5/2) (r.Q.r) r/r^7,
+!! which the far nodes of a leaf A give once, at A's centre of mass c, with its gradient
+!! T_ij = d g_i/dx_j (monopole and quadrupole) and the monopole's second gradient D_ijk; each
+!! particle of A then takes the Taylor series about c (as PHANTOM does; Dehnen 2000, ApJ 536, L39),
+!!   g_i = g_i(c) + T_ij dx_j + D_ijk dx_j dx_k/2,  phi = phi(c) - g.dx - dx.T.dx/2 - D_ijk dx_i dx_j dx_k/6,
+!! dx = x_a - c, whose truncation (~ (s_A/d)^3 of the monopole) is of the order of the quadrupole's.
+!! A far node is expanded when s_A < s_expand d, evaluated at each particle otherwise: expanding
+!! every far node tripled the 99th-percentile force error of 2000 uniform particles at
+!! tree_accuracy 0.5 (6.0e-4 to 1.9e-3); with s_expand = 0.2 it is 7.4e-4 (median 9.5e-5 to
+!! 1.0e-4), and the self-gravitating step of a 1e5-particle star costs a fifth less.
 !! tree_accuracy = 0 opens every node, and gives the direct sum (get_gravity_direct) to
 !! round-off. The potential phi_a includes the particle's own softened self-potential, as the
 !! energy whose gradient the force is: E_pot = (1/2) sum_a m phi_a.
@@ -35,6 +44,8 @@ module selfgravity
  real(dp), public, protected :: tree_accuracy = 0.5_dp     !< opening angle (PHANTOM's name)
  !> a leaf seen from one particle: its multipole when a_leaf s_B < tree_accuracy d (module header)
  real(dp), parameter :: a_leaf = 2._dp
+ !> a far node's field is expanded about a leaf A's centre when s_A < s_expand d (module header)
+ real(dp), parameter :: s_expand = 0.2_dp
  public :: set_gravity_params, get_gravity, gravity_on_tree, get_gravity_direct
 
  !> what the walk needs of every node (filled by node_moments)
@@ -255,19 +266,33 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, solve, phi, gxyz, zeta, n
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near
  integer, allocatable :: far(:), mid(:)
- integer  :: nfar, nmid, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2
- real(dp) :: xa(3), dx(3), r2, g(3), p, zsum, fa, pa, ia
+ integer  :: nfar, nmid, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2, nclose
+ real(dp) :: xa(3), dx(3), r2, g(3), p, zsum, fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10)
  call node_range(leaf_node_of(ileaf), k1, k2)
  near%n = 0
  if (.not. any([(solve(tree_particle(ka)), ka = k1, k2)])) return
  call walk(ileaf, nm, far, nfar, mid, nmid, near)
+ ! the far field's Taylor series about the leaf's centre of mass (module header)
+ c = nm%com(:,leaf_node_of(ileaf))
+ g0 = 0._dp
+ p0 = 0._dp
+ tt = 0._dp
+ dd = 0._dp
+ nclose = 0
+ do jf = 1, nfar
+    if (nm%size(leaf_node_of(ileaf)) < s_expand*norm2(c - nm%com(:,far(jf)))) then
+       call add_node_expansion(nm, far(jf), c, g0, p0, tt, dd)
+    else
+       nclose = nclose + 1
+       far(nclose) = far(jf)
+    endif
+ enddo
  do ka = k1, k2
     a = tree_particle(ka)
     if (.not. solve(a)) cycle
     xa = tree_position(ka)
-    g = 0._dp
-    p = 0._dp
-    do jf = 1, nfar
+    call taylor_field(g0, p0, tt, dd, xa - c, g, p)
+    do jf = 1, nclose
        call add_node_field(nm, far(jf), xa, g, p)
     enddo
     do jf = 1, nmid
@@ -380,6 +405,73 @@ pure subroutine add_node_field(nm, nb, xa, g, p)
  p = p - nm%mass(nb)*rinv - 0.5_dp*dqd*rinv5
  g = g - nm%mass(nb)*rinv*rinv2*dx + (qd - 2.5_dp*dqd*rinv2*dx)*rinv5
 end subroutine add_node_field
+
+!> Add to g0, p0 the field of node nb at c (as add_node_field), to t its gradient
+!! t_ij = d g_i/dx_j (monopole and quadrupole; xx, xy, xz, yy, yz, zz) and to d the monopole's
+!! second gradient d_ijk = d^2 g_i/dx_j dx_k (xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz):
+!!   t_ij = (3 m/r^5 + 35/2 xQx/r^9) x_i x_j - (m/r^3 + 5/2 xQx/r^7) delta_ij + Q_ij/r^5
+!!          - 5 ((Qx)_i x_j + (Qx)_j x_i)/r^7,
+!!   d_ijk = 3 m (delta_ij x_k + delta_ik x_j + delta_jk x_i)/r^5 - 15 m x_i x_j x_k/r^7.
+pure subroutine add_node_expansion(nm, nb, c, g0, p0, t, d)
+ type(node_moments_t), intent(in)    :: nm
+ integer,              intent(in)    :: nb
+ real(dp),             intent(in)    :: c(3)
+ real(dp),             intent(inout) :: g0(3), p0, t(6), d(10)
+ real(dp) :: x(3), qx(3), xqx, m, rinv, rinv2, rinv3, rinv5, rinv7, aa, bb, a3, b15
+ x = c - nm%com(:,nb)
+ m = nm%mass(nb)
+ rinv = 1._dp/norm2(x)
+ rinv2 = rinv*rinv
+ rinv3 = rinv2*rinv
+ rinv5 = rinv3*rinv2
+ rinv7 = rinv5*rinv2
+ qx = [nm%quad(1,nb)*x(1) + nm%quad(2,nb)*x(2) + nm%quad(3,nb)*x(3), &
+       nm%quad(2,nb)*x(1) + nm%quad(4,nb)*x(2) + nm%quad(5,nb)*x(3), &
+       nm%quad(3,nb)*x(1) + nm%quad(5,nb)*x(2) + nm%quad(6,nb)*x(3)]
+ xqx = dot_product(x, qx)
+ p0 = p0 - m*rinv - 0.5_dp*xqx*rinv5
+ g0 = g0 - m*rinv3*x + (qx - 2.5_dp*xqx*rinv2*x)*rinv5
+ aa = 3._dp*m*rinv5 + 17.5_dp*xqx*rinv7*rinv2
+ bb = -m*rinv3 - 2.5_dp*xqx*rinv7
+ t(1) = t(1) + aa*x(1)*x(1) + bb + nm%quad(1,nb)*rinv5 - 10._dp*qx(1)*x(1)*rinv7
+ t(2) = t(2) + aa*x(1)*x(2) + nm%quad(2,nb)*rinv5 - 5._dp*(qx(1)*x(2) + qx(2)*x(1))*rinv7
+ t(3) = t(3) + aa*x(1)*x(3) + nm%quad(3,nb)*rinv5 - 5._dp*(qx(1)*x(3) + qx(3)*x(1))*rinv7
+ t(4) = t(4) + aa*x(2)*x(2) + bb + nm%quad(4,nb)*rinv5 - 10._dp*qx(2)*x(2)*rinv7
+ t(5) = t(5) + aa*x(2)*x(3) + nm%quad(5,nb)*rinv5 - 5._dp*(qx(2)*x(3) + qx(3)*x(2))*rinv7
+ t(6) = t(6) + aa*x(3)*x(3) + bb + nm%quad(6,nb)*rinv5 - 10._dp*qx(3)*x(3)*rinv7
+ a3 = 3._dp*m*rinv5
+ b15 = -15._dp*m*rinv7
+ d(1) = d(1) + 3._dp*a3*x(1) + b15*x(1)*x(1)*x(1)
+ d(2) = d(2) + a3*x(2) + b15*x(1)*x(1)*x(2)
+ d(3) = d(3) + a3*x(3) + b15*x(1)*x(1)*x(3)
+ d(4) = d(4) + a3*x(1) + b15*x(1)*x(2)*x(2)
+ d(5) = d(5) + b15*x(1)*x(2)*x(3)
+ d(6) = d(6) + a3*x(1) + b15*x(1)*x(3)*x(3)
+ d(7) = d(7) + 3._dp*a3*x(2) + b15*x(2)*x(2)*x(2)
+ d(8) = d(8) + a3*x(3) + b15*x(2)*x(2)*x(3)
+ d(9) = d(9) + a3*x(2) + b15*x(2)*x(3)*x(3)
+ d(10) = d(10) + 3._dp*a3*x(3) + b15*x(3)*x(3)*x(3)
+end subroutine add_node_expansion
+
+!> The far field at c + dx from its Taylor coefficients about c (add_node_expansion; module header).
+pure subroutine taylor_field(g0, p0, t, d, dx, g, p)
+ real(dp), intent(in)  :: g0(3), p0, t(6), d(10), dx(3)
+ real(dp), intent(out) :: g(3), p
+ real(dp) :: tdx(3), ddx(3), xx, yy, zz, xy, xz, yz
+ xx = dx(1)*dx(1)
+ yy = dx(2)*dx(2)
+ zz = dx(3)*dx(3)
+ xy = 2._dp*dx(1)*dx(2)
+ xz = 2._dp*dx(1)*dx(3)
+ yz = 2._dp*dx(2)*dx(3)
+ tdx = [t(1)*dx(1) + t(2)*dx(2) + t(3)*dx(3), t(2)*dx(1) + t(4)*dx(2) + t(5)*dx(3), &
+        t(3)*dx(1) + t(5)*dx(2) + t(6)*dx(3)]
+ ddx = [d(1)*xx + d(4)*yy + d(6)*zz + d(2)*xy + d(3)*xz + d(5)*yz, &
+        d(2)*xx + d(7)*yy + d(9)*zz + d(4)*xy + d(5)*xz + d(8)*yz, &
+        d(3)*xx + d(8)*yy + d(10)*zz + d(5)*xy + d(6)*xz + d(9)*yz]
+ g = g0 + tdx + 0.5_dp*ddx
+ p = p0 - dot_product(g0, dx) - 0.5_dp*dot_product(dx, tdx) - dot_product(dx, ddx)/6._dp
+end subroutine taylor_field
 
 !> The grad-h terms for the particles of leaf ileaf (zeta of every particle known), over the
 !! near leaves the field pass found for it.
