@@ -49,6 +49,13 @@ PRESETS = {
 
 FIGURE = "profile"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
 
+#: the least hfact of a 2D or 3D slab. With the quintic kernel at its usual 1.0 (and at 1.1), the
+#: close-packed lattice compressed behind MM1's shock goes unstable and throws particles sideways:
+#: rms transverse speed 0.0087 at nx = 100, nyz = 6 to t = 0.2 (0.0082 at 1.1), against 0.0017 at
+#: 1.2 and 0.0003 at 1.3 (0.0003 at 1.2 with nyz = 12; PHANTOM's srshock at 1.0: 0.0041), with
+#: L1(rho) 0.116 / 0.114 / 0.109 / 0.111; the price is 1.7 times the neighbours (wall 24 s / 32 s).
+SLAB_HFACT = 1.2
+
 SCHEMA: Schema = {
     "shocktube": {
         "preset": Key(
@@ -90,6 +97,14 @@ SCHEMA: Schema = {
             choices=tuple(KERNELS),
         ),
         "ien_type": Key("entropy", "evolved energy variable", choices=tuple(ENERGY_VARIABLES)),
+        "hfact": Key(
+            0.0,
+            "h = hfact (m/rho*)^(1/d); 0: the kernel's own in 1D and at least SLAB_HFACT = 1.2 in a "
+            "slab (the quintic's 1.0 lets the shocked lattice of a 3D slab go unstable)",
+            "",
+            lo=0.0,
+            hi=3.0,
+        ),
         "tmax": Key(0.0, "end time (0: the preset's, 0.4 for mm1 and mm2)", "", lo=0.0),
         "ndumps": Key(10, "number of dumps", "", lo=1, hi=100000),
     },
@@ -158,7 +173,9 @@ def make(values: Values, directory: Path) -> Scene:
         )
     kernel, ien = run["kernel"], run["ien_type"]
     ndim = st["ndim"]
-    hfact = KERNELS[kernel].hfact
+    hfact = run["hfact"] or (
+        max(KERNELS[kernel].hfact, SLAB_HFACT) if ndim > 1 else KERNELS[kernel].hfact
+    )
     lattice = st["lattice"] if ndim > 1 else "cubic"
     dxl = (st["x0"] - st["xleft"]) / st["nx"]
     dens_l, dens_r = left.rho * _lorentz(left.v), right.rho * _lorentz(right.v)  # rho* at t = 0

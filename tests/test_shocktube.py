@@ -151,29 +151,46 @@ def test_3d_slab_agrees_with_1d(tmp_path):
         assert diff < err_1d, (key, diff, err_1d)
 
 
-def _plateau_and_transverse(tmp_path, lattice: str) -> tuple[float, float]:
+def _plateau_and_transverse(
+    tmp_path, lattice: str, hfact: float = 0.0
+) -> tuple[float, float, float]:
     """Median rest-mass density on MM1's post-rarefaction plateau (0.04 < x < 0.13 at t = 0.2,
-    exact 2.639) and the rms transverse speed over |x| < 0.4 of a 3D slab (nx = 50, 13k particles)."""
+    exact 2.639), and the rms and largest transverse speed over |x| < 0.4, of a 3D slab (nx = 50,
+    13k particles; hfact 0: the scene's)."""
     d, _ = setup_and_run(
         "shocktube",
-        ["preset=mm1", "nx=50", "ndim=3", "tmax=0.2", "ndumps=1", f"lattice={lattice}"],
+        [
+            "preset=mm1",
+            "nx=50",
+            "ndim=3",
+            "tmax=0.2",
+            "ndumps=1",
+            f"lattice={lattice}",
+            f"hfact={hfact}",
+        ],
         tmp_path,
     )
     x, live = d.xyz[:, 0], d.itype == 1
     plateau = live & (x > 0.04) & (x < 0.13)
     inside = live & (np.abs(x) < 0.4)
     vperp2 = d.vxyz[inside, 1] ** 2 + d.vxyz[inside, 2] ** 2
-    return float(np.median(d.particles.fluid["dens"][plateau])), float(np.sqrt(vperp2.mean()))
+    rho = float(np.median(d.particles.fluid["dens"][plateau]))
+    return rho, float(np.sqrt(vperp2.mean())), float(np.sqrt(vperp2.max()))
 
 
-def test_3d_slab_plateau_needs_close_packed_layers(tmp_path):
-    """MM1 as a 3D slab: on the close-packed lattice the plateau behind the rarefaction holds its exact
-    density (median within 2 % of 2.639, measured +1.1 %) and the transverse speeds stay small (rms < 0.01,
-    measured 0.0068); on a cubic lattice it does not (measured +38 %): each lattice plane is a sheet whose
-    in-plane neighbours fall inside the kernel's inflection point (q < 0.76 for the quintic) once the
-    rarefaction has stretched it 3.8-fold along x, and the sheets buckle into clumps."""
+def test_3d_slab_plateau_needs_close_packed_layers_and_transverse_speeds_a_larger_h(tmp_path):
+    """MM1 as a 3D slab with the quintic kernel. At its usual hfact = 1.0 the plateau behind the rarefaction
+    holds its exact density on the close-packed lattice (median within 2 % of 2.639, measured +1.1 %) but not
+    on a cubic one (measured +38 %): each lattice plane is a sheet whose in-plane neighbours fall inside the
+    kernel's inflection point (q < 0.76) once the rarefaction has stretched it 3.8-fold along x, and the sheets
+    buckle into clumps. Even close-packed, the lattice compressed behind the shock goes unstable at 1.0 and
+    throws particles sideways (rms transverse speed above 0.004, measured 0.0068, largest 0.11); at the slab's
+    hfact (1.2, the scene's default) rms below 0.003 and largest below 0.04 (measured 0.0013 and 0.017), the
+    plateau within 2 % (measured -0.4 %)."""
     exact = 2.6393
-    rho, vperp = _plateau_and_transverse(tmp_path / "fcc", "closepacked")
-    assert abs(rho / exact - 1) < 0.02 and vperp < 0.01, (rho, vperp)
-    rho_cubic, _ = _plateau_and_transverse(tmp_path / "cubic", "cubic")
+    rho, vperp, _ = _plateau_and_transverse(tmp_path / "fcc", "closepacked", 1.0)
+    assert abs(rho / exact - 1) < 0.02 and vperp > 0.004, (rho, vperp)
+    rho_cubic, _, _ = _plateau_and_transverse(tmp_path / "cubic", "cubic", 1.0)
     assert rho_cubic / exact - 1 > 0.2, rho_cubic
+    rho, vperp, vmax = _plateau_and_transverse(tmp_path / "slab", "closepacked")
+    assert abs(rho / exact - 1) < 0.02 and vperp < 0.003 and vmax < 0.04, (rho, vperp, vmax)

@@ -124,9 +124,15 @@ def shocktube_row(preset: str, nx: int, tmax: float = 0.4) -> tuple[dict[str, fl
 
 
 def slab_run(
-    preset: str, nx: int, nyz: int, tmax: float, threads: int, lattice: str = "closepacked"
+    preset: str,
+    nx: int,
+    nyz: int,
+    tmax: float,
+    threads: int,
+    lattice: str = "closepacked",
+    hfact: float = 0.0,
 ) -> tuple[object, object]:
-    """(last dump, RunResult) of a 3D shock-tube slab (quintic) run to tmax."""
+    """(last dump, RunResult) of a 3D shock-tube slab (quintic) run to tmax (hfact 0: the scene's)."""
     import tempfile
 
     from grsph.scene import setup_and_run
@@ -134,7 +140,9 @@ def slab_run(
     core.set_num_threads(threads)
     settings = [f"preset={preset}", f"nx={nx}", f"nyz={nyz}", "ndim=3", f"tmax={tmax}", "ndumps=1"]
     with tempfile.TemporaryDirectory() as tmp:
-        d, result = setup_and_run("shocktube", [*settings, f"lattice={lattice}"], tmp)
+        d, result = setup_and_run(
+            "shocktube", [*settings, f"lattice={lattice}", f"hfact={hfact}"], tmp
+        )
     core.set_num_threads(os.cpu_count() or 1)
     return d, result
 
@@ -993,16 +1001,28 @@ def slab_accuracy_table() -> str:
     for preset, nx, nyz, tmax in (("mm1", 128, 10, 0.2), ("mm2", 100, 6, 0.4)):
         err1, _, _ = shocktube_row(preset, nx, tmax)
         rows.append(
-            [preset, "1D", str(nx), "", *(f"{err1[k]:.3e}" for k in ("rho", "v", "p")), "", "", ""]
+            [
+                preset,
+                "1D",
+                "1",
+                str(nx),
+                "",
+                *(f"{err1[k]:.3e}" for k in ("rho", "v", "p")),
+                "",
+                "",
+                "",
+            ]
         )
-        for lattice in ("cubic", "closepacked"):
-            d, result = slab_run(preset, nx, nyz, tmax, core.omp_max_threads(), lattice)
+        # the quintic's own hfact on both lattices, then the slab's (shocktube.SLAB_HFACT)
+        for lattice, hfact in (("cubic", 1.0), ("closepacked", 1.0), ("closepacked", 0.0)):
+            d, result = slab_run(preset, nx, nyz, tmax, core.omp_max_threads(), lattice, hfact)
             err = shocktube.l1_errors(d)
             rms, vmax = transverse_speeds(d)
             rows.append(
                 [
                     preset,
                     lattice,
+                    f"{d.header['hfact']:g}",
                     str(nx),
                     str(d.particles.n),
                     *(f"{err[k]:.3e}" for k in ("rho", "v", "p")),
@@ -1015,6 +1035,7 @@ def slab_accuracy_table() -> str:
         [
             "problem",
             "lattice",
+            "hfact",
             "nx",
             "particles",
             "L1(rho)",
