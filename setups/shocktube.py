@@ -49,8 +49,9 @@ PRESETS = {
 
 FIGURE = "profile"  #: what grsph-plot draws of its dumps (grsph.apps.plot.FIGURES)
 
-#: the least hfact of a 2D or 3D slab. With the quintic kernel at its usual 1.0 (and at 1.1), the
-#: close-packed lattice compressed behind MM1's shock goes unstable and throws particles sideways:
+#: the least hfact of a 2D or 3D slab (measured in 3D). With the quintic kernel at its usual 1.0
+#: (and 1.1), the close-packed lattice compressed behind MM1's shock goes unstable and throws
+#: particles sideways:
 #: rms transverse speed 0.0087 at nx = 100, nyz = 6 to t = 0.2 (0.0082 at 1.1), against 0.0017 at
 #: 1.2 and 0.0003 at 1.3 (0.0003 at 1.2 with nyz = 12; PHANTOM's srshock at 1.0: 0.0041), with
 #: L1(rho) 0.116 / 0.114 / 0.109 / 0.111; the price is 1.7 times the neighbours (wall 24 s / 32 s).
