@@ -50,7 +50,7 @@ module step_sph
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy
  use eos,          only: entropy_from_pressure
- use density,      only: get_density, weighted_density
+ use density,      only: get_density, weighted_density, phi_floor
  use force,        only: get_force
  use fluid_state,  only: fluid_t
  use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
@@ -148,7 +148,7 @@ subroutine density_and_gravity(fl, mc, gself, gradh, ierr, ibad, active)
     allocate(weight(fl%n))
     weight = 1._dp
     do i = 1, fl%n
-       if (fl%h(i) > 0._dp) weight(i) = -1._dp/mc%gcon(0,0,slot(mc, i))
+       if (fl%h(i) > 0._dp) weight(i) = max(-1._dp/mc%gcon(0,0,slot(mc, i)), phi_floor)
     enddo
     call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active, weight)
  else

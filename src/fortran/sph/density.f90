@@ -15,7 +15,10 @@
 !! steep a profile is biased high by ~ h^2 rho*''/rho* (20 % at 3.25M in a Michel flow with
 !! h = 1.1M), and the bias grows toward the horizon at any resolution. alpha^2 rho* stays smooth
 !! there, and summing it and dividing by alpha^2_a removes that bias (docs/theory.md). The forces
-!! that go with it come from the same Lagrangian (force.f90).
+!! that go with it come from the same Lagrangian (force.f90). The weight is floored at
+!! phi_floor = 0.1 (r < 2.22M in Schwarzschild): the force's two grad phi terms cancel only over a
+!! full set of neighbours, and the sparse gas plunging from a torus's inner edge into an a = -0.99
+!! hole took kicks from them that carried a particle through the horizon within one of its steps.
 module density
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
@@ -31,9 +34,10 @@ module density
  real(dp), public, protected :: hfact = 1.2_dp    !< h = hfact (m/rho*)^(1/d)
  real(dp), public, protected :: tolh = 1.e-4_dp   !< relative tolerance on h (PHANTOM's default)
  integer,  public, protected :: iweight = iweight_auto
+ real(dp), parameter, public :: phi_floor = 0.1_dp   !< the least weight (module header)
  integer,  parameter :: itsmax_h = 50
  real(dp), parameter :: hmargin = 1.2_dp          !< candidate radius, in units of the leaf's max h
- public :: set_density_params, get_density, weighted_density, density_weights
+ public :: set_density_params, get_density, weighted_density, density_weights, lapse_weight
 
 contains
 
@@ -61,7 +65,16 @@ logical function weighted_density()
  weighted_density = curved .and. (iweight == iweight_lapse .or. (iweight == iweight_auto .and. singular_horizon))
 end function weighted_density
 
-!> The weights phi = alpha^2 = -1/g^00 of the live particles (h > 0) when the sums are
+!> The weight phi = max(alpha^2, phi_floor) and its gradient dphi from alpha^2 = a2 and its
+!! gradient da2 (zero where floored).
+pure subroutine lapse_weight(a2, da2, phi, dphi)
+ real(dp), intent(in)  :: a2, da2(3)
+ real(dp), intent(out) :: phi, dphi(3)
+ phi = max(a2, phi_floor)
+ dphi = merge(da2, 0._dp, a2 > phi_floor)
+end subroutine lapse_weight
+
+!> The weights phi = max(alpha^2, phi_floor), alpha^2 = -1/g^00, of the live particles (h > 0) when the sums are
 !! weighted, 1 otherwise (and for dead particles): for callers without a metric cache.
 !! ierrs(i) /= 0 where the metric is singular at particle i.
 subroutine density_weights(n, xyz, h, phi, ierrs)
@@ -79,7 +92,7 @@ subroutine density_weights(n, xyz, h, phi, ierrs)
     if (.not. (h(i) > 0._dp)) cycle
     call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
     if (ierrs(i) == ierr_ok .and. .not. (gcon(0,0) < 0._dp)) ierrs(i) = ierr_metric_singular
-    if (ierrs(i) == ierr_ok) phi(i) = -1._dp/gcon(0,0)
+    if (ierrs(i) == ierr_ok) phi(i) = max(-1._dp/gcon(0,0), phi_floor)
  enddo
  !$omp end parallel do
 end subroutine density_weights

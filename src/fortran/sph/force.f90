@@ -43,7 +43,7 @@ module force
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: ien_entropy
  use fluid_state,  only: fluid_t
- use density,      only: weighted_density
+ use density,      only: weighted_density, lapse_weight
  use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, reconstruct_to_midpoint, &
                          conduction_speed, velocity_gradient
  use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, leaf_count, leaf_range, leaf_hmax, &
@@ -97,7 +97,7 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  real(dp), allocatable :: pj(:,:), pw(:,:), entfac(:), dvn(:,:,:), dtp(:)
  integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:)
  logical,  allocatable :: solve(:)
- real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz
+ real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz, a2, da2(3)
  integer  :: i, k, m, n, ntree
  logical  :: gravitating, limiting, weighted
 
@@ -129,10 +129,11 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  weighted = weighted_density()
  if (weighted) then
     allocate(pw(nk,max(ntree, 1)))
-    !$omp parallel do default(none) shared(ntree, mc, pw) private(k, m)
+    !$omp parallel do default(none) shared(ntree, mc, pw) private(k, m, a2, da2)
     do k = 1, ntree
        m = slot(mc, tree_particle(k))
-       call lapse_squared_from(mc%gcon(:,:,m), mc%dgcov(:,:,:,m), pw(kphi,k), pw(kdphi:kdphi+2,k))
+       call lapse_squared_from(mc%gcon(:,:,m), mc%dgcov(:,:,:,m), a2, da2)
+       call lapse_weight(a2, da2, pw(kphi,k), pw(kdphi:kdphi+2,k))
        pw(kphi1,k) = 1._dp/pw(kphi,k)
     enddo
     !$omp end parallel do
