@@ -253,8 +253,8 @@ def test_michel_flow_with_injection_stays_on_the_exact_solution(michel_bl):
 
 def test_boyer_lindquist_michel_density_converges_all_the_way_in(michel_bl):
     """The lapse-weighted density sum (the default in Boyer-Lindquist coordinates) lets the Michel flow's density
-    converge down to the accretion radius (2.1M): the median error of rho over 2.5M-3M falls from 24 % (nfreq 7)
-    to 10 % (nfreq 10) and 5 % (nfreq 14, not run here), and over 3M-3.5M from 15 % to 0.7 % (0.7 %), the
+    converge down to the accretion radius (2.1M): the median error of rho over 2.5M-3M falls from 22 % (nfreq 7)
+    to 8 % (nfreq 10) and 5 % (nfreq 14, not run here), and over 3M-3.5M from 14 % to 0.6 % (0.7 %), the
     remainder the missing neighbours inside the accretion radius, within 3h of it. With the plain sum the
     same bins were 6 % low / 18 % high (nfreq 7), 12 % / 26 % high (10), 19 % / 14 % high (14): the
     bias of smoothing rho* = sqrt(-g) rho u^t, which diverges at the horizon."""

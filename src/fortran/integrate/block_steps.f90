@@ -180,7 +180,7 @@ subroutine evolve_blocks(fl, mc, t0, tout, itick, accradius, interrupt, nsteps, 
     enddo
     if (any(woken)) then
        cached = .false.
-       call begin_steps(fl, mc, st, woken, woken, [(.false., i = 1, n)], dtstep, cached, nsub, ierr, ibad)
+       call begin_steps(fl, mc, st, woken, woken, [(.false., i = 1, n)], dtstep, accradius, cached, nsub, ierr, ibad)
        nsubsteps = nsubsteps + nsub
        if (ierr /= ierr_ok) exit
     endif

@@ -44,7 +44,7 @@
 !! With every particle beginning and ending its step in the same substep this is the global step.
 module step_sph
  use grsph_kinds,  only: dp
- use errors,       only: ierr_ok, first_error
+ use errors,       only: ierr_ok, ierr_metric_singular, first_error
  use boundary,     only: wrap_position
  use metric,       only: has_gravity, metric_radius, get_metric, get_metric_derivs
  use metric_cache, only: metric_cache_t, slot
@@ -191,12 +191,12 @@ end subroutine step_hydro
 !! limiter, begun again over its new length), kept from st, the metric at x0 then evaluated anew.
 !! For the steps that also end in this substep (ends_now) the cache keeps the metric the sub-steps
 !! left at xend, marked in cached (module header).
-subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsub, ierr, ibad)
+subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, accradius, cached, nsub, ierr, ibad)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(inout) :: mc
  type(step_state_t),   intent(inout) :: st
  logical,              intent(in)    :: begin(:), restart(:), ends_now(:)
- real(dp),             intent(in)    :: dtstep(:)
+ real(dp),             intent(in)    :: dtstep(:), accradius
  logical,              intent(inout) :: cached(:)
  integer,              intent(out)   :: nsub, ierr, ibad
  integer, allocatable :: ierrs(:)
@@ -228,7 +228,7 @@ subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, cached, nsu
                             fl%pr, ierrs, begin, st%ent0)
     endif
     if (all(ierrs == ierr_ok .or. .not. begin)) then
-       call metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
+       call metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, nsub, ierrs)
     endif
  else
     call cons2prim_fluid(n, mc, fl%h, fl%rhostar, st%pm, st%enhalf, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
@@ -287,7 +287,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  upd = ending .and. live       ! density and forces anew (walls: density only)
  cached = .false.
  restart = .false.
- call begin_steps(fl, mc, st, starting .and. moving, restart, fin, dtstep, cached, nsub, ierr, ibad)
+ call begin_steps(fl, mc, st, starting .and. moving, restart, fin, dtstep, accradius, cached, nsub, ierr, ibad)
  if (ierr /= ierr_ok) return
  ! every moving particle to t_end: the end of its step, or a point on its path (module header)
  curved = has_gravity()
@@ -433,21 +433,25 @@ end subroutine refresh_metric
 !! ceiling(Delta/dt_ext) from its own metric force at the start of the step: the metric part
 !! couples no particles, so the gas far from the hole need not take the sub-steps of the gas
 !! closest to it. Where dt_ext falls along the way (a plunge), the rest of the step is cut into
-!! more sub-steps. nsub returns the particle-sub-steps taken.
-subroutine metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached, nsub, ierrs)
+!! more sub-steps. A particle that falls inside accradius on the way stops there, to be accreted
+!! where its step ends (a plunge on a long step of its own would otherwise go on through the
+!! horizon, where Boyer-Lindquist coordinates end); one whose sub-step would cross a singular
+!! horizon from within twice accradius stops where it was. nsub returns the particle-sub-steps taken.
+subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, nsub, ierrs)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(inout) :: mc
  type(step_state_t),   intent(inout) :: st
- real(dp), intent(in)    :: dtstep(:)
+ real(dp), intent(in)    :: dtstep(:), accradius
  logical,  intent(in)    :: begin(:), restart(:), ends_now(:)
  logical,  intent(inout) :: cached(:)
  integer,  intent(out)   :: nsub, ierrs(:)
- type(geo_state) :: s
+ type(geo_state) :: s, sprev
  real(dp) :: dtext, ds, remaining, fgr(3), xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
  integer  :: i, k, nsubi
  nsub = 0
- !$omp parallel do default(none) schedule(dynamic, 64) shared(fl, mc, st, dtstep, begin, restart, ends_now, cached, ierrs) &
- !$omp private(i, k, s, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov) reduction(+:nsub)
+ !$omp parallel do default(none) schedule(dynamic, 64) &
+ !$omp shared(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, ierrs) &
+ !$omp private(i, k, s, sprev, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov) reduction(+:nsub)
  do i = 1, fl%n
     ierrs(i) = ierr_ok
     if (.not. begin(i)) cycle
@@ -474,12 +478,18 @@ subroutine metric_substeps(fl, mc, st, dtstep, begin, restart, ends_now, cached,
     remaining = dtstep(i)
     k = 0
     do while (nsubi > 0)
+       sprev = s
        call leapfrog_substep(ds, s, ierrs(i))
+       if (ierrs(i) == ierr_metric_singular .and. metric_radius(sprev%x) < 2._dp*accradius) then
+          s = sprev                  ! at the horizon's edge: accreted where it was
+          ierrs(i) = ierr_ok
+          exit
+       endif
        if (ierrs(i) /= ierr_ok) exit
        k = k + 1
        nsubi = nsubi - 1
        remaining = remaining - ds
-       if (nsubi == 0) exit
+       if (nsubi == 0 .or. metric_radius(s%x) < accradius) exit
        ! a particle falling into a stronger field (a plunge inside one long step of its own) gets
        ! more, shorter sub-steps for the rest of the step; never fewer
        call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
