@@ -394,19 +394,28 @@ pure subroutine add_node_field(nm, nb, xa, g, p)
  real(dp),             intent(in)    :: xa(3)
  real(dp),             intent(inout) :: g(3), p
  real(dp) :: dx(3), qd(3), dqd, rinv, rinv2, rinv5
- dx = xa - nm%com(:,nb)
- rinv = 1._dp/norm2(dx)
+ call node_offset(nm, nb, xa, dx, qd, dqd, rinv)
  rinv2 = rinv*rinv
  rinv5 = rinv2*rinv2*rinv
- qd = [nm%quad(1,nb)*dx(1) + nm%quad(2,nb)*dx(2) + nm%quad(3,nb)*dx(3), &
-       nm%quad(2,nb)*dx(1) + nm%quad(4,nb)*dx(2) + nm%quad(5,nb)*dx(3), &
-       nm%quad(3,nb)*dx(1) + nm%quad(5,nb)*dx(2) + nm%quad(6,nb)*dx(3)]
- dqd = dot_product(dx, qd)
  p = p - nm%mass(nb)*rinv - 0.5_dp*dqd*rinv5
  g = g - nm%mass(nb)*rinv*rinv2*dx + (qd - 2.5_dp*dqd*rinv2*dx)*rinv5
 end subroutine add_node_field
 
-!> Add to g0, p0 the field of node nb at c (as add_node_field), to t its gradient
+!> The offset dx = xa - com of node nb, Q.dx, dx.Q.dx and 1/|dx|.
+pure subroutine node_offset(nm, nb, xa, dx, qd, dqd, rinv)
+ type(node_moments_t), intent(in)  :: nm
+ integer,              intent(in)  :: nb
+ real(dp),             intent(in)  :: xa(3)
+ real(dp),             intent(out) :: dx(3), qd(3), dqd, rinv
+ dx = xa - nm%com(:,nb)
+ rinv = 1._dp/norm2(dx)
+ qd = [nm%quad(1,nb)*dx(1) + nm%quad(2,nb)*dx(2) + nm%quad(3,nb)*dx(3), &
+       nm%quad(2,nb)*dx(1) + nm%quad(4,nb)*dx(2) + nm%quad(5,nb)*dx(3), &
+       nm%quad(3,nb)*dx(1) + nm%quad(5,nb)*dx(2) + nm%quad(6,nb)*dx(3)]
+ dqd = dot_product(dx, qd)
+end subroutine node_offset
+
+!> Add to g0, p0 the field of node nb at c (add_node_field's), to t its gradient
 !! t_ij = d g_i/dx_j (monopole and quadrupole; xx, xy, xz, yy, yz, zz) and to d the monopole's
 !! second gradient d_ijk = d^2 g_i/dx_j dx_k (xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz):
 !!   t_ij = (3 m/r^5 + 35/2 xQx/r^9) x_i x_j - (m/r^3 + 5/2 xQx/r^7) delta_ij + Q_ij/r^5
@@ -418,17 +427,12 @@ pure subroutine add_node_expansion(nm, nb, c, g0, p0, t, d)
  real(dp),             intent(in)    :: c(3)
  real(dp),             intent(inout) :: g0(3), p0, t(6), d(10)
  real(dp) :: x(3), qx(3), xqx, m, rinv, rinv2, rinv3, rinv5, rinv7, aa, bb, a3, b15
- x = c - nm%com(:,nb)
+ call node_offset(nm, nb, c, x, qx, xqx, rinv)
  m = nm%mass(nb)
- rinv = 1._dp/norm2(x)
  rinv2 = rinv*rinv
  rinv3 = rinv2*rinv
  rinv5 = rinv3*rinv2
  rinv7 = rinv5*rinv2
- qx = [nm%quad(1,nb)*x(1) + nm%quad(2,nb)*x(2) + nm%quad(3,nb)*x(3), &
-       nm%quad(2,nb)*x(1) + nm%quad(4,nb)*x(2) + nm%quad(5,nb)*x(3), &
-       nm%quad(3,nb)*x(1) + nm%quad(5,nb)*x(2) + nm%quad(6,nb)*x(3)]
- xqx = dot_product(x, qx)
  p0 = p0 - m*rinv - 0.5_dp*xqx*rinv5
  g0 = g0 - m*rinv3*x + (qx - 2.5_dp*xqx*rinv2*x)*rinv5
  aa = 3._dp*m*rinv5 + 17.5_dp*xqx*rinv7*rinv2

@@ -50,7 +50,7 @@ module step_sph
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy
  use eos,          only: entropy_from_pressure
- use density,      only: get_density, weighted_density, phi_floor
+ use density,      only: get_density, weighted_density, weight_of
  use force,        only: get_force
  use fluid_state,  only: fluid_t
  use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
@@ -148,7 +148,7 @@ subroutine density_and_gravity(fl, mc, gself, gradh, ierr, ibad, active)
     allocate(weight(fl%n))
     weight = 1._dp
     do i = 1, fl%n
-       if (fl%h(i) > 0._dp) weight(i) = max(-1._dp/mc%gcon(0,0,slot(mc, i)), phi_floor)
+       if (fl%h(i) > 0._dp) weight(i) = weight_of(mc%gcon(0,0,slot(mc, i)))
     enddo
     call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active, weight)
  else
@@ -435,8 +435,9 @@ end subroutine refresh_metric
 !! closest to it. Where dt_ext falls along the way (a plunge), the rest of the step is cut into
 !! more sub-steps. A particle that falls inside accradius on the way stops there, to be accreted
 !! where its step ends (a plunge on a long step of its own would otherwise go on through the
-!! horizon, where Boyer-Lindquist coordinates end); one whose sub-step would cross a singular
-!! horizon from within twice accradius stops where it was. nsub returns the particle-sub-steps taken.
+!! horizon, where Boyer-Lindquist coordinates end); a sub-step that would jump from within twice
+!! accradius into a singular horizon is halved until it lands inside accradius. nsub returns the
+!! particle-sub-steps taken.
 subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, nsub, ierrs)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(inout) :: mc
@@ -480,10 +481,15 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
     do while (nsubi > 0)
        sprev = s
        call leapfrog_substep(ds, s, ierrs(i))
-       if (ierrs(i) == ierr_metric_singular .and. metric_radius(sprev%x) < 2._dp*accradius) then
-          s = sprev                  ! at the horizon's edge: accreted where it was
+       if (ierrs(i) == ierr_metric_singular .and. metric_radius(sprev%x) < 2._dp*accradius &
+           .and. ds > 1.e-8_dp*dtstep(i)) then
+          ! the sub-step jumped the accretion radius into the horizon: halve it and go again,
+          ! until one lands inside accradius (outside the horizon) and the plunge stops there
+          s = sprev
           ierrs(i) = ierr_ok
-          exit
+          ds = 0.5_dp*ds
+          nsubi = ceiling(remaining/ds)
+          cycle
        endif
        if (ierrs(i) /= ierr_ok) exit
        k = k + 1

@@ -37,7 +37,7 @@ module density
  real(dp), parameter, public :: phi_floor = 0.1_dp   !< the least weight (module header)
  integer,  parameter :: itsmax_h = 50
  real(dp), parameter :: hmargin = 1.2_dp          !< candidate radius, in units of the leaf's max h
- public :: set_density_params, get_density, weighted_density, density_weights, lapse_weight
+ public :: set_density_params, get_density, weighted_density, density_weights, lapse_weight, weight_of
 
 contains
 
@@ -74,6 +74,12 @@ pure subroutine lapse_weight(a2, da2, phi, dphi)
  dphi = merge(da2, 0._dp, a2 > phi_floor)
 end subroutine lapse_weight
 
+!> The weight phi = max(alpha^2, phi_floor) of a particle where g^00 = gcon00 (alpha^2 = -1/g^00).
+pure real(dp) function weight_of(gcon00)
+ real(dp), intent(in) :: gcon00
+ weight_of = max(-1._dp/gcon00, phi_floor)
+end function weight_of
+
 !> The weights phi = max(alpha^2, phi_floor), alpha^2 = -1/g^00, of the live particles (h > 0) when the sums are
 !! weighted, 1 otherwise (and for dead particles): for callers without a metric cache.
 !! ierrs(i) /= 0 where the metric is singular at particle i.
@@ -92,7 +98,7 @@ subroutine density_weights(n, xyz, h, phi, ierrs)
     if (.not. (h(i) > 0._dp)) cycle
     call get_metric(xyz(:,i), gcov, gcon, sqrtg, ierrs(i))
     if (ierrs(i) == ierr_ok .and. .not. (gcon(0,0) < 0._dp)) ierrs(i) = ierr_metric_singular
-    if (ierrs(i) == ierr_ok) phi(i) = max(-1._dp/gcon(0,0), phi_floor)
+    if (ierrs(i) == ierr_ok) phi(i) = weight_of(gcon(0,0))
  enddo
  !$omp end parallel do
 end subroutine density_weights
