@@ -12,8 +12,10 @@ cc = meson.get_compiler('c')
 # -fno-semantic-interposition with LTO lets calls across modules (kernel, min_image) inline
 # inside the extension; without them every pair of every neighbour loop paid a PLT call
 fflags = ['-fno-semantic-interposition', '-ffree-line-length-none', '-Wno-unused-dummy-argument', '-Wno-conversion']
+# the debug build's checks at -Og, not -O0: the same checks and traps (-Og neither vectorises
+# nor reorders floating point), and the debug test tier runs in half the time
 if get_option('checks')
-  fflags += ['-O0', '-g', '-fcheck=all', '-finit-real=snan', '-fbacktrace', '-Wno-maybe-uninitialized']
+  fflags += ['-Og', '-g', '-fcheck=all', '-finit-real=snan', '-fbacktrace', '-Wno-maybe-uninitialized']
 endif
 if get_option('native')
   fflags += ['-march=native']
