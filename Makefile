@@ -3,6 +3,7 @@
 #   make test    build and run the test suite (slow cases excluded; make test-all for all)
 #   make debug   build with -fcheck=all and FP traps in .venv-debug and run the tests there
 #   make bench   speed against error, written to docs/benchmarks.md
+#   make bench-phantom PHANTOM_DIR=...   the same-machine comparison with PHANTOM (section 18)
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -11,7 +12,7 @@ DEPS := meson-python meson ninja numpy scipy h5py f90nml matplotlib tqdm pytest 
 FORTRAN := $(shell find src/fortran -name '*.f90')
 export OMP_NUM_THREADS ?= 2
 
-.PHONY: all install test test-all demo debug bench lint format clean gfortran
+.PHONY: all install test test-all demo debug bench bench-phantom lint format clean gfortran
 all: install
 
 gfortran:
@@ -53,6 +54,11 @@ debug: gfortran $(DEBUG_VENV)/.deps-ok
 
 bench: install
 	PATH=$(abspath $(VENV))/bin:$$PATH grsph-bench -o docs/benchmarks.md
+
+# the side-by-side comparison alone (section 18): PHANTOM_DIR=/path/to/phantom/checkout
+bench-phantom: install
+	@test -n "$(PHANTOM_DIR)" || { echo "make bench-phantom: set PHANTOM_DIR to a PHANTOM source checkout" >&2; exit 1; }
+	PATH=$(abspath $(VENV))/bin:$$PATH PHANTOM_DIR=$(abspath $(PHANTOM_DIR)) grsph-bench -o docs/benchmarks.md --only phantom
 
 # Python: ruff; Fortran: fortitude (rules in fortitude.toml) and findent's layout (docs/building.md)
 lint: $(VENV)/.deps-ok

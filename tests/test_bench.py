@@ -94,3 +94,50 @@ def test_only_some_sections_are_measured_again(tmp_path, monkeypatch):
     assert text.count("*Re-measured alone (") == 2
     with pytest.raises(SystemExit, match="unknown section"):
         bench.main(out, only=["slab"])
+
+
+def test_phantom_comparison_needs_a_phantom_checkout(tmp_path, monkeypatch):
+    """Without PHANTOM_DIR the side-by-side section says it was not measured; a PHANTOM_DIR that is
+    not a PHANTOM checkout is refused naming it."""
+    from grsph.apps import phantom_bench
+
+    monkeypatch.delenv("PHANTOM_DIR", raising=False)
+    assert phantom_bench.srshock_section().startswith("Not measured")
+    monkeypatch.setenv("PHANTOM_DIR", str(tmp_path))
+    with pytest.raises(SystemExit, match=f"PHANTOM_DIR={tmp_path}: not a PHANTOM source checkout"):
+        phantom_bench.srshock_section()
+
+
+def test_phantom_input_keys_are_set_in_place(tmp_path):
+    """Keys of a PHANTOM input file are set where they stand, comments kept; a key it lacks is an
+    error naming the file and the key."""
+    from grsph.apps import phantom_bench
+
+    f = tmp_path / "shock.in"
+    f.write_text(
+        "                tmax =       0.200    ! end time\n  nfulldump =  10  ! full dump every n\n"
+    )
+    phantom_bench._set_keys(f, {"tmax": "0.1", "nfulldump": "1"})
+    assert (
+        f.read_text()
+        == "                tmax =       0.1    ! end time\n  nfulldump =  1  ! full dump every n\n"
+    )
+    with pytest.raises(SystemExit, match=r"shock.in: PHANTOM's input has no single 'dtmax =' line"):
+        phantom_bench._set_keys(f, {"dtmax": "0.1"})
+
+
+def test_phantom_l1_is_measured_as_grsph_measures_its_own(tmp_path):
+    """A grsph MM1 slab written as a PHANTOM dump gives PHANTOM's L1(rho) equal to grsph's own to
+    1e-3 (PHANTOM's volume (h/hfact)^3 against grsph's m/rho*: they differ by the h iteration's
+    tolerance, 1e-4), and the matching cross section of grsph's slab is found again from its own
+    particle number."""
+    from grsph.setups.shocktube import l1_errors
+
+    from grsph.apps import phantom_bench
+    from grsph.phantom import read_phantom, to_phantom, write_phantom
+
+    d, _ = bench.slab_run("mm1", 12, 4, 0.02, 1, hfact=1.0)
+    write_phantom(tmp_path / "mm1_00001", to_phantom(d))
+    got = phantom_bench.phantom_l1_rho(read_phantom(tmp_path / "mm1_00001"))
+    assert got == pytest.approx(l1_errors(d)["rho"], rel=1e-3)
+    assert phantom_bench.matching_nyz(12, d.particles.n, tmp_path) == 4

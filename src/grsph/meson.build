@@ -34,6 +34,7 @@ py.install_sources(
   'apps/plot.py',
   'apps/pictures.py',
   'apps/bench.py',
+  'apps/phantom_bench.py',
   'apps/docgen.py',
   'apps/benchmarks_template.md',
   subdir: 'grsph/apps')

@@ -46,6 +46,7 @@ from grsph import core, params
 from grsph.analytic import coordinates, kerr
 from grsph.analytic import schwarzschild as sw
 from grsph.analytic.polytrope import lane_emden
+from grsph.apps.phantom_bench import srshock_section
 from grsph.variants import KERNELS
 
 
@@ -1279,6 +1280,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "lp19": lp19_section,
     "tde": tde_section,
     "cons2prim": cons2prim_section,
+    "phantom": srshock_section,
 }
 
 
