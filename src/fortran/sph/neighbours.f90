@@ -58,11 +58,10 @@ pure subroutine select_neighbours(xi, rad2i, cand, xcand, rad2cand, ncand, exact
     dx = x0 - xcand(:,kk)
     if (.not. exact) call min_image(dx)
     r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-    if (r2 < max(rad2i, rad2cand(kk)) .and. r2 > 0._dp) then
-       nnb = nnb + 1
-       nbr(nnb) = cand(kk)
-       dxnb(:,nnb) = dx
-    endif
+    ! written in any case, kept by advancing nnb: no branch to mispredict (a third are kept)
+    nbr(nnb + 1) = cand(kk)
+    dxnb(:,nnb + 1) = dx
+    nnb = nnb + merge(1, 0, r2 < max(rad2i, rad2cand(kk)) .and. r2 > 0._dp)
  enddo
 end subroutine select_neighbours
 
@@ -83,11 +82,9 @@ pure subroutine neighbour_distances(xi, rad2, xcand, ncand, exact, r2nb, nnb, wc
     dx = x0 - xcand(:,kk)
     if (.not. exact) call min_image(dx)
     r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-    if (r2 < rad2) then
-       nnb = nnb + 1
-       r2nb(nnb) = r2
-       wnb(nnb) = wcand(kk)
-    endif
+    r2nb(nnb + 1) = r2              ! as in select_neighbours: no branch
+    wnb(nnb + 1) = wcand(kk)
+    nnb = nnb + merge(1, 0, r2 < rad2)
  enddo
 end subroutine neighbour_distances
 
