@@ -79,32 +79,24 @@ subroutine set_kernel(ikern, nd, ierr)
  cnormk = c(nd)
 end subroutine set_kernel
 
-!> Dimensionless kernel f(q) and its derivative df/dq (zero outside the support).
+!> Dimensionless kernel f(q) and its derivative df/dq (zero outside the support), written with
+!! max(., 0) in place of branches on q: each piece of a spline kernel is a power of max(k - q, 0),
+!! which vanishes beyond its own break point, so the sum is the kernel everywhere with no branch
+!! a pair loop could mispredict (the same values; the cubic's inner piece, 1 - 3/2 q^2 + 3/4 q^3 =
+!! (2 - q)^3/4 - (1 - q)^3, to round-off).
 pure subroutine get_kernel(q, f, df)
  real(dp), intent(in)  :: q
  real(dp), intent(out) :: f, df
  real(dp) :: t, t1, t2, t3
- f = 0._dp
- df = 0._dp
  select case(ikernel)
  case(ikern_quintic)
-    if (q >= 3._dp) return
-    t3 = 3._dp - q
-    f = t3**5
-    df = -5._dp*t3**4
-    if (q < 2._dp) then
-       t2 = 2._dp - q
-       f = f - 6._dp*t2**5
-       df = df + 30._dp*t2**4
-       if (q < 1._dp) then
-          t1 = 1._dp - q
-          f = f + 15._dp*t1**5
-          df = df - 75._dp*t1**4
-       endif
-    endif
+    t3 = max(3._dp - q, 0._dp)
+    t2 = max(2._dp - q, 0._dp)
+    t1 = max(1._dp - q, 0._dp)
+    f = t3**5 - 6._dp*t2**5 + 15._dp*t1**5
+    df = -5._dp*t3**4 + 30._dp*t2**4 - 75._dp*t1**4
  case(ikern_wendlandc4)
-    if (q >= 2._dp) return
-    t = 1._dp - 0.5_dp*q
+    t = max(1._dp - 0.5_dp*q, 0._dp)
     if (ndim == 1) then
        f = t**5*(1._dp + 2.5_dp*q + 2._dp*q*q)
        df = -3.5_dp*q*(1._dp + 2._dp*q)*t**4
@@ -113,14 +105,10 @@ pure subroutine get_kernel(q, f, df)
        df = -14._dp/3._dp*q*(1._dp + 2.5_dp*q)*t**5
     endif
  case default
-    if (q < 1._dp) then
-       f = 1._dp - 1.5_dp*q*q + 0.75_dp*q*q*q
-       df = -3._dp*q + 2.25_dp*q*q
-    elseif (q < 2._dp) then
-       t2 = 2._dp - q
-       f = 0.25_dp*t2**3
-       df = -0.75_dp*t2*t2
-    endif
+    t2 = max(2._dp - q, 0._dp)
+    t1 = max(1._dp - q, 0._dp)
+    f = 0.25_dp*t2**3 - t1**3
+    df = -0.75_dp*t2*t2 + 3._dp*t1*t1
  end select
 end subroutine get_kernel
 
