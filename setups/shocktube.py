@@ -221,10 +221,8 @@ def make(values: Values, directory: Path) -> Scene:
         "gamma": gamma,
         "ieos": 2,
         "hfact": hfact,
-        "x0": st["x0"],
         "mbh_msun": 1.0,
-        **{f"{k}_left": getattr(left, k) for k in ("rho", "v", "p")},
-        **{f"{k}_right": getattr(right, k) for k in ("rho", "v", "p")},
+        **riemann_header(left, right, st["x0"]),
     }
     run_values = {
         "run": {"tmax": tmax, "dtmax": tmax / run["ndumps"]},
@@ -234,6 +232,16 @@ def make(values: Values, directory: Path) -> Scene:
         "accretion": {"accradius1": 0.0},
     }
     return Scene(p, header, run_values)
+
+
+def riemann_header(left: State, right: State, x0: float) -> dict[str, float]:
+    """The header entries exact_solution reads besides gamma: the two states and the
+    discontinuity's position."""
+    return {
+        "x0": x0,
+        **{f"{k}_left": getattr(left, k) for k in ("rho", "v", "p")},
+        **{f"{k}_right": getattr(right, k) for k in ("rho", "v", "p")},
+    }
 
 
 def exact_solution(header: dict, x: np.ndarray, t: float) -> dict[str, np.ndarray]:

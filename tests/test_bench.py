@@ -127,17 +127,16 @@ def test_phantom_input_keys_are_set_in_place(tmp_path):
 
 
 def test_phantom_l1_is_measured_as_grsph_measures_its_own(tmp_path):
-    """A grsph MM1 slab written as a PHANTOM dump gives PHANTOM's L1(rho) equal to grsph's own to
-    1e-3 (PHANTOM's volume (h/hfact)^3 against grsph's m/rho*: they differ by the h iteration's
-    tolerance, 1e-4), and the matching cross section of grsph's slab is found again from its own
-    particle number."""
+    """A grsph MM1 slab written as a PHANTOM dump gives PHANTOM's L1(rho) equal to grsph's own (to
+    round-off: the dump carries grsph's whole state, and both go through shocktube.l1_errors), and
+    the matching cross section of grsph's slab is found again from its own particle number."""
     from grsph.setups.shocktube import l1_errors
 
     from grsph.apps import phantom_bench
-    from grsph.phantom import read_phantom, to_phantom, write_phantom
+    from grsph.phantom import to_phantom, write_phantom
 
     d, _ = bench.slab_run("mm1", 12, 4, 0.02, 1, hfact=1.0)
     write_phantom(tmp_path / "mm1_00001", to_phantom(d))
-    got = phantom_bench.phantom_l1_rho(read_phantom(tmp_path / "mm1_00001"))
-    assert got == pytest.approx(l1_errors(d)["rho"], rel=1e-3)
+    got = phantom_bench.phantom_l1_rho(tmp_path / "mm1_00001")
+    assert got == pytest.approx(l1_errors(d)["rho"], rel=1e-12)
     assert phantom_bench.matching_nyz(12, d.particles.n, tmp_path) == 4

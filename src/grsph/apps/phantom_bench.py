@@ -17,8 +17,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from grsph.phantom import read_phantom
 
 #: PHANTOM's answers for its shock set-up: case 10 (relativistic Sod), 1 (mildly relativistic:
@@ -95,24 +93,6 @@ def _timed(cmd: list[str], cwd: Path, threads: int, stdin: str = "") -> tuple[fl
     return wall, done.stdout
 
 
-def mm1_header() -> dict:
-    """The exact solution's states of grsph's mm1 preset (PHANTOM's srshock case 10.1 is the
-    same: rho 10, P 40/3 | rho 1, P 1e-6, gamma 5/3, discontinuity at x = 0)."""
-    from grsph.setups.shocktube import PRESETS
-
-    st = PRESETS["mm1"]
-    return {
-        "rho_left": st["rhol"],
-        "v_left": st["vxl"],
-        "p_left": st["pl"],
-        "rho_right": st["rhor"],
-        "v_right": st["vxr"],
-        "p_right": st["pr"],
-        "gamma": st["gamma"],
-        "x0": 0.0,
-    }
-
-
 def phantom_setup(bindir: Path, rundir: Path, nx: int, tmax: float) -> Path:
     """PHANTOM's srshock set up at resolution nx in a fresh rundir, its input file set to run to
     tmax with one full dump at the end; the initial dump's path."""
@@ -137,24 +117,24 @@ def phantom_srshock(bindir: Path, rundir: Path, nx: int, tmax: float, threads: i
     steps = [int(s) for s in re.findall(r"Since code start:\s*(\d+) timesteps", out)]
     if not steps:
         raise SystemExit(f"PHANTOM's output in {rundir} does not give its number of steps")
-    pf = read_phantom(rundir / "shock_00001")
-    return Run("PHANTOM", len(pf.arrays["x"][1]), steps[-1], wall, phantom_l1_rho(pf))
+    final = rundir / "shock_00001"
+    return Run(
+        "PHANTOM", len(read_phantom(final).arrays["x"][1]), steps[-1], wall, phantom_l1_rho(final)
+    )
 
 
-def phantom_l1_rho(pf) -> float:
-    """L1(rho) of a PHANTOM MM1 dump over |x| < 0.4 against the exact solution, each gas
-    particle weighted by its volume m/rho*, rho* = m (hfact/h)^3, as grsph's l1_errors weights
-    its own (the equal mass cancels; its boundary particles, type 3, are the walls; a file
-    without itype is all gas)."""
-    from grsph.setups.shocktube import exact_solution
+def phantom_l1_rho(path: Path) -> float:
+    """L1(rho) of PHANTOM's MM1 dump at path, by grsph's own measure (shocktube.l1_errors) of
+    the dump read as grsph's (grsph.phantom.from_phantom), against the mm1 preset's exact solution
+    (PHANTOM's srshock case 10.1 has the same states: rho 10, P 40/3 | rho 1, P 1e-6, gamma 5/3,
+    discontinuity at x = 0)."""
+    from grsph.dump import Dump
+    from grsph.phantom import from_phantom
+    from grsph.setups.shocktube import l1_errors, riemann_header, states
 
-    x = pf.arrays["x"][1]
-    gas = pf.arrays["itype"][1] == 1 if pf.has("itype") else np.ones(len(x), bool)
-    inside = gas & (np.abs(x) < 0.4)
-    vol = (pf.arrays["h"][1][inside] / float(pf.value("hfact"))) ** 3
-    exact = exact_solution(mm1_header(), x[inside], float(pf.value("time")))
-    err = np.abs(pf.arrays["dens prim"][1][inside] - exact["rho"])
-    return float(np.sum(err * vol) / np.sum(vol))
+    header, p, _ = from_phantom(read_phantom(path), path, metric="minkowski", kernel="quintic")
+    left, right, _ = states({"shocktube": {"preset": "mm1"}})
+    return l1_errors(Dump({**header, **riemann_header(left, right, 0.0)}, p))["rho"]
 
 
 def grsph_slab(nx: int, nyz: int, tmax: float, threads: int, hfact: float) -> Run:
