@@ -2,8 +2,9 @@
 #   make demo    build, set up and run the default scene (a small tidal disruption), write demo/tde.png
 #   make test    build and run the test suite (slow cases excluded; make test-all for all)
 #   make debug   build with -fcheck=all and FP traps in .venv-debug and run the tests there
+#                (all of make test's but the release_only ones, whose code runs there in shorter tests)
 #   make bench   speed against error, written to docs/benchmarks.md
-#   make bench-phantom PHANTOM_DIR=...   the same-machine comparison with PHANTOM (section 18)
+#   make bench-phantom PHANTOM_DIR=...   the same-machine comparisons with PHANTOM (sections 18, 19)
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -50,15 +51,15 @@ debug: gfortran $(DEBUG_VENV)/.deps-ok
 	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -m pip install -q --no-build-isolation -e . \
 	  -Cbuild-dir=build-debug -Csetup-args=-Dchecks=true -Csetup-args=-Dbuildtype=debug
 	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -c "import grsph.core as c; assert c.DEBUG_BUILD"
-	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -X faulthandler -m pytest -m "not slow"
+	PATH=$(abspath $(DEBUG_VENV))/bin:$$PATH $(DEBUG_VENV)/bin/python -X faulthandler -m pytest -m "not slow and not release_only"
 
 bench: install
 	PATH=$(abspath $(VENV))/bin:$$PATH grsph-bench -o docs/benchmarks.md
 
-# the side-by-side comparison alone (section 18): PHANTOM_DIR=/path/to/phantom/checkout
+# the side-by-side comparisons alone (sections 18, 19): PHANTOM_DIR=/path/to/phantom/checkout
 bench-phantom: install
 	@test -n "$(PHANTOM_DIR)" || { echo "make bench-phantom: set PHANTOM_DIR to a PHANTOM source checkout" >&2; exit 1; }
-	PATH=$(abspath $(VENV))/bin:$$PATH PHANTOM_DIR=$(abspath $(PHANTOM_DIR)) grsph-bench -o docs/benchmarks.md --only phantom
+	PATH=$(abspath $(VENV))/bin:$$PATH PHANTOM_DIR=$(abspath $(PHANTOM_DIR)) grsph-bench -o docs/benchmarks.md --only phantom,phantom_michel
 
 # Python: ruff; Fortran: fortitude (rules in fortitude.toml) and findent's layout (docs/building.md)
 lint: $(VENV)/.deps-ok

@@ -12,10 +12,11 @@ cc = meson.get_compiler('c')
 # -fno-semantic-interposition with LTO lets calls across modules (kernel, min_image) inline
 # inside the extension; without them every pair of every neighbour loop paid a PLT call
 fflags = ['-fno-semantic-interposition', '-ffree-line-length-none', '-Wno-unused-dummy-argument', '-Wno-conversion']
-# the debug build's checks at -Og, not -O0: the same checks and traps (-Og neither vectorises
-# nor reorders floating point), and the debug test tier runs in half the time
+# the debug build's checks at -O2 without vectorisation (no masked-out SIMD lane to raise a
+# spurious trap; -ftrapping-math, the default, keeps trapping operations where the source has
+# them): the same checks and traps as -O0, the debug tier in half its time (docs/building.md)
 if get_option('checks')
-  fflags += ['-Og', '-g', '-fcheck=all', '-finit-real=snan', '-fbacktrace', '-Wno-maybe-uninitialized']
+  fflags += ['-O2', '-fno-tree-vectorize', '-g', '-fcheck=all', '-finit-real=snan', '-fbacktrace', '-Wno-maybe-uninitialized']
 endif
 if get_option('native')
   fflags += ['-march=native']

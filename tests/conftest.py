@@ -22,11 +22,14 @@ def reset_core():
 
 
 def pytest_collection_modifyitems(config, items):
-    """The two tiers: fast tests run in `make test`; slow ones (`make test-all`) are marked
-    @pytest.mark.slow(reason=...) and say there why they are slow and how long they take."""
+    """The tiers: fast tests run in `make test`; slow ones (`make test-all`) are marked
+    @pytest.mark.slow(reason=...) and say there why they are slow and how long they take; the
+    debug build's tier (`make debug`) leaves out the @pytest.mark.release_only(reason=...) ones,
+    each naming there the shorter test that runs its code in that tier."""
     for item in items:
-        slow = item.get_closest_marker("slow")
-        if slow is not None and not slow.kwargs.get("reason"):
-            raise pytest.UsageError(
-                f"{item.nodeid}: a slow test says why: @pytest.mark.slow(reason=...)"
-            )
+        for name in ("slow", "release_only"):
+            marker = item.get_closest_marker(name)
+            if marker is not None and not marker.kwargs.get("reason"):
+                raise pytest.UsageError(
+                    f"{item.nodeid}: a {name} test says why: @pytest.mark.{name}(reason=...)"
+                )

@@ -47,6 +47,9 @@ def test_timestep_rows_run():
     assert result.steps_this_run > 0 and "shock radius" in errors(first, last, ev)
 
 
+@pytest.mark.release_only(
+    reason="sarracen's numba compilation (25 s whatever the build); the debug tier runs grsph's renderer in test_render.py"
+)
 def test_render_rows_run():
     """Section 14's timing runs on a tiny set, and grsph's and sarracen's column densities agree (1e-4)."""
     pytest.importorskip("sarracen")
@@ -102,10 +105,14 @@ def test_phantom_comparison_needs_a_phantom_checkout(tmp_path, monkeypatch):
     from grsph.apps import phantom_bench
 
     monkeypatch.delenv("PHANTOM_DIR", raising=False)
-    assert phantom_bench.srshock_section().startswith("Not measured")
+    for section in (phantom_bench.srshock_section, phantom_bench.michel_section):
+        assert section().startswith("Not measured")
     monkeypatch.setenv("PHANTOM_DIR", str(tmp_path))
-    with pytest.raises(SystemExit, match=f"PHANTOM_DIR={tmp_path}: not a PHANTOM source checkout"):
-        phantom_bench.srshock_section()
+    for section in (phantom_bench.srshock_section, phantom_bench.michel_section):
+        with pytest.raises(
+            SystemExit, match=f"PHANTOM_DIR={tmp_path}: not a PHANTOM source checkout"
+        ):
+            section()
 
 
 def test_phantom_input_keys_are_set_in_place(tmp_path):
@@ -140,3 +147,23 @@ def test_phantom_l1_is_measured_as_grsph_measures_its_own(tmp_path):
     got = phantom_bench.phantom_l1_rho(tmp_path / "mm1_00001")
     assert got == pytest.approx(l1_errors(d)["rho"], rel=1e-12)
     assert phantom_bench.matching_nyz(12, d.particles.n, tmp_path) == 4
+
+
+def test_phantom_michel_errors_are_measured_as_grsph_measures_its_own(tmp_path):
+    """A grsph Michel run written as a PHANTOM dump gives the same L1 errors of rho, v_r and u by the
+    PHANTOM side's measure as grsph's own (to round-off: both go through bondi.l1_errors), and its
+    live gas is counted as grsph counts it."""
+    from grsph.setups.bondi import l1_errors
+
+    from grsph.apps import phantom_bench
+    from grsph.phantom import read_phantom, to_phantom, write_phantom
+    from grsph.scene import setup_and_run
+
+    d, _ = setup_and_run("bondi", ["solution=michel", "nfreq=4", "tmax=3", "ndumps=1"], tmp_path)
+    assert (~d.particles.alive).any()  # some gas accreted: the dump marks it dead
+    write_phantom(tmp_path / "bondi_00001", to_phantom(d))
+    got = phantom_bench.phantom_michel_errors(tmp_path / "bondi_00001")
+    want = l1_errors(d)
+    assert got == pytest.approx(want, rel=1e-12)
+    pf = read_phantom(tmp_path / "bondi_00001")
+    assert phantom_bench._live(pf) == int(d.particles.alive.sum())

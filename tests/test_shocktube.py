@@ -178,6 +178,9 @@ def _plateau_and_transverse(
     return rho, float(np.sqrt(vperp2.mean())), float(np.sqrt(vperp2.max()))
 
 
+@pytest.mark.release_only(
+    reason="four 3D slabs (35 s in the debug build); the debug tier runs the same slab code in test_3d_slab_agrees_with_1d"
+)
 def test_3d_slab_plateau_needs_close_packed_layers_and_transverse_speeds_a_larger_h(tmp_path):
     """MM1 as a 3D slab with the quintic kernel. At its usual hfact = 1.0 the plateau behind the rarefaction
     holds its exact density on the close-packed lattice (median within 2 % of 2.639, measured +1.1 %) but not

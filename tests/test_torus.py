@@ -121,6 +121,9 @@ def _torus_run(tmp_path, name, settings):
     return [read_dump(f) for f in result.dumps], read_ev(tmp_path / name / "torus.ev")
 
 
+@pytest.mark.release_only(
+    reason="2e4 particles over half an orbit (38 s in the debug build); the debug tier runs the same torus code in the hard-case tori and test_timesteps.py's torus"
+)
 def test_torus_profile_error_falls_with_resolution(tmp_path):
     """The default torus (a = 0.9375, r_in = 6, r_max = 12, Kerr BL, reconstructed viscosity) with the cubic kernel
     over half an orbit at r_max: the equatorial density profile departs from the FM solution less at 2e4 particles
@@ -153,6 +156,9 @@ def _core_entropy_rise(first, last) -> float:
     return float(np.mean(k1[core_] / k0[core_]) - 1)
 
 
+@pytest.mark.release_only(
+    reason="1e4 particles over two orbits (65 s in the debug build); the debug tier runs the same torus code in the hard-case tori and test_timesteps.py's torus"
+)
 def test_torus_holds_equilibrium_for_two_orbits(tmp_path):
     """The reconstructed viscosity at alpha = 6 (the scene's) with the cubic kernel at 1e4 particles on rings, from
     the first dump (0.1 orbit): after one orbit at r_max the density maximum has changed by less than 9 % (it

@@ -46,7 +46,7 @@ from grsph import core, params
 from grsph.analytic import coordinates, kerr
 from grsph.analytic import schwarzschild as sw
 from grsph.analytic.polytrope import lane_emden
-from grsph.apps.phantom_bench import srshock_section
+from grsph.apps.phantom_bench import michel_section, srshock_section
 from grsph.variants import KERNELS
 
 
@@ -232,10 +232,10 @@ def copy_dump(d):
 
 
 def bondi_row(
-    nfreq: int, metric: str = "schwarzschild"
+    nfreq: int, metric: str = "schwarzschild", tmax: float = 20.0
 ) -> tuple[int, float, float, dict[str, float], tuple]:
-    """The injected Michel flow to t = 20M: (particles, wall seconds, particle-updates/s, L1 errors over
-    3M-15M, step_split of the final state)."""
+    """The injected Michel flow to tmax (20M): (particles, wall seconds, particle-updates/s, L1
+    errors over 3M-15M, step_split of the final state)."""
     import tempfile
 
     from grsph import params, run
@@ -246,7 +246,7 @@ def bondi_row(
     with tempfile.TemporaryDirectory() as tmp:
         files = setup(
             "bondi",
-            ["solution=michel", f"nfreq={nfreq}", f"metric={metric}", "tmax=20", "ndumps=1"],
+            ["solution=michel", f"nfreq={nfreq}", f"metric={metric}", f"tmax={tmax}", "ndumps=1"],
             tmp,
         )
         values = params.read(files.infile, params.RUN_SCHEMA)
@@ -1281,6 +1281,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "tde": tde_section,
     "cons2prim": cons2prim_section,
     "phantom": srshock_section,
+    "phantom_michel": michel_section,
 }
 
 

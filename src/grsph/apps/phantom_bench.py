@@ -1,7 +1,8 @@
 """Side by side with PHANTOM on this machine: builds PHANTOM's GR code from a source checkout
 (PHANTOM_DIR), runs its srshock set-up (Marti & Mueller's problem 1 as a 3D close-packed slab,
-quintic kernel) and grsph's matching slab alternately, each with the same threads, and reports
-particle-steps per second, time to solution and L1(rho) at the same time for both.
+quintic kernel) and its Bondi injection set-up (Michel's flow, LP19's test) alternately with
+grsph's matching runs, each with the same threads, and reports particle-steps per second, time to
+solution and the L1 errors at the same time for both.
 
 PHANTOM is run, never copied: its set-up is driven through its own prompts and input file.
 Absolute rates do not carry from one machine to another; the ratios measured here do."""
@@ -17,22 +18,28 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from grsph import core
 from grsph.phantom import read_phantom
 
 #: PHANTOM's answers for its shock set-up: case 10 (relativistic Sod), 1 (mildly relativistic:
 #: rho 10, P 40/3 | rho 1, P 1e-6, Marti & Mueller's problem 1), then the resolution nx
 SRSHOCK_ANSWERS = "10\n1\n{nx}\n"
 
+#: LP19's Michel test as both codes set it up: sonic radius 8M, K = 1, gamma 5/3, shells injected
+#: at 18.1M with three held as a boundary, one shell spacing per particle spacing, accretion at 2.1M
+MICHEL = {"rc": 8.0, "gamma": 5.0 / 3.0, "rinject": 18.1, "nboundary": 3, "accradius": 2.1}
+
 
 @dataclass
 class Run:
-    """One timed run: particles, steps, wall seconds, L1(rho) over |x| < 0.4 at the end time."""
+    """One timed run: particles (the mean of first and last dump for an injected flow), steps,
+    wall seconds and its L1 errors at the end time (name -> value)."""
 
     code: str
     particles: int
     steps: int
     wall: float
-    l1_rho: float
+    errors: dict[str, float]
 
     @property
     def rate(self) -> float:
@@ -51,12 +58,13 @@ def phantom_dir() -> Path | None:
     return path
 
 
-def build_phantom(src: Path, setup: str, dest: Path) -> Path:
-    """Build PHANTOM's phantom and phantomsetup for SETUP=setup (gfortran, OpenMP) and copy the
-    two binaries to dest (each set-up needs its own build: they overwrite each other in bin/)."""
+def build_phantom(src: Path, setup: str, dest: Path, extra: list[str] | None = None) -> Path:
+    """Build PHANTOM's phantom and phantomsetup for SETUP=setup (gfortran, OpenMP, extra make
+    variables) and copy the two binaries to dest (each set-up needs its own build: they overwrite
+    each other in bin/)."""
     dest.mkdir(parents=True, exist_ok=True)
     (src / "bin").mkdir(exist_ok=True)
-    args = [f"SETUP={setup}", "SYSTEM=gfortran", "OPENMP=yes"]
+    args = [f"SETUP={setup}", "SYSTEM=gfortran", "OPENMP=yes", *(extra or [])]
     log = dest / "build.log"
     with log.open("w") as f:
         for target in ([], ["setup"]):
@@ -114,13 +122,17 @@ def phantom_srshock(bindir: Path, rundir: Path, nx: int, tmax: float, threads: i
     solution (phantom_l1_rho)."""
     phantom_setup(bindir, rundir, nx, tmax)
     wall, out = _timed([str(bindir / "phantom"), "shock.in"], rundir, threads)
+    final = rundir / "shock_00001"
+    n = len(read_phantom(final).arrays["x"][1])
+    return Run("PHANTOM", n, _phantom_steps(out, rundir), wall, {"rho": phantom_l1_rho(final)})
+
+
+def _phantom_steps(out: str, rundir: Path) -> int:
+    """The number of steps PHANTOM reports in its output of a whole run."""
     steps = [int(s) for s in re.findall(r"Since code start:\s*(\d+) timesteps", out)]
     if not steps:
         raise SystemExit(f"PHANTOM's output in {rundir} does not give its number of steps")
-    final = rundir / "shock_00001"
-    return Run(
-        "PHANTOM", len(read_phantom(final).arrays["x"][1]), steps[-1], wall, phantom_l1_rho(final)
-    )
+    return steps[-1]
 
 
 def phantom_l1_rho(path: Path) -> float:
@@ -149,7 +161,7 @@ def grsph_slab(nx: int, nyz: int, tmax: float, threads: int, hfact: float) -> Ru
         n,
         round(result.nsteps / n),
         result.walltime,
-        l1_errors(d)["rho"],
+        {"rho": l1_errors(d)["rho"]},
     )
 
 
@@ -191,21 +203,154 @@ def srshock_section(nx: int = 128, tmax: float = 0.2, repeats: int = 2, threads:
                 runs.setdefault(r.code, []).append(r)
         own = grsph_slab(nx, nyz, tmax, threads, 0.0)
         runs.setdefault(own.code, []).append(own)
-    best = {code: min(rs, key=lambda r: r.wall) for code, rs in runs.items()}
-    ph = best["PHANTOM"]
-    lines = [
+    intro = (
         f"MM1 as a 3D close-packed slab (quintic kernel) to t = {tmax}, nx = {nx} across the left state: "
         f"PHANTOM's srshock, and grsph's slab with nyz = {nyz} (the same cross section); {threads} threads "
         f"each, the two alternated {repeats} times (best wall time, every run's in brackets), then grsph at its "
-        "own slab hfact once.",
-        "",
-        "| code | particles | steps | wall [s] | particle-steps/s | rate / PHANTOM's | time to solution / PHANTOM's | L1(rho) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+        "own slab hfact once."
+    )
+    return comparison_table(intro, runs)
+
+
+def comparison_table(intro: str, runs: dict[str, list[Run]]) -> str:
+    """The intro, then a row per code: its best run (every run's wall time in brackets), rate and
+    time to solution against PHANTOM's best, and the L1 errors."""
+    best = {code: min(rs, key=lambda r: r.wall) for code, rs in runs.items()}
+    ph = best["PHANTOM"]
+    names = list(ph.errors)
+    label = {"rho": "L1(rho)", "v": "L1(v_r)", "u": "L1(u)"}
+    head = ["code", "particles", "steps", "wall [s]", "particle-steps/s", "rate / PHANTOM's"]
+    head += ["time to solution / PHANTOM's", *(label.get(n, n) for n in names)]
+    lines = [intro, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for code, r in best.items():
         walls = ", ".join(f"{x.wall:.0f}" for x in runs[code])
+        errors = " | ".join(f"{r.errors[n]:.3e}" for n in names)
         lines.append(
             f"| {code} | {r.particles} | {r.steps} | {r.wall:.1f} ({walls}) | {r.rate:.3e} | "
-            f"{r.rate / ph.rate:.2f} | {r.wall / ph.wall:.2f} | {r.l1_rho:.3e} |"
+            f"{r.rate / ph.rate:.2f} | {r.wall / ph.wall:.2f} | {errors} |"
         )
     return "\n".join(lines)
+
+
+def michel_particle_mass(npsphere: int, drdp: float = 1.0) -> float:
+    """The particle mass for which PHANTOM's Bondi injection puts npsphere particles on a shell:
+    it takes npsphere = (sqrt(4 pi) Mdot r_inj / (drdp m |v|))^(2/3) with Mdot = 4 pi r_inj^2 rho* |v|,
+    so m = sqrt(4 pi) 4 pi r_inj^3 rho* / (drdp npsphere^(3/2)), rho* = rho U^0 the exact flow's
+    conserved density at r_inj (what PHANTOM's exact solution returns as its density)."""
+    import numpy as np
+
+    from grsph.analytic import bondi
+
+    k = bondi.michel_constants(MICHEL["rc"], MICHEL["gamma"])
+    r = MICHEL["rinject"]
+    rhostar = float(bondi.michel(np.array([r]), k, "schwarzschild").rhostar[0])
+    return float(np.sqrt(4 * np.pi) * 4 * np.pi * r**3 * rhostar / (drdp * npsphere**1.5))
+
+
+def michel_answers(npsphere: int, tmax: float) -> str:
+    """PHANTOM's Bondi-injection prompts, in order: particle mass, prefill the domain (yes); then,
+    with no input file yet, the solution (2: sonic point), injection radius, shell to particle
+    spacing, boundary shells, tmax and the accretion radius."""
+    m = michel_particle_mass(npsphere)
+    answers = [f"{m:.10e}", "yes", "2", f"{MICHEL['rinject']}", "1.0", f"{MICHEL['nboundary']}"]
+    return "\n".join([*answers, f"{tmax}", f"{MICHEL['accradius']}"]) + "\n"
+
+
+def phantom_michel_setup(bindir: Path, rundir: Path, npsphere: int, tmax: float) -> Path:
+    """PHANTOM's grbondi-inject set up with npsphere particles a shell in a fresh rundir, run to tmax
+    with one full dump at the end; the initial dump's path."""
+    if rundir.exists():
+        shutil.rmtree(rundir)
+    rundir.mkdir(parents=True)
+    setup = [str(bindir / "phantomsetup"), "bondi"]
+    answers = michel_answers(npsphere, tmax)
+    _, out = _timed(setup, rundir, 1, answers)  # the prompts: writes bondi.setup (perhaps bondi.in)
+    if not (rundir / "bondi.in").exists():
+        _, out = _timed(setup, rundir, 1, answers.split("\n", 2)[2])  # the input file's prompts
+    got = re.findall(r"Particles per sphere\s*:\s*(\d+)", out)
+    if not got or int(got[-1]) != npsphere:
+        raise SystemExit(
+            f"PHANTOM's Bondi set-up in {rundir} put {got[-1] if got else '?'} particles on a shell, "
+            f"not {npsphere}: its particle mass formula is not the one michel_particle_mass inverts"
+        )
+    # grsph's michel scene has no artificial viscosity or conductivity (the flow is smooth)
+    keys = {
+        "tmax": f"{tmax}",
+        "dtmax": f"{tmax}",
+        "nfulldump": "1",
+        "alpha": "0.0",
+        "alphau": "0.0",
+    }
+    _set_keys(rundir / "bondi.in", keys)
+    initial = sorted(rundir.glob("bondi_00000*"))
+    if not initial:
+        raise SystemExit(f"PHANTOM's set-up wrote no initial dump in {rundir}")
+    return initial[0]
+
+
+def phantom_michel(bindir: Path, rundir: Path, npsphere: int, tmax: float, threads: int) -> Run:
+    """PHANTOM's Michel flow with injection run to tmax: L1 errors of rho, v_r and u between 3M and
+    15M (phantom_michel_errors)."""
+    first = read_phantom(phantom_michel_setup(bindir, rundir, npsphere, tmax))
+    wall, out = _timed([str(bindir / "phantom"), "bondi.in"], rundir, threads)
+    final = rundir / "bondi_00001"
+    n = (_live(first) + _live(read_phantom(final))) // 2
+    return Run("PHANTOM", n, _phantom_steps(out, rundir), wall, phantom_michel_errors(final))
+
+
+def _live(pf) -> int:
+    """The number of particles of a PHANTOM dump not accreted (PHANTOM marks those by h < 0)."""
+    return int((pf.arrays["h"][1] > 0).sum())
+
+
+def phantom_michel_errors(path: Path) -> dict[str, float]:
+    """L1 errors of rho, v_r and u of PHANTOM's Michel dump at path between 3M and 15M, by grsph's
+    own measure (setups.bondi.l1_errors) of the dump read as grsph's, against the exact flow of
+    grsph's michel scene with PHANTOM's constants (MICHEL)."""
+    from grsph.dump import Dump
+    from grsph.phantom import from_phantom
+    from grsph.setups.bondi import l1_errors
+
+    header, p, _ = from_phantom(read_phantom(path), path, metric="schwarzschild", kernel="quintic")
+    exact = {"bondi_solution": "michel", "bondi_rc": MICHEL["rc"], "gamma": MICHEL["gamma"]}
+    return l1_errors(Dump({**header, **exact}, p))
+
+
+def grsph_michel(nfreq: int, tmax: float, threads: int) -> Run:
+    """grsph's michel scene (injected at 18.1M, quintic) with 10 nfreq^2 + 2 particles a shell."""
+    from grsph.apps.bench import bondi_row
+
+    core.set_num_threads(threads)
+    n, wall, rate, errors, _ = bondi_row(nfreq, tmax=tmax)
+    core.set_num_threads(os.cpu_count() or 1)
+    return Run("grsph", n, round(rate * wall / n), wall, errors)
+
+
+def michel_section(nfreq: int = 25, tmax: float = 20.0, repeats: int = 2, threads: int = 2) -> str:
+    """Section 19: PHANTOM's Bondi injection and grsph's michel scene at the same shell resolution,
+    alternately, repeats times each."""
+    src = phantom_dir()
+    if src is None:
+        return "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
+    npsphere = 10 * nfreq**2 + 2
+    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
+        work = Path(tmp)
+        # PHANTOM's set-up table names setup_bondiinject.F90; its source is .f90
+        bindir = build_phantom(
+            src, "grbondi-inject", work / "grbondi", ["SETUPFILE=setup_bondiinject.f90"]
+        )
+        runs: dict[str, list[Run]] = {}
+        for _ in range(repeats):
+            for r in (
+                phantom_michel(bindir, work / "run", npsphere, tmax, threads),
+                grsph_michel(nfreq, tmax, threads),
+            ):
+                runs.setdefault(r.code, []).append(r)
+    intro = (
+        f"Michel's flow (sonic point 8M, K = 1, gamma 5/3, quintic kernel) injected at 18.1M in shells of "
+        f"{npsphere} particles (grsph's nfreq = {nfreq}), to t = {tmax:g}M: PHANTOM's grbondi-inject and grsph's "
+        f"michel scene, {threads} threads each, the two alternated {repeats} times (best wall time, every run's in "
+        "brackets). Particles: the mean of the first and last dumps' live gas; L1 over the gas between 3M and 15M, "
+        "the mean relative error per particle, for both codes by grsph's measure."
+    )
+    return comparison_table(intro, runs)
