@@ -136,10 +136,11 @@ pure subroutine state_velocity(s, p, v, lorentz, u0, ierr)
  integer, intent(out)           :: ierr
  ierr = ierr_ok
  if (s%fluid) then
-    call conservative_to_primitive(s%gcon, s%sqrtg, s%rhostar, p, s%en, s%ien, s%w, v, s%dens, s%u, s%pr, ierr)
-    if (ierr /= ierr_ok) return
+    call conservative_to_primitive(s%gcon, s%sqrtg, s%rhostar, p, s%en, s%ien, s%w, v, s%dens, s%u, s%pr, ierr, &
+                                   lorentz, u0)
+ else
+    call velocity_from_momentum(s%gcon, s%w, p, v, lorentz, u0)
  endif
- call velocity_from_momentum(s%gcon, s%w, p, v, lorentz, u0)
 end subroutine state_velocity
 
 !> Advance one test particle by dt with the scheme of order iorder.

@@ -124,14 +124,17 @@ pure subroutine primitive_to_conservative(gcov, sqrtg, v, dens, u, ien_type, rho
 end subroutine primitive_to_conservative
 
 !> Primitive variables from (rho*, p_i, K or e); w is the starting guess on entry and the
-!! solution on exit. ierr_c2p_noconv if no physical state matches the conserved variables.
-pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_type, w, v, dens, u, pr, ierr)
+!! solution on exit, with the Lorentz factor and U^0 that v came with if asked for.
+!! ierr_c2p_noconv if no physical state matches the conserved variables.
+pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_type, w, v, dens, u, pr, ierr, &
+                                          lorentz, u0)
  real(dp), intent(in)    :: gcon(0:3,0:3), sqrtg, rhostar, pmom(3), en
  integer,  intent(in)    :: ien_type
  real(dp), intent(inout) :: w
  real(dp), intent(out)   :: v(3), dens, u, pr
  integer,  intent(out)   :: ierr
- real(dp) :: alpha, betaup(3), gammaup(3,3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, lorentz, u0
+ real(dp), intent(out), optional :: lorentz, u0
+ real(dp) :: alpha, betaup(3), gammaup(3,3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, gam, u0w
  integer  :: k
  logical  :: converged
 
@@ -144,12 +147,18 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     w = 1._dp
  elseif (ien_type == ien_entropy) then
     lo = 1._dp
-    ! f(w) <= 1 + gfac K rho_max^(gamma-1) - w, so f < 0 just beyond that (rounding margin)
-    hi = (1._dp + gfac*max(en, 0._dp)*(rhostar*alpha/sqrtg)**(gamma - 1._dp))*(1._dp + 1.e-10_dp)
-    ! f(1) = gfac K rho^(gamma-1) >= 0 and f(hi) < 0 by construction: no need to evaluate them
-    ! (a pow each, a third of the cost of a solve from a good guess)
     if (en > 0._dp) then
-       call safe_newton(lo, hi, w, converged, known_signs=.true.)
+       ! f(w) <= 1 + gfac K rho_max^(gamma-1) - w, so f < 0 just beyond that (rounding margin).
+       ! K rho_max^(gamma-1) = (P/rho) Gamma^(gamma-1) at any w, <= (P/rho) Gamma^m for the
+       ! integer m = ceiling(gamma - 1): so f at the guess, gfac P/rho = f + w - 1, gives the
+       ! bracket without a pow of its own (each is a third of the cost of a solve from a good
+       ! guess), and is the solver's first iterate. f(1) = gfac K rho^(gamma-1) >= 0 and f(hi) < 0
+       ! by construction: neither is evaluated.
+       w = max(w, lo)
+       call residual(w, fhi, df, fnoise)
+       gam = sqrt(1._dp + p2/(w*w))
+       hi = (1._dp + max(fhi + w - 1._dp, 0._dp)*gam**ceiling(gamma - 1._dp))*(1._dp + 1.e-10_dp)
+       call safe_newton(lo, hi, w, converged, known_signs=.true., fw0=fhi, dfw0=df, fnoise0=fnoise)
     else   ! cold gas, K = 0 to rounding (as the dissipation can leave it, a little either side of
        ! 0): w = 1 if f(1) = gamma u is within f's rounding noise (u below ~1e-16 of the rest mass)
        call residual(lo, fhi, df, fnoise)
@@ -177,8 +186,10 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     ierr = ierr_bad_param
  endif
  if (ierr /= ierr_ok) return
- call velocity_from_momentum(gcon, w, pmom, v, lorentz, u0)
- dens = rhostar/(sqrtg*u0)
+ call velocity_from_momentum(gcon, w, pmom, v, gam, u0w)
+ if (present(lorentz)) lorentz = gam
+ if (present(u0)) u0 = u0w
+ dens = rhostar/(sqrtg*u0w)
  if (ieos == ieos_dust) then
     pr = 0._dp
     u = 0._dp
@@ -214,14 +225,17 @@ pure subroutine plain_newton(w, ok)
 end subroutine plain_newton
 
  !> Newton-Raphson kept inside [a, b], where f changes sign, falling back to bisection;
- !! known_signs: f(a) > 0 > f(b) is known, and f is not evaluated there.
-pure subroutine safe_newton(a, b, w, ok, known_signs)
+ !! known_signs: f(a) > 0 > f(b) is known, and f is not evaluated there; fw0, dfw0, fnoise0:
+ !! the residual at the guess w, evaluated by the caller (used if w is inside the bracket).
+pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
  real(dp), intent(in)    :: a, b
  real(dp), intent(inout) :: w
  logical,  intent(out)   :: ok
  logical,  intent(in)    :: known_signs
+ real(dp), intent(in), optional :: fw0, dfw0, fnoise0
  real(dp) :: wl, wh, fl, fh, fw, dfw, wnew, fnoise
  integer  :: its
+ logical  :: have_first
  ok = .false.
  wl = a
  wh = b
@@ -238,9 +252,17 @@ pure subroutine safe_newton(a, b, w, ok, known_signs)
        return
     endif
  endif
+ have_first = present(fw0) .and. (w > wl .and. w < wh)
  if (.not.(w > wl .and. w < wh)) w = 0.5_dp*(wl + wh)
  do its = 1, 4*itsmax_c2p
-    call residual(w, fw, dfw, fnoise)
+    if (have_first) then
+       fw = fw0
+       dfw = dfw0
+       fnoise = fnoise0
+       have_first = .false.
+    else
+       call residual(w, fw, dfw, fnoise)
+    endif
     if (fw == 0._dp) then
        ok = .true.
        return
