@@ -167,3 +167,27 @@ def test_phantom_michel_errors_are_measured_as_grsph_measures_its_own(tmp_path):
     assert got == pytest.approx(want, rel=1e-12)
     pf = read_phantom(tmp_path / "bondi_00001")
     assert phantom_bench._live(pf) == int(d.particles.alive.sum())
+
+
+def test_side_by_side_runs_alternate():
+    """The two codes' runs are made in turn (A, B, A, B), so that a change of the machine's load
+    falls on both, and each code's runs are kept in order."""
+    from grsph.apps import phantom_bench
+
+    order = []
+
+    def run(code, wall):
+        order.append(code)
+        return phantom_bench.Run(code, 10, 1, wall, {"rho": 0.1})
+
+    walls = iter([3.0, 2.0, 1.0, 4.0])
+    runs = phantom_bench.alternate(
+        2, lambda: run("PHANTOM", next(walls)), lambda: run("grsph", next(walls))
+    )
+    assert order == ["PHANTOM", "grsph", "PHANTOM", "grsph"]
+    assert [r.wall for r in runs["PHANTOM"]] == [3.0, 1.0]
+    assert [r.wall for r in runs["grsph"]] == [2.0, 4.0]
+    table = phantom_bench.comparison_table("intro", runs)
+    assert (
+        "| PHANTOM | 10 | 1 | 1.0 (3, 1) |" in table and "| grsph | 10 | 1 | 2.0 (2, 4) |" in table
+    )

@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -194,13 +195,11 @@ def srshock_section(nx: int = 128, tmax: float = 0.2, repeats: int = 2, threads:
         bindir = build_phantom(src, "srshock", work / "srshock")
         pf = read_phantom(phantom_setup(bindir, work / "run", nx, tmax))
         nyz = matching_nyz(nx, len(pf.arrays["x"][1]), work / "probe")
-        runs: dict[str, list[Run]] = {}
-        for _ in range(repeats):
-            for r in (
-                phantom_srshock(bindir, work / "run", nx, tmax, threads),
-                grsph_slab(nx, nyz, tmax, threads, 1.0),
-            ):
-                runs.setdefault(r.code, []).append(r)
+        runs = alternate(
+            repeats,
+            lambda: phantom_srshock(bindir, work / "run", nx, tmax, threads),
+            lambda: grsph_slab(nx, nyz, tmax, threads, 1.0),
+        )
         own = grsph_slab(nx, nyz, tmax, threads, 0.0)
         runs.setdefault(own.code, []).append(own)
     intro = (
@@ -210,6 +209,16 @@ def srshock_section(nx: int = 128, tmax: float = 0.2, repeats: int = 2, threads:
         "own slab hfact once."
     )
     return comparison_table(intro, runs)
+
+
+def alternate(repeats: int, *runs: Callable[[], Run]) -> dict[str, list[Run]]:
+    """Each run in turn, repeats times over: code -> its runs in order."""
+    done: dict[str, list[Run]] = {}
+    for _ in range(repeats):
+        for run in runs:
+            r = run()
+            done.setdefault(r.code, []).append(r)
+    return done
 
 
 def comparison_table(intro: str, runs: dict[str, list[Run]]) -> str:
@@ -339,13 +348,11 @@ def michel_section(nfreq: int = 25, tmax: float = 20.0, repeats: int = 2, thread
         bindir = build_phantom(
             src, "grbondi-inject", work / "grbondi", ["SETUPFILE=setup_bondiinject.f90"]
         )
-        runs: dict[str, list[Run]] = {}
-        for _ in range(repeats):
-            for r in (
-                phantom_michel(bindir, work / "run", npsphere, tmax, threads),
-                grsph_michel(nfreq, tmax, threads),
-            ):
-                runs.setdefault(r.code, []).append(r)
+        runs = alternate(
+            repeats,
+            lambda: phantom_michel(bindir, work / "run", npsphere, tmax, threads),
+            lambda: grsph_michel(nfreq, tmax, threads),
+        )
     intro = (
         f"Michel's flow (sonic point 8M, K = 1, gamma 5/3, quintic kernel) injected at 18.1M in shells of "
         f"{npsphere} particles (grsph's nfreq = {nfreq}), to t = {tmax:g}M: PHANTOM's grbondi-inject and grsph's "
