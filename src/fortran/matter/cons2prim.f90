@@ -15,7 +15,8 @@
 !!             f' = -1 + gamma/(gamma-1) [1 - p^2 P/(rho Gamma^2 w^3)]
 !! (LP19 Sec. 7, derived for grsph in docs/theory.md), to |dw|/w < tol_c2p or until f is within its
 !! own rounding noise (the energy form at high Lorentz factor, see residual), safeguarded by bisection inside a bracket
-!! (entropy: [1, 1 + gamma/(gamma-1) K rho_max^(gamma-1)], where f changes sign; energy: the
+!! (entropy: [1, 1 + gamma/(gamma-1) (P/rho) Gamma^m] from f at the guess, m = ceiling(gamma - 1),
+!! which bounds 1 + gamma/(gamma-1) K rho_max^(gamma-1), where f changes sign; energy: the
 !! sign change of f found by a geometric scan), so that it converges for every physical state.
 module cons2prim
  use grsph_kinds,  only: dp

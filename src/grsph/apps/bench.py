@@ -232,10 +232,11 @@ def copy_dump(d):
 
 
 def bondi_row(
-    nfreq: int, metric: str = "schwarzschild", tmax: float = 20.0
+    nfreq: int, metric: str = "schwarzschild", tmax: float = 20.0, threads: int = 0
 ) -> tuple[int, float, float, dict[str, float], tuple]:
-    """The injected Michel flow to tmax (20M): (particles, wall seconds, particle-updates/s, L1
-    errors over 3M-15M, step_split of the final state)."""
+    """The injected Michel flow to tmax (20M) on threads OpenMP threads (0: the machine's):
+    (particles, wall seconds, particle-updates/s, L1 errors over 3M-15M, step_split of the final
+    state)."""
     import tempfile
 
     from grsph import params, run
@@ -250,7 +251,10 @@ def bondi_row(
             tmp,
         )
         values = params.read(files.infile, params.RUN_SCHEMA)
+        if threads:
+            core.set_num_threads(threads)
         result = run.run(files.infile, progress=False)
+        core.set_num_threads(os.cpu_count() or 1)
         d = read_dump(result.dumps[-1])
     rate = result.nsteps / result.walltime
     return d.particles.n, result.walltime, rate, bondi.l1_errors(d), step_split(d, values)

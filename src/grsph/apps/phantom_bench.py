@@ -19,16 +19,24 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from grsph import core
 from grsph.phantom import read_phantom
 
 #: PHANTOM's answers for its shock set-up: case 10 (relativistic Sod), 1 (mildly relativistic:
 #: rho 10, P 40/3 | rho 1, P 1e-6, Marti & Mueller's problem 1), then the resolution nx
 SRSHOCK_ANSWERS = "10\n1\n{nx}\n"
 
-#: LP19's Michel test as both codes set it up: sonic radius 8M, K = 1, gamma 5/3, shells injected
-#: at 18.1M with three held as a boundary, one shell spacing per particle spacing, accretion at 2.1M
-MICHEL = {"rc": 8.0, "gamma": 5.0 / 3.0, "rinject": 18.1, "nboundary": 3, "accradius": 2.1}
+
+def michel_constants() -> dict[str, float]:
+    """LP19's Michel test as grsph's michel scene sets it up by default (Boyer-Lindquist): sonic
+    radius, gamma, injection radius, boundary shells and accretion radius; PHANTOM is given the
+    same (K = 1 and one shell spacing per particle spacing in both)."""
+    from grsph import params
+    from grsph.setups import bondi
+
+    b = params.defaults(bondi.SCHEMA)["bondi"]
+    accradius = b["accradius"] or bondi.ACCRADIUS["schwarzschild"]
+    return {"rc": b["rc"], "gamma": b["gamma"], "rinject": b["rinject"], "nboundary": b["nboundary"],
+            "accradius": accradius}  # fmt: skip
 
 
 @dataclass
@@ -105,14 +113,24 @@ def _timed(cmd: list[str], cwd: Path, threads: int, stdin: str = "") -> tuple[fl
 def phantom_setup(bindir: Path, rundir: Path, nx: int, tmax: float) -> Path:
     """PHANTOM's srshock set up at resolution nx in a fresh rundir, its input file set to run to
     tmax with one full dump at the end; the initial dump's path."""
-    if rundir.exists():
-        shutil.rmtree(rundir)
-    rundir.mkdir(parents=True)
+    _fresh(rundir)
     setup = [str(bindir / "phantomsetup"), "shock"]
     _timed(setup, rundir, 1, SRSHOCK_ANSWERS.format(nx=nx))  # the prompts: writes shock.setup
     _timed(setup, rundir, 1)  # reads it: writes shock.in and the initial dump
     _set_keys(rundir / "shock.in", {"tmax": f"{tmax}", "dtmax": f"{tmax}", "nfulldump": "1"})
-    initial = [p for p in rundir.glob("shock_00000*")]
+    return _initial_dump(rundir, "shock")
+
+
+def _fresh(rundir: Path) -> None:
+    """An empty run directory at rundir (PHANTOM's set-up prompts only where it finds no files)."""
+    if rundir.exists():
+        shutil.rmtree(rundir)
+    rundir.mkdir(parents=True)
+
+
+def _initial_dump(rundir: Path, prefix: str) -> Path:
+    """The initial dump PHANTOM's set-up wrote in rundir for run prefix."""
+    initial = sorted(rundir.glob(f"{prefix}_00000*"))
     if not initial:
         raise SystemExit(f"PHANTOM's set-up wrote no initial dump in {rundir}")
     return initial[0]
@@ -250,8 +268,9 @@ def michel_particle_mass(npsphere: int, drdp: float = 1.0) -> float:
 
     from grsph.analytic import bondi
 
-    k = bondi.michel_constants(MICHEL["rc"], MICHEL["gamma"])
-    r = MICHEL["rinject"]
+    c = michel_constants()
+    k = bondi.michel_constants(c["rc"], c["gamma"])
+    r = c["rinject"]
     rhostar = float(bondi.michel(np.array([r]), k, "schwarzschild").rhostar[0])
     return float(np.sqrt(4 * np.pi) * 4 * np.pi * r**3 * rhostar / (drdp * npsphere**1.5))
 
@@ -260,17 +279,15 @@ def michel_answers(npsphere: int, tmax: float) -> str:
     """PHANTOM's Bondi-injection prompts, in order: particle mass, prefill the domain (yes); then,
     with no input file yet, the solution (2: sonic point), injection radius, shell to particle
     spacing, boundary shells, tmax and the accretion radius."""
-    m = michel_particle_mass(npsphere)
-    answers = [f"{m:.10e}", "yes", "2", f"{MICHEL['rinject']}", "1.0", f"{MICHEL['nboundary']}"]
-    return "\n".join([*answers, f"{tmax}", f"{MICHEL['accradius']}"]) + "\n"
+    m, c = michel_particle_mass(npsphere), michel_constants()
+    answers = [f"{m:.10e}", "yes", "2", f"{c['rinject']}", "1.0", f"{c['nboundary']}"]
+    return "\n".join([*answers, f"{tmax}", f"{c['accradius']}"]) + "\n"
 
 
 def phantom_michel_setup(bindir: Path, rundir: Path, npsphere: int, tmax: float) -> Path:
     """PHANTOM's grbondi-inject set up with npsphere particles a shell in a fresh rundir, run to tmax
     with one full dump at the end; the initial dump's path."""
-    if rundir.exists():
-        shutil.rmtree(rundir)
-    rundir.mkdir(parents=True)
+    _fresh(rundir)
     setup = [str(bindir / "phantomsetup"), "bondi"]
     answers = michel_answers(npsphere, tmax)
     _, out = _timed(setup, rundir, 1, answers)  # the prompts: writes bondi.setup (perhaps bondi.in)
@@ -291,10 +308,7 @@ def phantom_michel_setup(bindir: Path, rundir: Path, npsphere: int, tmax: float)
         "alphau": "0.0",
     }
     _set_keys(rundir / "bondi.in", keys)
-    initial = sorted(rundir.glob("bondi_00000*"))
-    if not initial:
-        raise SystemExit(f"PHANTOM's set-up wrote no initial dump in {rundir}")
-    return initial[0]
+    return _initial_dump(rundir, "bondi")
 
 
 def phantom_michel(bindir: Path, rundir: Path, npsphere: int, tmax: float, threads: int) -> Run:
@@ -315,13 +329,14 @@ def _live(pf) -> int:
 def phantom_michel_errors(path: Path) -> dict[str, float]:
     """L1 errors of rho, v_r and u of PHANTOM's Michel dump at path between 3M and 15M, by grsph's
     own measure (setups.bondi.l1_errors) of the dump read as grsph's, against the exact flow of
-    grsph's michel scene with PHANTOM's constants (MICHEL)."""
+    grsph's michel scene with the constants both codes were given (michel_constants)."""
     from grsph.dump import Dump
     from grsph.phantom import from_phantom
     from grsph.setups.bondi import l1_errors
 
     header, p, _ = from_phantom(read_phantom(path), path, metric="schwarzschild", kernel="quintic")
-    exact = {"bondi_solution": "michel", "bondi_rc": MICHEL["rc"], "gamma": MICHEL["gamma"]}
+    c = michel_constants()
+    exact = {"bondi_solution": "michel", "bondi_rc": c["rc"], "gamma": c["gamma"]}
     return l1_errors(Dump({**header, **exact}, p))
 
 
@@ -329,9 +344,7 @@ def grsph_michel(nfreq: int, tmax: float, threads: int) -> Run:
     """grsph's michel scene (injected at 18.1M, quintic) with 10 nfreq^2 + 2 particles a shell."""
     from grsph.apps.bench import bondi_row
 
-    core.set_num_threads(threads)
-    n, wall, rate, errors, _ = bondi_row(nfreq, tmax=tmax)
-    core.set_num_threads(os.cpu_count() or 1)
+    n, wall, rate, errors, _ = bondi_row(nfreq, tmax=tmax, threads=threads)
     return Run("grsph", n, round(rate * wall / n), wall, errors)
 
 
