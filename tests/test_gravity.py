@@ -158,14 +158,17 @@ def test_tree_force_against_direct_summation(kind, theta):
 
 
 def test_tree_accuracy_zero_is_direct_summation():
-    """tree_accuracy = 0 opens every node: the tree gives the direct sum to round-off (1e-12)."""
+    """tree_accuracy = 0 opens every node: the tree gives the direct sum to the round-off of its
+    single-precision Newtonian pairs (|dg|/|g| < 1e-6 per particle, phi to 1e-7; measured 2.4e-7
+    and 4.1e-8: 6e-8 per pair, over some thousand pairs of either sign)."""
     x = _plummer(1500, np.random.default_rng(2))
     pmass, h, rhostar, omega = _with_density(x)
     phi_d, g_d = core.gravity(x, h, pmass, rhostar, omega, direct=True)
     core.set_gravity(tree_accuracy=0.0)
     phi_t, g_t = core.gravity(x, h, pmass, rhostar, omega)
-    np.testing.assert_allclose(g_t, g_d, rtol=1e-11, atol=1e-12 * np.abs(g_d).max())
-    np.testing.assert_allclose(phi_t, phi_d, rtol=1e-12)
+    err = np.linalg.norm(g_t - g_d, axis=1) / np.linalg.norm(g_d, axis=1)
+    assert err.max() < 1e-6, err.max()
+    np.testing.assert_allclose(phi_t, phi_d, rtol=1e-7)
 
 
 @pytest.mark.parametrize("kernel", ["cubic", "wendlandc4"])

@@ -28,16 +28,25 @@
 !! every far node tripled the 99th-percentile force error of 2000 uniform particles at
 !! tree_accuracy 0.5 (6.0e-4 to 1.9e-3); with s_expand = 0.2 it is 7.4e-4 (median 9.5e-5 to
 !! 1.0e-4), and the self-gravitating step of a 1e5-particle star costs a fifth less.
-!! tree_accuracy = 0 opens every node, and gives the direct sum (get_gravity_direct) to
-!! round-off. The potential phi_a includes the particle's own softened self-potential, as the
-!! energy whose gradient the force is: E_pot = (1/2) sum_a m phi_a.
+!! Precision: the Taylor series of the expanded far field and the softened pairs are double
+!! precision; what is evaluated at each particle beyond every kernel (the nodes not expanded,
+!! the multipoles and Newtonian pairs of the mid leaves, the Newtonian pairs of the near ones)
+!! is single precision, from offsets about c (so that no large coordinate loses digits), in
+!! sums of at most nblock terms added into double precision. Each term is then good to about
+!! 6e-8 of itself, far below the truncation of the multipoles (1e-4 of g at tree_accuracy 0.5),
+!! and the loops run four pairs to an SSE register instead of one: the gravity of a 1e5-particle
+!! n = 1.5 polytrope took 18-20 instead of 27-30 us a particle (one thread, the same force errors).
+!! tree_accuracy = 0 opens every node, and gives the direct sum (get_gravity_direct) to that
+!! single-precision round-off (2e-7 of g at most for 1500 particles). The potential phi_a
+!! includes the particle's own softened self-potential, as the energy whose gradient the force
+!! is: E_pot = (1/2) sum_a m phi_a.
 module selfgravity
- use grsph_kinds, only: dp
+ use grsph_kinds, only: dp, sp
  use errors,      only: ierr_ok, ierr_bad_param
  use kernel,      only: radkern, get_kernel, cnormk
  use softening,   only: build_softening, softened
- use linklist,    only: build_tree, update_hmax, leaf_count, leaf_node_of, node_count, node_range, &
-                        node_children, node_hmax_of, tree_particle, tree_position
+ use linklist,    only: nleafmax, build_tree, update_hmax, leaf_count, leaf_node_of, node_count, node_range, &
+                        node_children, node_hmax_of, tree_particle, tree_position, tree_size
  implicit none
  private
  logical,  public, protected :: use_selfgravity = .false.  !< the SPH step adds self-gravity
@@ -46,12 +55,27 @@ module selfgravity
  real(dp), parameter :: a_leaf = 2._dp
  !> a far node's field is expanded about a leaf A's centre when s_A < s_expand d (module header)
  real(dp), parameter :: s_expand = 0.2_dp
+ !> the single-precision pair sums are added into double precision every nblock pairs
+ integer, parameter :: nblock = 64
  public :: set_gravity_params, get_gravity, gravity_on_tree, get_gravity_direct
 
  !> what the walk needs of every node (filled by node_moments)
  type node_moments_t
     real(dp), allocatable :: mass(:), com(:,:), quad(:,:), size(:), hmax(:)
  end type node_moments_t
+
+ !> sources of one leaf's pair sums (leaf_field): single-precision offsets from the leaf's centre,
+ !! (R h)^2 and tree positions k
+ type sources_t
+    real(sp), allocatable :: x(:), y(:), z(:), hr2(:)
+    integer,  allocatable :: k(:)
+ end type sources_t
+
+ !> the live particles in tree order (k), as structure of arrays, so that the pair sums over a
+ !! leaf's particles vectorise: positions, smoothing lengths and (R h)^2
+ type tree_soa_t
+    real(dp), allocatable :: x(:), y(:), z(:), h(:), hr2(:)
+ end type tree_soa_t
 
  !> the leaves within kernel reach of one leaf: found by the field pass, reused by the grad-h pass
  type leaf_list_t
@@ -108,6 +132,7 @@ subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_c
  logical,  intent(in),    optional :: active(n)
  type(node_moments_t) :: nm
  type(leaf_list_t), allocatable :: near(:)
+ type(tree_soa_t) :: ts
  real(dp), allocatable :: zeta(:)
  logical, allocatable :: solve(:)
  integer :: ileaf
@@ -120,12 +145,13 @@ subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_c
  if (ierr /= ierr_ok) return
  call update_hmax(n, h)
  call node_moments(pmass, nm)
+ call tree_soa(n, h, ts)
  allocate(zeta(n), near(leaf_count()))
  zeta = 0._dp
  !$omp parallel do default(none) schedule(dynamic, 4) &
- !$omp shared(n, h, pmass, rhostar, nm, phi, gxyz, zeta, near, solve) private(ileaf)
+ !$omp shared(n, h, pmass, rhostar, nm, ts, phi, gxyz, zeta, near, solve) private(ileaf)
  do ileaf = 1, leaf_count()
-    call leaf_field(ileaf, n, h, pmass, rhostar, nm, solve, phi, gxyz, zeta, near(ileaf))
+    call leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near(ileaf))
  enddo
  !$omp end parallel do
  if (present(gradh_coeff)) then
@@ -207,7 +233,7 @@ subroutine walk(ileaf, nm, far, nfar, mid, nmid, near)
  integer,              intent(out)   :: nfar, nmid
  type(leaf_list_t),    intent(inout) :: near
  integer  :: stack(128), nstack, na, nb, left, right, children(2)
- real(dp) :: d, reach
+ real(dp) :: d2, reach, dx(3)
  na = leaf_node_of(ileaf)
  nfar = 0
  nmid = 0
@@ -217,13 +243,14 @@ subroutine walk(ileaf, nm, far, nfar, mid, nmid, near)
  do while (nstack > 0)
     nb = stack(nstack)
     nstack = nstack - 1
-    d = norm2(nm%com(:,na) - nm%com(:,nb))
+    dx = nm%com(:,na) - nm%com(:,nb)
+    d2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)     ! the tests below squared: no sqrt
     reach = radkern*max(nm%hmax(na), nm%hmax(nb))
     children = node_children(nb)
     left = children(1)
     right = children(2)
-    if (nb /= na .and. d - nm%size(na) - nm%size(nb) > reach) then
-       if (nm%size(na) + nm%size(nb) < tree_accuracy*d) then
+    if (nb /= na .and. d2 > (nm%size(na) + nm%size(nb) + reach)**2) then
+       if ((nm%size(na) + nm%size(nb))**2 < tree_accuracy**2*d2) then
           call push(far, nfar, nb)
           cycle
        elseif (left == 0) then
@@ -257,72 +284,320 @@ pure subroutine push(list, nlist, v)
  list(nlist) = v
 end subroutine push
 
+!> The live particles' positions, h and (R h)^2 in tree order (tree_soa_t).
+subroutine tree_soa(n, h, ts)
+ integer,          intent(in)  :: n
+ real(dp),         intent(in)  :: h(n)
+ type(tree_soa_t), intent(out) :: ts
+ integer  :: k
+ real(dp) :: x(3)
+ allocate(ts%x(tree_size()), ts%y(tree_size()), ts%z(tree_size()), ts%h(tree_size()), ts%hr2(tree_size()))
+ do k = 1, tree_size()
+    x = tree_position(k)
+    ts%x(k) = x(1)
+    ts%y(k) = x(2)
+    ts%z(k) = x(3)
+    ts%h(k) = h(tree_particle(k))
+ enddo
+ ts%hr2 = (radkern*ts%h)**2
+end subroutine tree_soa
+
 !> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
-subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, solve, phi, gxyz, zeta, near)
+!! Each mid and near leaf B is first sorted by what every particle of the leaf does with it, from
+!! bounds on a particle's distance to B's centre (d - s_A .. d + s_A): its multipole for all
+!! (with the far nodes, far_sum), its particles' pulls for all (one source list, newtonian_sum),
+!! its particles within kernel reach of all (another, near_sum), or, for the few that straddle a
+!! test, a choice per particle as the module header says. The sources are single-precision
+!! offsets from the leaf's centre c in structure-of-arrays order, so each sum is one vectorised loop.
+subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
  type(node_moments_t), intent(in)    :: nm
+ type(tree_soa_t),     intent(in)    :: ts
  logical,              intent(in)    :: solve(n)
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near
- integer, allocatable :: far(:), mid(:)
- integer  :: nfar, nmid, k1, k2, ka, kb, a, b, jf, nb, kb1, kb2, nclose
- real(dp) :: xa(3), dx(3), r2, g(3), p, zsum, fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10)
- call node_range(leaf_node_of(ileaf), k1, k2)
+ integer, allocatable :: far(:), mid(:), either(:), inside(:)
+ type(sources_t) :: direct, close
+ real(sp), allocatable :: fnode(:,:)
+ real(dp), allocatable :: enode(:,:)
+ integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j
+ real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3)
+ real(dp) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
+ real(sp) :: xs(3,nleafmax)
+ logical  :: on(nleafmax)
+ na = leaf_node_of(ileaf)
+ call node_range(na, k1, k2)
  near%n = 0
- if (.not. any([(solve(tree_particle(ka)), ka = k1, k2)])) return
+ on(1:k2-k1+1) = [(solve(tree_particle(ka)), ka = k1, k2)]
+ if (.not. any(on(1:k2-k1+1))) return
  call walk(ileaf, nm, far, nfar, mid, nmid, near)
  ! the far field's Taylor series about the leaf's centre of mass (module header)
- c = nm%com(:,leaf_node_of(ileaf))
- g0 = 0._dp
- p0 = 0._dp
- tt = 0._dp
- dd = 0._dp
+ c = nm%com(:,na)
+ sa = nm%size(na)
+ allocate(enode(nfar, 10))
+ nexp = 0
  nclose = 0
  do jf = 1, nfar
-    if (nm%size(leaf_node_of(ileaf)) < s_expand*norm2(c - nm%com(:,far(jf)))) then
-       call add_node_expansion(nm, far(jf), c, g0, p0, tt, dd)
+    dx = c - nm%com(:,far(jf))
+    if (sa**2 < s_expand**2*(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))) then
+       nexp = nexp + 1
+       enode(nexp, 1:3) = dx
+       enode(nexp, 4) = nm%mass(far(jf))
+       enode(nexp, 5:10) = nm%quad(:,far(jf))
     else
        nclose = nclose + 1
        far(nclose) = far(jf)
     endif
  enddo
+ call expansion_sum(nexp, enode(1:nexp,:), g0, p0, tt, dd)
+ ! the mid and near leaves sorted (routine header): far(1:nclose) the nodes evaluated at each
+ ! particle, mid(1:nmidpart) and near%nodes(1:nnear) those summed for all, either the rest
+ allocate(either(nmid + near%n))
+ neither = 0
+ nmidpart = 0
+ do jf = 1, nmid
+    nb = mid(jf)
+    d = norm2(c - nm%com(:,nb))
+    if (a_leaf*nm%size(nb) < tree_accuracy*(d - sa)) then
+       call push(far, nclose, nb)
+    elseif (a_leaf*nm%size(nb) >= tree_accuracy*(d + sa)) then
+       nmidpart = nmidpart + 1
+       mid(nmidpart) = nb
+    else
+       neither = neither + 1
+       either(neither) = nb
+    endif
+ enddo
+ j = 0
+ do jf = 1, near%n
+    nb = near%nodes(jf)
+    if (norm2(c - nm%com(:,nb)) + sa <= nm%size(nb) + radkern*nm%hmax(nb)) then
+       j = j + 1
+       near%nodes(j) = nb
+    else
+       neither = neither + 1
+       either(neither) = -nb          ! a near leaf: beyond the kernel reach of some particles
+    endif
+ enddo
+ call gather_sources(ts, c, mid, nmidpart, direct)
+ call gather_sources(ts, c, near%nodes, j, close)
+ allocate(inside(size(close%x)))
+ ! the leaves kept whole for the grad-h pass: every near one again
+ near%nodes(j+1:j+count(either(1:neither) < 0)) = pack(-either(1:neither), either(1:neither) < 0)
+ near%n = j + count(either(1:neither) < 0)
+ ! the nodes evaluated at each particle, as single-precision offsets from c, for far_sum
+ allocate(fnode(nclose, 10))
+ do jf = 1, nclose
+    fnode(jf, 1:3) = real(nm%com(:,far(jf)) - c, sp)
+    fnode(jf, 4) = real(nm%mass(far(jf)), sp)
+    fnode(jf, 5:10) = real(nm%quad(:,far(jf)), sp)
+ enddo
+ call softened(0._dp, fa, pa, ia)     ! a particle's own kernel: potential and dphi/dh
  do ka = k1, k2
-    a = tree_particle(ka)
-    if (.not. solve(a)) cycle
+    i = ka - k1 + 1
+    if (.not. on(i)) cycle
     xa = tree_position(ka)
-    call taylor_field(g0, p0, tt, dd, xa - c, g, p)
-    do jf = 1, nclose
-       call add_node_field(nm, far(jf), xa, g, p)
+    xs(:,i) = real(xa - c, sp)
+    call taylor_field(g0, p0, tt, dd, xa - c, g(:,i), p(i))
+    call far_sum(nclose, fnode, xs(:,i), g(:,i), p(i))
+    p(i) = p(i) + pmass*pa/ts%h(ka)
+    zsum(i) = pmass*ia/ts%h(ka)**2
+    call newtonian_sum(size(direct%x), direct%x, direct%y, direct%z, xs(:,i), pmass, g(:,i), p(i))
+    call near_sum(size(close%x), close%x, close%y, close%z, close%hr2, real(ts%hr2(ka), sp), xs(:,i), &
+                  pmass, g(:,i), p(i), inside)
+    do j = 1, size(close%x)       ! the softened pairs, in double precision
+       if (inside(j) == 0 .or. close%k(j) == ka) cycle
+       dx = xa - tree_position(close%k(j))
+       call add_softened_pair(dx, norm2(dx), ts%h(ka), ts%h(close%k(j)), pmass, g(:,i), p(i), zsum(i))
     enddo
-    do jf = 1, nmid
-       call add_leaf_far(nm, mid(jf), xa, pmass, g, p)
-    enddo
-    call softened(0._dp, fa, pa, ia)     ! the particle's own kernel: potential and dphi/dh
-    p = p + pmass*pa/h(a)
-    zsum = pmass*ia/h(a)**2
-    do jf = 1, near%n
-       nb = near%nodes(jf)
-       if (beyond_kernels(nm, nb, xa, h(a))) then
-          call add_leaf_far(nm, nb, xa, pmass, g, p)
-          cycle
-       endif
-       call node_range(nb, kb1, kb2)
-       do kb = kb1, kb2
-          if (kb == ka) cycle
-          call pair_at(kb, xa, b, dx, r2)
-          if (r2 >= radkern*radkern*max(h(a), h(b))**2) then  ! outside both kernels: Newtonian
-             call add_newtonian(dx, r2, pmass, g, p)
-             cycle
-          endif
-          call add_softened_pair(dx, sqrt(r2), h(a), h(b), pmass, g, p, zsum)
-       enddo
-    enddo
-    phi(a) = p
-    gxyz(:,a) = g
-    zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum
+ enddo
+ do js = 1, neither
+    call leaf_each(abs(either(js)), either(js) < 0, k1, k2, on, c, xs, nm, ts, pmass, g, p, zsum)
+ enddo
+ do ka = k1, k2
+    i = ka - k1 + 1
+    if (.not. on(i)) cycle
+    a = tree_particle(ka)
+    phi(a) = p(i)
+    gxyz(:,a) = g(:,i)
+    zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum(i)
  enddo
 end subroutine leaf_field
+
+!> The particles of the leaves nodes(1:nnodes) as single-precision offsets from c, with their
+!! (R h)^2 and tree positions (sources_t).
+subroutine gather_sources(ts, c, nodes, nnodes, src)
+ type(tree_soa_t),     intent(in)  :: ts
+ real(dp),             intent(in)  :: c(3)
+ integer, allocatable, intent(in)  :: nodes(:)
+ integer,              intent(in)  :: nnodes
+ type(sources_t),      intent(out) :: src
+ integer :: js, kb, kb1, kb2, j, nsrc
+ nsrc = 0
+ do js = 1, nnodes
+    call node_range(nodes(js), kb1, kb2)
+    nsrc = nsrc + kb2 - kb1 + 1
+ enddo
+ allocate(src%x(nsrc), src%y(nsrc), src%z(nsrc), src%hr2(nsrc), src%k(nsrc))
+ j = 0
+ do js = 1, nnodes
+    call node_range(nodes(js), kb1, kb2)
+    do kb = kb1, kb2
+       j = j + 1
+       src%x(j) = real(ts%x(kb) - c(1), sp)
+       src%y(j) = real(ts%y(kb) - c(2), sp)
+       src%z(j) = real(ts%z(kb) - c(3), sp)
+       src%hr2(j) = real(ts%hr2(kb), sp)
+       src%k(j) = kb
+    enddo
+ enddo
+end subroutine gather_sources
+
+!> Leaf nb for each particle k1..k2 (on) of a leaf with its own test (module header): a near
+!! leaf (isnear) beyond the particle's kernel reach, or a mid one, gives its multipole if seen
+!! under a small enough angle, its particles' pulls if not; a near one within reach its near_sum
+!! and softened pairs. xs: the particles' single-precision offsets from c.
+subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, zsum)
+ integer,              intent(in)    :: nb, k1, k2
+ logical,              intent(in)    :: isnear, on(nleafmax)
+ real(dp),             intent(in)    :: c(3), pmass
+ real(sp),             intent(in)    :: xs(3,nleafmax)
+ type(node_moments_t), intent(in)    :: nm
+ type(tree_soa_t),     intent(in)    :: ts
+ real(dp),             intent(inout) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
+ real(sp) :: bx(nleafmax), by(nleafmax), bz(nleafmax), br2(nleafmax)
+ real(dp) :: xa(3), dx(3)
+ integer  :: inside(nleafmax), kb1, kb2, m, ka, kb, i
+ call node_range(nb, kb1, kb2)
+ m = kb2 - kb1 + 1
+ bx(1:m) = real(ts%x(kb1:kb2) - c(1), sp)
+ by(1:m) = real(ts%y(kb1:kb2) - c(2), sp)
+ bz(1:m) = real(ts%z(kb1:kb2) - c(3), sp)
+ br2(1:m) = real(ts%hr2(kb1:kb2), sp)
+ do ka = k1, k2
+    i = ka - k1 + 1
+    if (.not. on(i)) cycle
+    xa = tree_position(ka)
+    if (.not. isnear .or. beyond_kernels(nm, nb, xa, ts%h(ka))) then
+       dx = xa - nm%com(:,nb)
+       if ((a_leaf*nm%size(nb))**2 < tree_accuracy**2*(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))) then
+          call add_node_field(nm, nb, xa, g(:,i), p(i))
+       else
+          call newtonian_sum(m, bx, by, bz, xs(:,i), pmass, g(:,i), p(i))
+       endif
+    else
+       call near_sum(m, bx, by, bz, br2, real(ts%hr2(ka), sp), xs(:,i), pmass, g(:,i), p(i), inside)
+       do kb = kb1, kb2       ! the softened pairs, in double precision
+          if (inside(kb-kb1+1) == 0 .or. kb == ka) cycle
+          dx = xa - tree_position(kb)
+          call add_softened_pair(dx, norm2(dx), ts%h(ka), ts%h(kb), pmass, g(:,i), p(i), zsum(i))
+       enddo
+    endif
+ enddo
+end subroutine leaf_each
+
+!> Add the monopole and quadrupole field (add_node_field's) at xa of nf nodes, node(j, :) =
+!! (centre of mass, mass, quadrupole xx, xy, xz, yy, yz, zz), positions as single-precision
+!! offsets from one centre (module header).
+subroutine far_sum(nf, node, xa, g, p)
+ integer,  intent(in)    :: nf
+ real(sp), intent(in)    :: node(nf, 10), xa(3)
+ real(dp), intent(inout) :: g(3), p
+ real(sp) :: gx, gy, gz, pp, dx, dy, dz, rinv, rinv2, rinv5, qx, qy, qz, dqd, mr3
+ integer  :: j
+ gx = 0._sp
+ gy = 0._sp
+ gz = 0._sp
+ pp = 0._sp
+ !$omp simd reduction(+:gx, gy, gz, pp) private(dx, dy, dz, rinv, rinv2, rinv5, qx, qy, qz, dqd, mr3)
+ do j = 1, nf
+    dx = xa(1) - node(j, 1)
+    dy = xa(2) - node(j, 2)
+    dz = xa(3) - node(j, 3)
+    rinv = 1._sp/sqrt(dx*dx + dy*dy + dz*dz)
+    rinv2 = rinv*rinv
+    rinv5 = rinv2*rinv2*rinv
+    qx = node(j, 5)*dx + node(j, 6)*dy + node(j, 7)*dz
+    qy = node(j, 6)*dx + node(j, 8)*dy + node(j, 9)*dz
+    qz = node(j, 7)*dx + node(j, 9)*dy + node(j, 10)*dz
+    dqd = dx*qx + dy*qy + dz*qz
+    pp = pp - node(j, 4)*rinv - 0.5_sp*dqd*rinv5
+    mr3 = node(j, 4)*rinv*rinv2 + 2.5_sp*dqd*rinv2*rinv5
+    gx = gx - mr3*dx + qx*rinv5
+    gy = gy - mr3*dy + qy*rinv5
+    gz = gz - mr3*dz + qz*rinv5
+ enddo
+ g = g + real([gx, gy, gz], dp)
+ p = p + real(pp, dp)
+end subroutine far_sum
+
+!> Add the Newtonian pull and potential at xa of m particles at x, y, z (each of mass pmass),
+!! positions as single-precision offsets from one centre (module header).
+subroutine newtonian_sum(m, x, y, z, xa, pmass, g, p)
+ integer,  intent(in)    :: m
+ real(sp), intent(in)    :: x(m), y(m), z(m), xa(3)
+ real(dp), intent(in)    :: pmass
+ real(dp), intent(inout) :: g(3), p
+ real(sp) :: gx, gy, gz, pp, dx, dy, dz, rinv, rinv3
+ integer  :: j, j0
+ do j0 = 1, m, nblock          ! single-precision sums over blocks, added in double
+    gx = 0._sp
+    gy = 0._sp
+    gz = 0._sp
+    pp = 0._sp
+    !$omp simd reduction(+:gx, gy, gz, pp) private(dx, dy, dz, rinv, rinv3)
+    do j = j0, min(j0 + nblock - 1, m)
+       dx = xa(1) - x(j)
+       dy = xa(2) - y(j)
+       dz = xa(3) - z(j)
+       rinv = 1._sp/sqrt(dx*dx + dy*dy + dz*dz)
+       rinv3 = rinv*rinv*rinv
+       pp = pp + rinv
+       gx = gx + rinv3*dx
+       gy = gy + rinv3*dy
+       gz = gz + rinv3*dz
+    enddo
+    g = g - pmass*real([gx, gy, gz], dp)
+    p = p - pmass*real(pp, dp)
+ enddo
+end subroutine newtonian_sum
+
+!> The same for the m particles of a leaf near the particle at xa ((R h)^2 = ha2r; the
+!! particles' own hr2): the pulls of those outside both kernels only, the others (the particle
+!! itself among them) masked and flagged in inside (1; 0 if outside) for the softened sum.
+subroutine near_sum(m, x, y, z, hr2, ha2r, xa, pmass, g, p, inside)
+ integer,  intent(in)    :: m
+ real(sp), intent(in)    :: x(m), y(m), z(m), hr2(m), ha2r, xa(3)
+ real(dp), intent(in)    :: pmass
+ real(dp), intent(inout) :: g(3), p
+ integer,  intent(out)   :: inside(m)
+ real(sp) :: gx, gy, gz, pp, dx, dy, dz, r2, rinv, rinv3, outside
+ integer  :: j, j0
+ do j0 = 1, m, nblock
+    gx = 0._sp
+    gy = 0._sp
+    gz = 0._sp
+    pp = 0._sp
+    !$omp simd reduction(+:gx, gy, gz, pp) private(dx, dy, dz, r2, rinv, rinv3, outside)
+    do j = j0, min(j0 + nblock - 1, m)
+       dx = xa(1) - x(j)
+       dy = xa(2) - y(j)
+       dz = xa(3) - z(j)
+       r2 = dx*dx + dy*dy + dz*dz
+       outside = 0.5_sp + sign(0.5_sp, r2 - max(ha2r, hr2(j)))   ! 1 outside both kernels, else 0
+       inside(j) = 1 - int(outside)
+       rinv = outside/sqrt(r2 + (1._sp - outside))                ! no branch: it vectorises
+       rinv3 = rinv*rinv*rinv
+       pp = pp + rinv
+       gx = gx + rinv3*dx
+       gy = gy + rinv3*dy
+       gz = gz + rinv3*dz
+    enddo
+    g = g - pmass*real([gx, gy, gz], dp)
+    p = p - pmass*real(pp, dp)
+ enddo
+end subroutine near_sum
 
 !> True if no particle of node nb is within kernel reach of a particle at xa with smoothing
 !! length ha (R max(ha, hmax of the node)).
@@ -330,29 +605,10 @@ pure logical function beyond_kernels(nm, nb, xa, ha)
  type(node_moments_t), intent(in) :: nm
  integer,              intent(in) :: nb
  real(dp),             intent(in) :: xa(3), ha
- beyond_kernels = norm2(xa - nm%com(:,nb)) - nm%size(nb) > radkern*max(ha, nm%hmax(nb))
-end function beyond_kernels
-
-!> Add the field at xa of leaf nb, which lies beyond every kernel of xa: its multipole if it is
-!! seen under a small enough angle (a_leaf s_B < tree_accuracy d, module header), its particles'
-!! Newtonian pull if not.
-pure subroutine add_leaf_far(nm, nb, xa, pmass, g, p)
- type(node_moments_t), intent(in)    :: nm
- integer,              intent(in)    :: nb
- real(dp),             intent(in)    :: xa(3), pmass
- real(dp),             intent(inout) :: g(3), p
  real(dp) :: dx(3)
- integer  :: kb, kb1, kb2
- if (a_leaf*nm%size(nb) < tree_accuracy*norm2(xa - nm%com(:,nb))) then
-    call add_node_field(nm, nb, xa, g, p)
-    return
- endif
- call node_range(nb, kb1, kb2)
- do kb = kb1, kb2
-    dx = xa - tree_position(kb)
-    call add_newtonian(dx, dot_product(dx, dx), pmass, g, p)
- enddo
-end subroutine add_leaf_far
+ dx = xa - nm%com(:,nb)
+ beyond_kernels = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3) > (nm%size(nb) + radkern*max(ha, nm%hmax(nb)))**2
+end function beyond_kernels
 
 !> Add a softened pair at separation dx (|dx| = r) to g, p and the zeta sum (module header).
 pure subroutine add_softened_pair(dx, r, ha, hb, pmass, g, p, zsum)
@@ -365,16 +621,6 @@ pure subroutine add_softened_pair(dx, r, ha, hb, pmass, g, p, zsum)
  p = p + 0.5_dp*pmass*(pa/ha + pb/hb)
  zsum = zsum + pmass*ia/ha**2
 end subroutine add_softened_pair
-
-!> Add the Newtonian pull and potential of a mass pmass at separation dx (|dx|^2 = r2).
-pure subroutine add_newtonian(dx, r2, pmass, g, p)
- real(dp), intent(in)    :: dx(3), r2, pmass
- real(dp), intent(inout) :: g(3), p
- real(dp) :: rinv
- rinv = 1._dp/sqrt(r2)
- g = g - pmass*rinv**3*dx
- p = p - pmass*rinv
-end subroutine add_newtonian
 
 !> The particle b at tree position kb, its separation dx = xa - x_b and |dx|^2.
 pure subroutine pair_at(kb, xa, b, dx, r2)
@@ -415,49 +661,73 @@ pure subroutine node_offset(nm, nb, xa, dx, qd, dqd, rinv)
  dqd = dot_product(dx, qd)
 end subroutine node_offset
 
-!> Add to g0, p0 the field of node nb at c (add_node_field's), to t its gradient
-!! t_ij = d g_i/dx_j (monopole and quadrupole; xx, xy, xz, yy, yz, zz) and to d the monopole's
-!! second gradient d_ijk = d^2 g_i/dx_j dx_k (xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz):
+!> The field at c of nf nodes (add_node_field's), node(j, :) = (c - centre of mass, mass,
+!! quadrupole xx, xy, xz, yy, yz, zz): g0, p0, its gradient t_ij = d g_i/dx_j (monopole and
+!! quadrupole; xx, xy, xz, yy, yz, zz) and the monopole's second gradient d_ijk = d^2 g_i/dx_j dx_k
+!! (xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz), x the offset and r = |x|:
 !!   t_ij = (3 m/r^5 + 35/2 xQx/r^9) x_i x_j - (m/r^3 + 5/2 xQx/r^7) delta_ij + Q_ij/r^5
 !!          - 5 ((Qx)_i x_j + (Qx)_j x_i)/r^7,
 !!   d_ijk = 3 m (delta_ij x_k + delta_ik x_j + delta_jk x_i)/r^5 - 15 m x_i x_j x_k/r^7.
-pure subroutine add_node_expansion(nm, nb, c, g0, p0, t, d)
- type(node_moments_t), intent(in)    :: nm
- integer,              intent(in)    :: nb
- real(dp),             intent(in)    :: c(3)
- real(dp),             intent(inout) :: g0(3), p0, t(6), d(10)
- real(dp) :: x(3), qx(3), xqx, m, rinv, rinv2, rinv3, rinv5, rinv7, aa, bb, a3, b15
- call node_offset(nm, nb, c, x, qx, xqx, rinv)
- m = nm%mass(nb)
- rinv2 = rinv*rinv
- rinv3 = rinv2*rinv
- rinv5 = rinv3*rinv2
- rinv7 = rinv5*rinv2
- p0 = p0 - m*rinv - 0.5_dp*xqx*rinv5
- g0 = g0 - m*rinv3*x + (qx - 2.5_dp*xqx*rinv2*x)*rinv5
- aa = 3._dp*m*rinv5 + 17.5_dp*xqx*rinv7*rinv2
- bb = -m*rinv3 - 2.5_dp*xqx*rinv7
- t(1) = t(1) + aa*x(1)*x(1) + bb + nm%quad(1,nb)*rinv5 - 10._dp*qx(1)*x(1)*rinv7
- t(2) = t(2) + aa*x(1)*x(2) + nm%quad(2,nb)*rinv5 - 5._dp*(qx(1)*x(2) + qx(2)*x(1))*rinv7
- t(3) = t(3) + aa*x(1)*x(3) + nm%quad(3,nb)*rinv5 - 5._dp*(qx(1)*x(3) + qx(3)*x(1))*rinv7
- t(4) = t(4) + aa*x(2)*x(2) + bb + nm%quad(4,nb)*rinv5 - 10._dp*qx(2)*x(2)*rinv7
- t(5) = t(5) + aa*x(2)*x(3) + nm%quad(5,nb)*rinv5 - 5._dp*(qx(2)*x(3) + qx(3)*x(2))*rinv7
- t(6) = t(6) + aa*x(3)*x(3) + bb + nm%quad(6,nb)*rinv5 - 10._dp*qx(3)*x(3)*rinv7
- a3 = 3._dp*m*rinv5
- b15 = -15._dp*m*rinv7
- d(1) = d(1) + 3._dp*a3*x(1) + b15*x(1)*x(1)*x(1)
- d(2) = d(2) + a3*x(2) + b15*x(1)*x(1)*x(2)
- d(3) = d(3) + a3*x(3) + b15*x(1)*x(1)*x(3)
- d(4) = d(4) + a3*x(1) + b15*x(1)*x(2)*x(2)
- d(5) = d(5) + b15*x(1)*x(2)*x(3)
- d(6) = d(6) + a3*x(1) + b15*x(1)*x(3)*x(3)
- d(7) = d(7) + 3._dp*a3*x(2) + b15*x(2)*x(2)*x(2)
- d(8) = d(8) + a3*x(3) + b15*x(2)*x(2)*x(3)
- d(9) = d(9) + a3*x(2) + b15*x(2)*x(3)*x(3)
- d(10) = d(10) + 3._dp*a3*x(3) + b15*x(3)*x(3)*x(3)
-end subroutine add_node_expansion
+!! One vectorised loop over the nodes (the sums reordered: round-off).
+subroutine expansion_sum(nf, node, g0, p0, t, d)
+ integer,  intent(in)  :: nf
+ real(dp), intent(in)  :: node(nf, 10)
+ real(dp), intent(out) :: g0(3), p0, t(6), d(10)
+ real(dp) :: x, y, z, m, qx, qy, qz, xqx, rinv, rinv2, rinv3, rinv5, rinv7, aa, bb, a3, b15
+ real(dp) :: gx, gy, gz, pp, t1, t2, t3, t4, t5, t6, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10
+ integer  :: j
+ gx = 0._dp; gy = 0._dp; gz = 0._dp; pp = 0._dp
+ t1 = 0._dp; t2 = 0._dp; t3 = 0._dp; t4 = 0._dp; t5 = 0._dp; t6 = 0._dp
+ d1 = 0._dp; d2 = 0._dp; d3 = 0._dp; d4 = 0._dp; d5 = 0._dp
+ d6 = 0._dp; d7 = 0._dp; d8 = 0._dp; d9 = 0._dp; d10 = 0._dp
+ !$omp simd reduction(+:gx, gy, gz, pp, t1, t2, t3, t4, t5, t6, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10) &
+ !$omp private(x, y, z, m, qx, qy, qz, xqx, rinv, rinv2, rinv3, rinv5, rinv7, aa, bb, a3, b15)
+ do j = 1, nf
+    x = node(j, 1)
+    y = node(j, 2)
+    z = node(j, 3)
+    m = node(j, 4)
+    qx = node(j, 5)*x + node(j, 6)*y + node(j, 7)*z
+    qy = node(j, 6)*x + node(j, 8)*y + node(j, 9)*z
+    qz = node(j, 7)*x + node(j, 9)*y + node(j, 10)*z
+    xqx = x*qx + y*qy + z*qz
+    rinv = 1._dp/sqrt(x*x + y*y + z*z)
+    rinv2 = rinv*rinv
+    rinv3 = rinv2*rinv
+    rinv5 = rinv3*rinv2
+    rinv7 = rinv5*rinv2
+    pp = pp - m*rinv - 0.5_dp*xqx*rinv5
+    gx = gx - m*rinv3*x + (qx - 2.5_dp*xqx*rinv2*x)*rinv5
+    gy = gy - m*rinv3*y + (qy - 2.5_dp*xqx*rinv2*y)*rinv5
+    gz = gz - m*rinv3*z + (qz - 2.5_dp*xqx*rinv2*z)*rinv5
+    aa = 3._dp*m*rinv5 + 17.5_dp*xqx*rinv7*rinv2
+    bb = -m*rinv3 - 2.5_dp*xqx*rinv7
+    t1 = t1 + aa*x*x + bb + node(j, 5)*rinv5 - 10._dp*qx*x*rinv7
+    t2 = t2 + aa*x*y + node(j, 6)*rinv5 - 5._dp*(qx*y + qy*x)*rinv7
+    t3 = t3 + aa*x*z + node(j, 7)*rinv5 - 5._dp*(qx*z + qz*x)*rinv7
+    t4 = t4 + aa*y*y + bb + node(j, 8)*rinv5 - 10._dp*qy*y*rinv7
+    t5 = t5 + aa*y*z + node(j, 9)*rinv5 - 5._dp*(qy*z + qz*y)*rinv7
+    t6 = t6 + aa*z*z + bb + node(j, 10)*rinv5 - 10._dp*qz*z*rinv7
+    a3 = 3._dp*m*rinv5
+    b15 = -15._dp*m*rinv7
+    d1 = d1 + 3._dp*a3*x + b15*x*x*x
+    d2 = d2 + a3*y + b15*x*x*y
+    d3 = d3 + a3*z + b15*x*x*z
+    d4 = d4 + a3*x + b15*x*y*y
+    d5 = d5 + b15*x*y*z
+    d6 = d6 + a3*x + b15*x*z*z
+    d7 = d7 + 3._dp*a3*y + b15*y*y*y
+    d8 = d8 + a3*z + b15*y*y*z
+    d9 = d9 + a3*y + b15*y*z*z
+    d10 = d10 + 3._dp*a3*z + b15*z*z*z
+ enddo
+ g0 = [gx, gy, gz]
+ p0 = pp
+ t = [t1, t2, t3, t4, t5, t6]
+ d = [d1, d2, d3, d4, d5, d6, d7, d8, d9, d10]
+end subroutine expansion_sum
 
-!> The far field at c + dx from its Taylor coefficients about c (add_node_expansion; module header).
+!> The far field at c + dx from its Taylor coefficients about c (expansion_sum; module header).
 pure subroutine taylor_field(g0, p0, t, d, dx, g, p)
  real(dp), intent(in)  :: g0(3), p0, t(6), d(10), dx(3)
  real(dp), intent(out) :: g(3), p
