@@ -44,7 +44,7 @@ module selfgravity
  use grsph_kinds, only: dp, sp
  use errors,      only: ierr_ok, ierr_bad_param
  use kernel,      only: radkern, get_kernel, cnormk
- use softening,   only: build_softening, softened
+ use softening,   only: build_softening, softened, softened_many
  use linklist,    only: nleafmax, build_tree, update_hmax, leaf_count, leaf_node_of, node_count, node_range, &
                         node_children, node_hmax_of, tree_particle, tree_position, tree_size
  implicit none
@@ -317,7 +317,7 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  logical,              intent(in)    :: solve(n)
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near
- integer, allocatable :: far(:), mid(:), either(:), inside(:)
+ integer, allocatable :: far(:), mid(:), either(:), inside(:), pairk(:,:)
  type(sources_t) :: direct, close
  real(sp), allocatable :: fnode(:,:)
  real(dp), allocatable :: enode(:,:)
@@ -325,6 +325,7 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3)
  real(dp) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
  real(sp) :: xs(3,nleafmax)
+ integer  :: npair(nleafmax)
  logical  :: on(nleafmax)
  na = leaf_node_of(ileaf)
  call node_range(na, k1, k2)
@@ -382,7 +383,7 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  enddo
  call gather_sources(ts, c, mid, nmidpart, direct)
  call gather_sources(ts, c, near%nodes, j, close)
- allocate(inside(size(close%x)))
+ allocate(inside(size(close%x)), pairk(size(close%x) + nleafmax*count(either(1:neither) < 0), nleafmax))
  ! the leaves kept whole for the grad-h pass: every near one again
  near%nodes(j+1:j+count(either(1:neither) < 0)) = pack(-either(1:neither), either(1:neither) < 0)
  near%n = j + count(either(1:neither) < 0)
@@ -406,18 +407,20 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
     call newtonian_sum(size(direct%x), direct%x, direct%y, direct%z, xs(:,i), pmass, g(:,i), p(i))
     call near_sum(size(close%x), close%x, close%y, close%z, close%hr2, real(ts%hr2(ka), sp), xs(:,i), &
                   pmass, g(:,i), p(i), inside)
-    do j = 1, size(close%x)       ! the softened pairs, in double precision
+    npair(i) = 0                  ! the softened pairs, summed below
+    do j = 1, size(close%x)
        if (inside(j) == 0 .or. close%k(j) == ka) cycle
-       dx = xa - tree_position(close%k(j))
-       call add_softened_pair(dx, norm2(dx), ts%h(ka), ts%h(close%k(j)), pmass, g(:,i), p(i), zsum(i))
+       npair(i) = npair(i) + 1
+       pairk(npair(i), i) = close%k(j)
     enddo
  enddo
  do js = 1, neither
-    call leaf_each(abs(either(js)), either(js) < 0, k1, k2, on, c, xs, nm, ts, pmass, g, p, zsum)
+    call leaf_each(abs(either(js)), either(js) < 0, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, pairk)
  enddo
  do ka = k1, k2
     i = ka - k1 + 1
     if (.not. on(i)) cycle
+    call softened_sum(npair(i), pairk(:,i), ka, ts, pmass, g(:,i), p(i), zsum(i))
     a = tree_particle(ka)
     phi(a) = p(i)
     gxyz(:,a) = g(:,i)
@@ -457,15 +460,17 @@ end subroutine gather_sources
 !> Leaf nb for each particle k1..k2 (on) of a leaf with its own test (module header): a near
 !! leaf (isnear) beyond the particle's kernel reach, or a mid one, gives its multipole if seen
 !! under a small enough angle, its particles' pulls if not; a near one within reach its near_sum
-!! and softened pairs. xs: the particles' single-precision offsets from c.
-subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, zsum)
+!! and its softened pairs (appended to pairk(1:npair(i), i)). xs: the particles' single-precision
+!! offsets from c.
+subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, pairk)
  integer,              intent(in)    :: nb, k1, k2
  logical,              intent(in)    :: isnear, on(nleafmax)
  real(dp),             intent(in)    :: c(3), pmass
  real(sp),             intent(in)    :: xs(3,nleafmax)
  type(node_moments_t), intent(in)    :: nm
  type(tree_soa_t),     intent(in)    :: ts
- real(dp),             intent(inout) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
+ real(dp),             intent(inout) :: g(3,nleafmax), p(nleafmax)
+ integer,              intent(inout) :: npair(nleafmax), pairk(:,:)
  real(sp) :: bx(nleafmax), by(nleafmax), bz(nleafmax), br2(nleafmax)
  real(dp) :: xa(3), dx(3)
  integer  :: inside(nleafmax), kb1, kb2, m, ka, kb, i
@@ -488,10 +493,10 @@ subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, zsum)
        endif
     else
        call near_sum(m, bx, by, bz, br2, real(ts%hr2(ka), sp), xs(:,i), pmass, g(:,i), p(i), inside)
-       do kb = kb1, kb2       ! the softened pairs, in double precision
+       do kb = kb1, kb2
           if (inside(kb-kb1+1) == 0 .or. kb == ka) cycle
-          dx = xa - tree_position(kb)
-          call add_softened_pair(dx, norm2(dx), ts%h(ka), ts%h(kb), pmass, g(:,i), p(i), zsum(i))
+          npair(i) = npair(i) + 1
+          pairk(npair(i), i) = kb
        enddo
     endif
  enddo
@@ -598,6 +603,38 @@ subroutine near_sum(m, x, y, z, hr2, ha2r, xa, pmass, g, p, inside)
     p = p - pmass*real(pp, dp)
  enddo
 end subroutine near_sum
+
+!> Add the softened pairs (module header) of the particle at tree position ka with the particles
+!! at tree positions pk(1:m), in double precision: the kernel-softened pull and potential to g
+!! and p, dphi/dh to zsum; the softening functions of the m pairs at once (softened_many).
+subroutine softened_sum(m, pk, ka, ts, pmass, g, p, zsum)
+ integer,          intent(in)    :: m, pk(:), ka
+ type(tree_soa_t), intent(in)    :: ts
+ real(dp),         intent(in)    :: pmass
+ real(dp),         intent(inout) :: g(3), p, zsum
+ real(dp) :: dx(m), dy(m), dz(m), r(m), qa(m), qb(m), hb(m), fa(m), pa(m), ia(m), fb(m), pb(m), ib(m)
+ real(dp) :: ha, f
+ integer  :: j
+ if (m == 0) return
+ ha = ts%h(ka)
+ do j = 1, m
+    dx(j) = ts%x(ka) - ts%x(pk(j))
+    dy(j) = ts%y(ka) - ts%y(pk(j))
+    dz(j) = ts%z(ka) - ts%z(pk(j))
+    hb(j) = ts%h(pk(j))
+ enddo
+ r = sqrt(dx*dx + dy*dy + dz*dz)
+ qa = r/ha
+ qb = r/hb
+ call softened_many(m, qa, fa, pa, ia)
+ call softened_many(m, qb, fb, pb, ib)
+ do j = 1, m
+    f = 0.5_dp*pmass*(fa(j)/ha**2 + fb(j)/hb(j)**2)/r(j)
+    g = g - f*[dx(j), dy(j), dz(j)]
+    p = p + 0.5_dp*pmass*(pa(j)/ha + pb(j)/hb(j))
+    zsum = zsum + pmass*ia(j)/ha**2
+ enddo
+end subroutine softened_sum
 
 !> True if no particle of node nb is within kernel reach of a particle at xa with smoothing
 !! length ha (R max(ha, hmax of the node)).

@@ -23,7 +23,7 @@ module softening
  integer  :: table_kernel = 0              !< the kernel the tables hold (0: none yet)
  real(dp) :: dq = 0._dp
  real(dp) :: mtab(0:nq), dmtab(0:nq), itab(0:nq), ditab(0:nq)  !< M/q^3, I and their derivatives
- public :: build_softening, softened
+ public :: build_softening, softened, softened_many
 
 contains
 
@@ -103,5 +103,33 @@ pure subroutine softened(q, fsoft, psoft, dpdh)
  fsoft = mq3*q
  psoft = -(mq3*q*q + dpdh)
 end subroutine softened
+
+!> softened at m values of q at once, one vectorised loop (the same values to round-off: the
+!! table's index from q times 1/dq, and q >= R by a weight instead of a branch).
+subroutine softened_many(m, q, fsoft, psoft, dpdh)
+ integer,  intent(in)  :: m
+ real(dp), intent(in)  :: q(m)
+ real(dp), intent(out) :: fsoft(m), psoft(m), dpdh(m)
+ real(dp) :: s, t, h00, h10, h01, h11, mq3, di, qin, rdq, w
+ integer  :: i, j
+ rdq = 1._dp/dq
+ !$omp simd private(s, t, h00, h10, h01, h11, mq3, di, qin, j, w)
+ do i = 1, m
+    qin = min(q(i), radkern)
+    s = qin*rdq
+    j = min(int(s), nq - 1)
+    t = s - j
+    h00 = (1._dp + 2._dp*t)*(1._dp - t)**2
+    h10 = t*(1._dp - t)**2
+    h01 = t*t*(3._dp - 2._dp*t)
+    h11 = t*t*(t - 1._dp)
+    mq3 = h00*mtab(j) + dq*h10*dmtab(j) + h01*mtab(j+1) + dq*h11*dmtab(j+1)
+    di = h00*itab(j) + dq*h10*ditab(j) + h01*itab(j+1) + dq*h11*ditab(j+1)
+    w = 0.5_dp + sign(0.5_dp, q(i) - radkern)       ! 1 beyond the kernel, else 0: no branch
+    fsoft(i) = w/(q(i)*q(i)) + (1._dp - w)*mq3*q(i)
+    psoft(i) = -w/q(i) - (1._dp - w)*(mq3*q(i)*q(i) + di)
+    dpdh(i) = (1._dp - w)*di
+ enddo
+end subroutine softened_many
 
 end module softening
