@@ -27,7 +27,7 @@ module linklist
  integer,  allocatable :: leaf_node(:)               !< node index of each leaf
  integer,  allocatable :: node_istart(:), node_iend(:)  !< range in iorder
  integer,  allocatable :: node_left(:), node_right(:)
- real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:), xsort(:,:)
+ real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:), xsort(:,:), hsort(:)
  public :: build_tree, update_hmax, leaf_candidates, leaf_hmax
  public :: leaf_count, leaf_range, tree_particle, tree_size
  public :: node_count, node_range, node_children, node_hmax_of, leaf_node_of, tree_position
@@ -47,10 +47,10 @@ subroutine build_tree(n, xyz, h, ierr)
  nlive = count(h > 0._dp)
  maxnodes = max(1, 4*(nlive/(nleafmax/2) + 1))
  if (allocated(iorder)) deallocate(iorder, leaf_node, node_istart, node_iend, node_left, node_right, &
-                                   node_lo, node_hi, node_hmax, xsort)
+                                   node_lo, node_hi, node_hmax, xsort, hsort)
  allocate(iorder(max(nlive, 1)), leaf_node(maxnodes), node_istart(maxnodes), node_iend(maxnodes), &
           node_left(maxnodes), node_right(maxnodes), node_lo(3,maxnodes), node_hi(3,maxnodes), &
-          node_hmax(maxnodes), stack(maxnodes), xsort(3,max(nlive, 1)))
+          node_hmax(maxnodes), stack(maxnodes), xsort(3,max(nlive, 1)), hsort(max(nlive, 1)))
  k = 0
  do i0 = 1, n
     if (h(i0) > 0._dp) then
@@ -111,6 +111,7 @@ subroutine build_tree(n, xyz, h, ierr)
  enddo
  do k = 1, nlive
     xsort(:,k) = xyz(:,iorder(k))
+    hsort(k) = h(iorder(k))
  enddo
 end subroutine build_tree
 
@@ -123,7 +124,8 @@ subroutine update_hmax(n, h)
     if (node_left(node) == 0) then
        node_hmax(node) = 0._dp
        do k = node_istart(node), node_iend(node)
-          node_hmax(node) = max(node_hmax(node), h(iorder(k)))
+          hsort(k) = h(iorder(k))
+          node_hmax(node) = max(node_hmax(node), hsort(k))
        enddo
     else
        node_hmax(node) = max(node_hmax(node_left(node)), node_hmax(node_right(node)))
@@ -247,18 +249,25 @@ end subroutine leaf_candidates
 
 !> The tree walk of leaf_candidates. ncand > size(cand) on return means the buffer was too
 !! small (nothing else is valid; call again with ncand entries). rreach is the largest search
-!! radius of the nodes accepted.
+!! radius of the nodes accepted. The particles of an accepted leaf are tested one by one against
+!! the box (the same test with the particle's own reach): a whole leaf near the box brought about
+!! twelve candidates for each neighbour of a particle (1e5-particle star, cubic kernel), each of
+!! them a distance in every neighbour loop; the candidates kept stay in tree order, so the sums
+!! over neighbours are unchanged, and those dropped are beyond reach by a margin of 1e-10 of it
+!! (no rounding of the two distances can keep a pair the other drops).
 pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
  integer,  intent(in)  :: ileaf
  real(dp), intent(in)  :: rsearch
  logical,  intent(in)  :: symmetric
  integer,  intent(out) :: cand(:), ncand
  real(dp), intent(out) :: rreach
+ real(dp), parameter :: margin2 = 1._dp + 2.e-10_dp
  integer  :: stack(64), nstack, node, leaf, k
- real(dp) :: r, gap2, dc, g
- integer  :: d
+ real(dp) :: r, gap2, centre(3), half(3)
 
  leaf = leaf_node(ileaf)
+ centre = 0.5_dp*(node_lo(:,leaf) + node_hi(:,leaf))
+ half = 0.5_dp*(node_hi(:,leaf) - node_lo(:,leaf))
  ncand = 0
  rreach = rsearch
  nstack = 1
@@ -268,17 +277,15 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
     nstack = nstack - 1
     r = rsearch
     if (symmetric) r = max(r, radkern*node_hmax(node))
-    gap2 = 0._dp
-    do d = 1, ndim
-       dc = 0.5_dp*(node_lo(d,node) + node_hi(d,node) - node_lo(d,leaf) - node_hi(d,leaf))
-       if (periodic(d)) dc = dc - boxsize(d)*floor(dc/boxsize(d) + 0.5_dp)
-       g = abs(dc) - 0.5_dp*(node_hi(d,node) - node_lo(d,node) + node_hi(d,leaf) - node_lo(d,leaf))
-       if (g > 0._dp) gap2 = gap2 + g*g
-    enddo
-    if (gap2 >= r*r) cycle
+    if (box_gap2(0.5_dp*(node_lo(:,node) + node_hi(:,node)) - centre, &
+                 half + 0.5_dp*(node_hi(:,node) - node_lo(:,node))) >= r*r) cycle
     if (node_left(node) == 0) then
        rreach = max(rreach, r)
        do k = node_istart(node), node_iend(node)
+          r = rsearch
+          if (symmetric) r = max(r, radkern*hsort(k))
+          gap2 = box_gap2(xsort(:,k) - centre, half)
+          if (gap2 >= margin2*r*r) cycle
           ncand = ncand + 1
           if (ncand <= size(cand)) cand(ncand) = k
        enddo
@@ -289,6 +296,22 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
     endif
  enddo
 end subroutine get_candidates
+
+!> Squared distance of the point dc from the box of half-widths half about the origin (0 inside;
+!! periodic directions wrapped to the nearest image). With dc the offset between two boxes'
+!! centres and half the sum of their half-widths, the squared gap between the boxes.
+pure real(dp) function box_gap2(dc, half)
+ real(dp), intent(in) :: dc(3), half(3)
+ real(dp) :: c, g
+ integer  :: d
+ box_gap2 = 0._dp
+ do d = 1, ndim
+    c = dc(d)
+    if (periodic(d)) c = c - boxsize(d)*floor(c/boxsize(d) + 0.5_dp)
+    g = abs(c) - half(d)
+    if (g > 0._dp) box_gap2 = box_gap2 + g*g
+ enddo
+end function box_gap2
 
 !> Reorder idx so that idx(k) holds the k-th smallest key(idx(:)) (Hoare's quickselect).
 pure subroutine select_kth(idx, key, k)
