@@ -263,7 +263,8 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
  real(dp), intent(out) :: rreach
  real(dp), parameter :: margin2 = 1._dp + 2.e-10_dp
  integer  :: stack(64), nstack, node, leaf, k
- real(dp) :: r, gap2, centre(3), half(3)
+ real(dp) :: r, centre(3), half(3), dc(3), hnode(3)
+ logical  :: whole
 
  leaf = leaf_node(ileaf)
  centre = 0.5_dp*(node_lo(:,leaf) + node_hi(:,leaf))
@@ -277,15 +278,19 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
     nstack = nstack - 1
     r = rsearch
     if (symmetric) r = max(r, radkern*node_hmax(node))
-    if (box_gap2(0.5_dp*(node_lo(:,node) + node_hi(:,node)) - centre, &
-                 half + 0.5_dp*(node_hi(:,node) - node_lo(:,node))) >= r*r) cycle
+    dc = 0.5_dp*(node_lo(:,node) + node_hi(:,node)) - centre
+    hnode = 0.5_dp*(node_hi(:,node) - node_lo(:,node))
+    if (box_gap2(dc, half + hnode) >= r*r) cycle
     if (node_left(node) == 0) then
        rreach = max(rreach, r)
+       ! the whole leaf within reach of the box (its farthest corner), or each particle tested
+       whole = box_gap2(dc, half - hnode) < rsearch*rsearch
        do k = node_istart(node), node_iend(node)
-          r = rsearch
-          if (symmetric) r = max(r, radkern*hsort(k))
-          gap2 = box_gap2(xsort(:,k) - centre, half)
-          if (gap2 >= margin2*r*r) cycle
+          if (.not. whole) then
+             r = rsearch
+             if (symmetric) r = max(r, radkern*hsort(k))
+             if (box_gap2(xsort(:,k) - centre, half) >= margin2*r*r) cycle
+          endif
           ncand = ncand + 1
           if (ncand <= size(cand)) cand(ncand) = k
        enddo
@@ -299,7 +304,9 @@ end subroutine get_candidates
 
 !> Squared distance of the point dc from the box of half-widths half about the origin (0 inside;
 !! periodic directions wrapped to the nearest image). With dc the offset between two boxes'
-!! centres and half the sum of their half-widths, the squared gap between the boxes.
+!! centres and half the sum of their half-widths, the squared gap between the boxes; with half
+!! the difference (first box's minus second's), the squared distance of the second's farthest
+!! corner from the first.
 pure real(dp) function box_gap2(dc, half)
  real(dp), intent(in) :: dc(3), half(3)
  real(dp) :: c, g
