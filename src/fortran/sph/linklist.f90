@@ -263,10 +263,12 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
  real(dp), intent(out) :: rreach
  real(dp), parameter :: margin2 = 1._dp + 2.e-10_dp
  integer  :: stack(64), nstack, node, leaf, k
- real(dp) :: r, centre(3), half(3), dc(3), hnode(3)
- logical  :: whole
+ real(dp) :: r, centre(3), half(3), dc(3), hnode(3), g(3), gap2, used(3)
+ logical  :: whole, wrap
 
  leaf = leaf_node(ileaf)
+ wrap = any(periodic(1:ndim))
+ used = merge(1._dp, 0._dp, [1, 2, 3] <= ndim)
  centre = 0.5_dp*(node_lo(:,leaf) + node_hi(:,leaf))
  half = 0.5_dp*(node_hi(:,leaf) - node_lo(:,leaf))
  ncand = 0
@@ -286,13 +288,18 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
        ! the whole leaf within reach of the box (its farthest corner), or each particle tested
        whole = box_gap2(dc, half - hnode) < rsearch*rsearch
        do k = node_istart(node), node_iend(node)
-          if (.not. whole) then
-             r = rsearch
-             if (symmetric) r = max(r, radkern*hsort(k))
-             if (box_gap2(xsort(:,k) - centre, half) >= margin2*r*r) cycle
+          r = rsearch
+          if (symmetric) r = max(r, radkern*hsort(k))
+          if (wrap) then
+             gap2 = box_gap2(xsort(:,k) - centre, half)
+          else                   ! the same without the periodic wrap, unrolled
+             g = max(abs(xsort(:,k) - centre) - half, 0._dp)*used
+             gap2 = g(1)*g(1) + g(2)*g(2) + g(3)*g(3)
           endif
-          ncand = ncand + 1
-          if (ncand <= size(cand)) cand(ncand) = k
+          ! written in any case (the last slot once the buffer is full: the caller then calls
+          ! again with a larger one), kept by advancing ncand: no branch to mispredict
+          cand(min(ncand + 1, size(cand))) = k
+          ncand = ncand + merge(1, 0, whole .or. gap2 < margin2*r*r)
        enddo
     else
        stack(nstack + 1) = node_left(node)
