@@ -35,6 +35,7 @@ def test_gravity_and_star_rows_run():
     rows, p = bench.star_relaxation(300, 5)
     assert len(rows) == 2 and rows[-1][1].startswith("5")
     assert np.isfinite(bench.star_step_cost(p, nsteps=1))
+    assert np.isfinite(bench.star_step_cost(p, nsteps=1, skip=1))
 
 
 def test_timestep_rows_run():

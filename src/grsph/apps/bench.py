@@ -548,9 +548,10 @@ def star_relaxation(npart: int, maxits: int) -> tuple[list[list[str]], object]:
     return rows, p
 
 
-def star_step_cost(p, nsteps: int = 3) -> float:
+def star_step_cost(p, nsteps: int = 3, skip: int = 0) -> float:
     """Core microseconds per particle-step of the self-gravitating SPH step (Minkowski, cubic
-    kernel, entropy form) of the star p, over nsteps steps after the first force evaluation."""
+    kernel, entropy form) of the star p, over nsteps steps after the first force evaluation and
+    ``skip`` untimed steps."""
     from grsph import run
     from grsph.dump import Dump
 
@@ -564,10 +565,14 @@ def star_step_cost(p, nsteps: int = 3) -> float:
     header["time"] = 0.0
     run.configure_core(values, header)
     stepper = run.HydroStepper(Dump(header, p, {}), values)
-    c0, t, updates = time.process_time(), 0.0, 0
-    for _ in range(nsteps):
+    t = 0.0
+    for k in range(skip + nsteps):
+        if k == skip:
+            c0, updates = time.process_time(), 0
         tout = t + 0.999 * stepper.dtnext
-        updates += stepper.advance(t, tout)
+        n = stepper.advance(t, tout)
+        if k >= skip:
+            updates += n
         t = tout
     return 1e6 * (time.process_time() - c0) / updates
 
@@ -583,7 +588,10 @@ def star_section() -> str:
     )
     return (
         table
-        + f"\n\nSelf-gravitating SPH step of the 1e5-particle star: {star_step_cost(p):.1f} us of core time per particle-step."
+        + "\n\nSelf-gravitating SPH step of the relaxed 1e5-particle star left alone, core time per"
+        + f" particle-step: {star_step_cost(p):.1f} us over its first three steps, {star_step_cost(p, skip=10):.1f} us"
+        + " over steps 11-13 (the first four steps from rest take two force evaluations each, as the"
+        + " corrector's test is relative to the rms momentum, still tiny; from the fifth on, one)."
     )
 
 
