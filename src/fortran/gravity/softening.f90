@@ -83,30 +83,15 @@ end subroutine build_softening
 pure subroutine softened(q, fsoft, psoft, dpdh)
  real(dp), intent(in)  :: q
  real(dp), intent(out) :: fsoft, psoft, dpdh
- real(dp) :: s, t, h00, h10, h01, h11, mq3
- integer  :: j
- if (q >= radkern) then
-    fsoft = 1._dp/(q*q)
-    psoft = -1._dp/q
-    dpdh = 0._dp
-    return
- endif
- s = q/dq
- j = min(int(s), nq - 1)
- t = s - j
- h00 = (1._dp + 2._dp*t)*(1._dp - t)**2
- h10 = t*(1._dp - t)**2
- h01 = t*t*(3._dp - 2._dp*t)
- h11 = t*t*(t - 1._dp)
- mq3 = h00*mtab(j) + dq*h10*dmtab(j) + h01*mtab(j+1) + dq*h11*dmtab(j+1)
- dpdh = h00*itab(j) + dq*h10*ditab(j) + h01*itab(j+1) + dq*h11*ditab(j+1)
- fsoft = mq3*q
- psoft = -(mq3*q*q + dpdh)
+ real(dp) :: f(1), p(1), d(1)
+ call softened_many(1, [q], f, p, d)
+ fsoft = f(1)
+ psoft = p(1)
+ dpdh = d(1)
 end subroutine softened
 
-!> softened at m values of q at once, one vectorised loop (the same values to round-off: the
-!! table's index from q times 1/dq, and q >= R by a weight instead of a branch).
-subroutine softened_many(m, q, fsoft, psoft, dpdh)
+!> softened at m values of q at once, in one vectorised loop (q >= R by a weight, not a branch).
+pure subroutine softened_many(m, q, fsoft, psoft, dpdh)
  integer,  intent(in)  :: m
  real(dp), intent(in)  :: q(m)
  real(dp), intent(out) :: fsoft(m), psoft(m), dpdh(m)
@@ -126,8 +111,8 @@ subroutine softened_many(m, q, fsoft, psoft, dpdh)
     mq3 = h00*mtab(j) + dq*h10*dmtab(j) + h01*mtab(j+1) + dq*h11*dmtab(j+1)
     di = h00*itab(j) + dq*h10*ditab(j) + h01*itab(j+1) + dq*h11*ditab(j+1)
     w = 0.5_dp + sign(0.5_dp, q(i) - radkern)       ! 1 beyond the kernel, else 0: no branch
-    fsoft(i) = w/(q(i)*q(i)) + (1._dp - w)*mq3*q(i)
-    psoft(i) = -w/q(i) - (1._dp - w)*(mq3*q(i)*q(i) + di)
+    fsoft(i) = w/(q(i)*q(i) + (1._dp - w)) + (1._dp - w)*mq3*q(i)     ! (no 0/0 at q = 0)
+    psoft(i) = -w/(q(i) + (1._dp - w)) - (1._dp - w)*(mq3*q(i)*q(i) + di)
     dpdh(i) = (1._dp - w)*di
  enddo
 end subroutine softened_many
