@@ -571,6 +571,8 @@ end subroutine newtonian_sum
 !> The same for the m particles of a leaf near the particle at xa ((R h)^2 = ha2r; the
 !! particles' own hr2): the pulls of those outside both kernels only, the others (the particle
 !! itself among them) masked and flagged in inside (1; 0 if outside) for the softened sum.
+!! (newtonian_sum is this loop without the mask, kept apart because it is the gravity's largest
+!! loop and the mask would cost it a third more work per pair.)
 subroutine near_sum(m, x, y, z, hr2, ha2r, xa, pmass, g, p, inside)
  integer,  intent(in)    :: m
  real(sp), intent(in)    :: x(m), y(m), z(m), hr2(m), ha2r, xa(3)
