@@ -551,7 +551,7 @@ def star_relaxation(npart: int, maxits: int) -> tuple[list[list[str]], object]:
 def star_step_cost(p, nsteps: int = 3, skip: int = 0) -> float:
     """Core microseconds per particle-step of the self-gravitating SPH step (Minkowski, cubic
     kernel, entropy form) of the star p, over nsteps steps after the first force evaluation and
-    ``skip`` untimed steps."""
+    ``skip`` untimed steps; p is advanced in place (a second call goes on from there)."""
     from grsph import run
     from grsph.dump import Dump
 
@@ -590,7 +590,7 @@ def star_section() -> str:
         table
         + "\n\nSelf-gravitating SPH step of the relaxed 1e5-particle star left alone, core time per"
         + f" particle-step: {star_step_cost(p):.1f} us over its first three steps, {star_step_cost(p, skip=10):.1f} us"
-        + " over steps 11-13 (the first four steps from rest take two force evaluations each, as the"
+        + " over steps 14-16 (the first four steps from rest take two force evaluations each, as the"
         + " corrector's test is relative to the rms momentum, still tiny; from the fifth on, one)."
     )
 
