@@ -471,7 +471,7 @@ subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, 
  type(tree_soa_t),     intent(in)    :: ts
  real(dp),             intent(inout) :: g(3,nleafmax), p(nleafmax)
  integer,              intent(inout) :: npair(nleafmax), pairk(:,:)
- real(sp) :: bx(nleafmax), by(nleafmax), bz(nleafmax), br2(nleafmax)
+ real(sp) :: bx(nleafmax), by(nleafmax), bz(nleafmax), br2(nleafmax), row(1,10)
  real(dp) :: xa(3), dx(3)
  integer  :: inside(nleafmax), kb1, kb2, m, ka, kb, i
  call node_range(nb, kb1, kb2)
@@ -480,6 +480,9 @@ subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, 
  by(1:m) = real(ts%y(kb1:kb2) - c(2), sp)
  bz(1:m) = real(ts%z(kb1:kb2) - c(3), sp)
  br2(1:m) = real(ts%hr2(kb1:kb2), sp)
+ row(1, 1:3) = real(nm%com(:,nb) - c, sp)
+ row(1, 4) = real(nm%mass(nb), sp)
+ row(1, 5:10) = real(nm%quad(:,nb), sp)
  do ka = k1, k2
     i = ka - k1 + 1
     if (.not. on(i)) cycle
@@ -487,7 +490,7 @@ subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, 
     if (.not. isnear .or. beyond_kernels(nm, nb, xa, ts%h(ka))) then
        dx = xa - nm%com(:,nb)
        if ((a_leaf*nm%size(nb))**2 < tree_accuracy**2*(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))) then
-          call add_node_field(nm, nb, xa, g(:,i), p(i))
+          call far_sum(1, row, xs(:,i), g(:,i), p(i))
        else
           call newtonian_sum(m, bx, by, bz, xs(:,i), pmass, g(:,i), p(i))
        endif
@@ -502,7 +505,7 @@ subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, 
  enddo
 end subroutine leaf_each
 
-!> Add the monopole and quadrupole field (add_node_field's) at xa of nf nodes, node(j, :) =
+!> Add the monopole and quadrupole field (module header) at xa of nf nodes, node(j, :) =
 !! (centre of mass, mass, quadrupole xx, xy, xz, yy, yz, zz), positions as single-precision
 !! offsets from one centre (module header).
 subroutine far_sum(nf, node, xa, g, p)
@@ -572,7 +575,8 @@ end subroutine newtonian_sum
 !! particles' own hr2): the pulls of those outside both kernels only, the others (the particle
 !! itself among them) masked and flagged in inside (1; 0 if outside) for the softened sum.
 !! (newtonian_sum is this loop without the mask, kept apart because it is the gravity's largest
-!! loop and the mask would cost it a third more work per pair.)
+!! loop: the two as one masked loop made the 1e5 star's step 26.1-27.6 against 22.4-25.1 us a
+!! particle-step, one thread, alternated.)
 subroutine near_sum(m, x, y, z, hr2, ha2r, xa, pmass, g, p, inside)
  integer,  intent(in)    :: m
  real(sp), intent(in)    :: x(m), y(m), z(m), hr2(m), ha2r, xa(3)
@@ -672,35 +676,7 @@ pure subroutine pair_at(kb, xa, b, dx, r2)
  r2 = dot_product(dx, dx)
 end subroutine pair_at
 
-!> Add the monopole and quadrupole field of node nb at xa to g and p (module header).
-pure subroutine add_node_field(nm, nb, xa, g, p)
- type(node_moments_t), intent(in)    :: nm
- integer,              intent(in)    :: nb
- real(dp),             intent(in)    :: xa(3)
- real(dp),             intent(inout) :: g(3), p
- real(dp) :: dx(3), qd(3), dqd, rinv, rinv2, rinv5
- call node_offset(nm, nb, xa, dx, qd, dqd, rinv)
- rinv2 = rinv*rinv
- rinv5 = rinv2*rinv2*rinv
- p = p - nm%mass(nb)*rinv - 0.5_dp*dqd*rinv5
- g = g - nm%mass(nb)*rinv*rinv2*dx + (qd - 2.5_dp*dqd*rinv2*dx)*rinv5
-end subroutine add_node_field
-
-!> The offset dx = xa - com of node nb, Q.dx, dx.Q.dx and 1/|dx|.
-pure subroutine node_offset(nm, nb, xa, dx, qd, dqd, rinv)
- type(node_moments_t), intent(in)  :: nm
- integer,              intent(in)  :: nb
- real(dp),             intent(in)  :: xa(3)
- real(dp),             intent(out) :: dx(3), qd(3), dqd, rinv
- dx = xa - nm%com(:,nb)
- rinv = 1._dp/norm2(dx)
- qd = [nm%quad(1,nb)*dx(1) + nm%quad(2,nb)*dx(2) + nm%quad(3,nb)*dx(3), &
-       nm%quad(2,nb)*dx(1) + nm%quad(4,nb)*dx(2) + nm%quad(5,nb)*dx(3), &
-       nm%quad(3,nb)*dx(1) + nm%quad(5,nb)*dx(2) + nm%quad(6,nb)*dx(3)]
- dqd = dot_product(dx, qd)
-end subroutine node_offset
-
-!> The field at c of nf nodes (add_node_field's), node(j, :) = (c - centre of mass, mass,
+!> The field at c of nf nodes (far_sum's), node(j, :) = (c - centre of mass, mass,
 !! quadrupole xx, xy, xz, yy, yz, zz): g0, p0, its gradient t_ij = d g_i/dx_j (monopole and
 !! quadrupole; xx, xy, xz, yy, yz, zz) and the monopole's second gradient d_ijk = d^2 g_i/dx_j dx_k
 !! (xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz), x the offset and r = |x|:
