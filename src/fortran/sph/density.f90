@@ -22,7 +22,7 @@
 module density
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_h_noconv, first_error
- use kernel,      only: ndim, radkern, radkern2, cnormk, get_kernel
+ use kernel,      only: ndim, radkern, cnormk, kernel_many
  use neighbours,  only: build_tree, fetch_candidates, neighbour_distances, leaf_count, leaf_range, tree_particle
  use metric,      only: imetric, metric_properties, get_metric
  use errors,      only: ierr_metric_singular
@@ -117,7 +117,7 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active, wei
  logical,  intent(in), optional :: active(n)
  real(dp), intent(in), optional :: weight(n)
  integer,  allocatable :: cand(:), nbr(:), ierrs(:)
- real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:), wcand(:), wnb(:), phi(:)
+ real(dp), allocatable :: xcand(:,:), dxnb(:,:), r2nb(:), rad2cand(:), wcand(:), wnb(:), phi(:), sk(:,:)
  integer  :: ileaf, ncand, k, k1, k2, i, ntry, nloc
  real(dp) :: rsearch, rcand
  logical  :: fits, exact
@@ -139,8 +139,9 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active, wei
  if (present(active)) solve = active
  !$omp parallel default(none) shared(n, xyz, pmass, h, rhostar, omega, ierrs, radkern, solve, phi) &
  !$omp private(cand, xcand, nbr, dxnb, r2nb, rad2cand, ileaf, ncand, k, k1, k2, i, rsearch, rcand, fits, exact, &
- !$omp ntry, nloc, wcand, wnb)
- allocate(cand(2048), xcand(3,2048), nbr(2048), dxnb(3,2048), r2nb(2048), rad2cand(2048), wcand(2048), wnb(2048))
+ !$omp ntry, nloc, wcand, wnb, sk)
+ allocate(cand(2048), xcand(3,2048), nbr(2048), dxnb(3,2048), r2nb(2048), rad2cand(2048), wcand(2048), wnb(2048), &
+          sk(2048,3))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
     call leaf_range(ileaf, k1, k2)
@@ -150,7 +151,7 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active, wei
     enddo
     if (.not. (rsearch > 0._dp)) cycle      ! no particle of the leaf to solve
     call fetch_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
-    call gather_weights(phi, cand, ncand, wcand, wnb)
+    call gather_weights(phi, cand, ncand, wcand, wnb, sk)
     do k = k1, k2
        i = tree_particle(k)
        if (.not. solve(i)) cycle
@@ -158,33 +159,33 @@ subroutine get_density(n, xyz, pmass, h, rhostar, omega, ierr, ibad, active, wei
        do ntry = 1, 30
           ! the distances that can matter, once: the h iteration then touches no other memory
           call neighbour_distances(xyz(:,i), rcand*rcand, xcand, ncand, exact, r2nb, nloc, wcand, wnb)
-          call solve_h(r2nb(1:nloc), wnb(1:nloc), phi(i), pmass, rcand, h(i), rhostar(i), omega(i), fits, ierrs(i))
+          call solve_h(nloc, r2nb, wnb, phi(i), pmass, rcand, sk, h(i), rhostar(i), omega(i), fits, ierrs(i))
           if (fits .or. ierrs(i) /= ierr_ok) exit
           rcand = 1.5_dp*rcand                ! h outgrew the list: widen it and redo
           if (rcand > rsearch) then
              rsearch = rcand
              call fetch_candidates(ileaf, rsearch, .false., cand, xcand, ncand, exact, nbr, dxnb, r2nb, rad2cand)
-             call gather_weights(phi, cand, ncand, wcand, wnb)
+             call gather_weights(phi, cand, ncand, wcand, wnb, sk)
           endif
        enddo
     enddo
  enddo
  !$omp end do
- deallocate(cand, xcand, nbr, dxnb, r2nb, rad2cand, wcand, wnb)
+ deallocate(cand, xcand, nbr, dxnb, r2nb, rad2cand, wcand, wnb, sk)
  !$omp end parallel
  call first_error(ierrs, ierr, ibad)
 end subroutine get_density
 
-!> wcand(1:ncand) = the weights of the candidates cand (tree positions), the buffers grown to
-!! the candidate list's size.
-subroutine gather_weights(phi, cand, ncand, wcand, wnb)
+!> wcand(1:ncand) = the weights of the candidates cand (tree positions), the buffers (and the
+!! scratch space sk of the h iteration) grown to the candidate list's size.
+subroutine gather_weights(phi, cand, ncand, wcand, wnb, sk)
  real(dp), intent(in) :: phi(:)
  integer,  intent(in) :: cand(:), ncand
- real(dp), allocatable, intent(inout) :: wcand(:), wnb(:)
+ real(dp), allocatable, intent(inout) :: wcand(:), wnb(:), sk(:,:)
  integer :: k
  if (size(wcand) < size(cand)) then
-    deallocate(wcand, wnb)
-    allocate(wcand(size(cand)), wnb(size(cand)))
+    deallocate(wcand, wnb, sk)
+    allocate(wcand(size(cand)), wnb(size(cand)), sk(size(cand),3))
  endif
  do k = 1, ncand
     wcand(k) = phi(tree_particle(cand(k)))
@@ -192,15 +193,17 @@ subroutine gather_weights(phi, cand, ncand, wcand, wnb)
 end subroutine gather_weights
 
 !> h, rho* and Omega of one particle of weight phii from the squared distances r2 (self
-!! included) to every particle closer than rcand and their weights w. fits = .false. when the
+!! included) to the nnb particles closer than rcand and their weights w (sk: scratch space). fits = .false. when the
 !! solution needs neighbours beyond rcand.
-pure subroutine solve_h(r2, w, phii, pmass, rcand, h, rhostar, omega, fits, ierr)
- real(dp), intent(in)    :: r2(:), w(:), phii, pmass, rcand
+pure subroutine solve_h(nnb, r2, w, phii, pmass, rcand, sk, h, rhostar, omega, fits, ierr)
+ integer,  intent(in)    :: nnb
+ real(dp), intent(in)    :: r2(nnb), w(nnb), phii, pmass, rcand
+ real(dp), intent(inout) :: sk(:,:)     ! scratch, nnb x 3 at least
  real(dp), intent(inout) :: h
  real(dp), intent(out)   :: rhostar, omega
  logical,  intent(out)   :: fits
  integer,  intent(out)   :: ierr
- real(dp) :: hi, hnew, rho, drhodh, rhoh, f, df, hlo, hhi, flo, fhi
+ real(dp) :: hi, hnew, rho, drhodh, rhoh, f, df, hlo, hhi, flo, fhi, fmid
  integer  :: its, kb
  logical  :: converged
 
@@ -211,7 +214,7 @@ pure subroutine solve_h(r2, w, phii, pmass, rcand, h, rhostar, omega, fits, ierr
  converged = .false.
  do its = 1, itsmax_h
     if (radkern*hi > rcand) exit
-    call density_sums(r2, w, phii, pmass, hi, rho, drhodh)
+    call density_sums(nnb, r2, w, phii, pmass, hi, sk(:,1), sk(:,2), sk(:,3), rho, drhodh)
     rhoh = pmass*(hfact/hi)**ndim
     f = rho - rhoh
     df = drhodh + ndim*rhoh/hi
@@ -227,14 +230,14 @@ pure subroutine solve_h(r2, w, phii, pmass, rcand, h, rhostar, omega, fits, ierr
  if (.not. converged .and. radkern*hi <= rcand) then
     ! bracket by doubling or halving from the guess, then bisect in log h
     hlo = h
-    flo = residual(hlo)
+    call residual(hlo, sk, flo)
     hhi = hlo
     fhi = flo
     do kb = 1, 60
        if (flo < 0._dp) then
           hhi = 2._dp*hlo
           if (radkern*hhi > rcand) exit
-          fhi = residual(hhi)
+          call residual(hhi, sk, fhi)
           if (fhi >= 0._dp) exit
           hlo = hhi
           flo = fhi
@@ -242,7 +245,7 @@ pure subroutine solve_h(r2, w, phii, pmass, rcand, h, rhostar, omega, fits, ierr
           hhi = hlo
           fhi = flo
           hlo = 0.5_dp*hhi
-          flo = residual(hlo)
+          call residual(hlo, sk, flo)
           if (flo < 0._dp) exit
        endif
     enddo
@@ -252,7 +255,8 @@ pure subroutine solve_h(r2, w, phii, pmass, rcand, h, rhostar, omega, fits, ierr
        do kb = 1, 200
           hi = sqrt(hlo*hhi)
           if (hhi - hlo < tolh*hlo) exit
-          if (residual(hi) < 0._dp) then
+          call residual(hi, sk, fmid)
+          if (fmid < 0._dp) then
              hlo = hi
           else
              hhi = hi
@@ -266,38 +270,45 @@ pure subroutine solve_h(r2, w, phii, pmass, rcand, h, rhostar, omega, fits, ierr
  h = hi
  fits = (radkern*hi <= rcand)
  if (.not. fits .or. ierr /= ierr_ok) return
- call density_sums(r2, w, phii, pmass, hi, rho, drhodh)
+ call density_sums(nnb, r2, w, phii, pmass, hi, sk(:,1), sk(:,2), sk(:,3), rho, drhodh)
  rhostar = rho
  omega = 1._dp + hi/(ndim*rho)*drhodh
 
 contains
 
-pure real(dp) function residual(hh)
- real(dp), intent(in) :: hh
+!> res = rho*_sum(hh) - m (hfact/hh)^d
+pure subroutine residual(hh, sk, res)
+ real(dp), intent(in)    :: hh
+ real(dp), intent(inout) :: sk(:,:)
+ real(dp), intent(out)   :: res
  real(dp) :: rr, dr
- call density_sums(r2, w, phii, pmass, hh, rr, dr)
- residual = rr - pmass*(hfact/hh)**ndim
-end function residual
+ call density_sums(nnb, r2, w, phii, pmass, hh, sk(:,1), sk(:,2), sk(:,3), rr, dr)
+ res = rr - pmass*(hfact/hh)**ndim
+end subroutine residual
 
 end subroutine solve_h
 
 !> (1/phii) sum_b m w_b W(r_b, hh) and (1/phii) sum_b m w_b dW(r_b, hh)/dh from the squared
-!! distances r2 and the weights w.
-pure subroutine density_sums(r2, w, phii, pmass, hh, rho, drhodh)
- real(dp), intent(in)  :: r2(:), w(:), phii, pmass, hh
- real(dp), intent(out) :: rho, drhodh
- real(dp) :: q2, q, f, df, h1
+!! distances r2 and the weights w of the nnb candidates, in vectorised loops (the kernel is zero
+!! beyond its support: no branch); q, f, df are scratch space.
+pure subroutine density_sums(nnb, r2, w, phii, pmass, hh, q, f, df, rho, drhodh)
+ integer,  intent(in)  :: nnb
+ real(dp), intent(in)  :: r2(nnb), w(nnb), phii, pmass, hh
+ real(dp), intent(out) :: q(nnb), f(nnb), df(nnb), rho, drhodh
+ real(dp) :: h1
  integer  :: kk
  h1 = 1._dp/hh
+ !$omp simd
+ do kk = 1, nnb
+    q(kk) = sqrt(r2(kk))*h1
+ enddo
+ call kernel_many(nnb, q, f, df)
  rho = 0._dp
  drhodh = 0._dp
- do kk = 1, size(r2)
-    q2 = r2(kk)*h1*h1
-    if (q2 >= radkern2) cycle
-    q = sqrt(q2)
-    call get_kernel(q, f, df)
-    rho = rho + w(kk)*f
-    drhodh = drhodh - w(kk)*(ndim*f + q*df)
+ !$omp simd reduction(+:rho, drhodh)
+ do kk = 1, nnb
+    rho = rho + w(kk)*f(kk)
+    drhodh = drhodh - w(kk)*(ndim*f(kk) + q(kk)*df(kk))
  enddo
  rho = pmass*cnormk*h1**ndim*rho/phii
  drhodh = pmass*cnormk*h1**(ndim + 1)*drhodh/phii

@@ -35,7 +35,7 @@
 module force
  use grsph_kinds,  only: dp
  use errors,       only: ierr_ok
- use kernel,       only: ndim, radkern, cnormk, get_kernel
+ use kernel,       only: ndim, radkern, cnormk, get_kernel, kernel_many
  use eos,          only: sound_speed, entropy_factor
  use metric,       only: has_gravity
  use selfgravity,  only: use_selfgravity
@@ -44,7 +44,7 @@ module force
  use cons2prim,    only: ien_entropy
  use fluid_state,  only: fluid_t
  use density,      only: weighted_density, lapse_weight
- use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, reconstruct_to_midpoint, &
+ use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, projected_slopes, reconstruct_to_midpoint, &
                          conduction_speed, velocity_gradient
  use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, leaf_count, leaf_range, leaf_hmax, &
                          tree_particle, tree_size
@@ -68,6 +68,10 @@ module force
  ! and, for the weighted density only, a second block: phi, 1/phi, grad phi
  integer, parameter :: kphi = 1, kphi1 = 2, kdphi = 3, nk = 5
  integer, parameter :: pass_gradient = 1, pass_force = 2
+ ! force_on's scratch columns, one row per neighbour: r, q_a, q_b, the kernels f, f' of both sides,
+ ! the projected slopes, the pressure pairs' weights
+ integer, parameter :: w_r = 1, w_qa = 2, w_qb = 3, w_wa = 4, w_dwa = 5, w_wb = 6, w_dwb = 7, w_sa = 8, w_sb = 9
+ integer, parameter :: w_ab = 10, w_ba = 11, nw = 11
  public :: get_force
 
 contains
@@ -256,15 +260,15 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
  integer,       intent(in)    :: binj(:)
  real(dp),      intent(inout) :: dvn(:,:,:), dtp(:)
  integer,       intent(inout) :: bin_neigh(:), bin_wake(:)
- real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:)
+ real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:), wk(:,:)
  integer,  allocatable :: cand(:), jnb(:)
  integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake
  logical  :: exact
  ntree = tree_size()
  !$omp parallel default(none) shared(pass, fl, solve, pj, pw, entfac, dvn, radkern, gravitating, ntree, c_cour, dtp) &
  !$omp shared(limiting, binj, bin_neigh, bin_wake, weighted) &
- !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, nnb, k, k1, k2, i, exact, kk, j, binwake)
- allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096))
+ !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, wk, ileaf, ncand, nnb, k, k1, k2, i, exact, kk, j, binwake)
+ allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096), wk(4096,nw))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
     call leaf_range(ileaf, k1, k2)
@@ -272,6 +276,10 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
     ! the gradient needs only the own kernels of the leaf: no symmetric search
     call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), pass == pass_force, cand, xcand, ncand, exact, &
                           jnb, dxnb, r2nb, rad2cand)
+    if (size(wk, 1) < size(cand)) then
+       deallocate(wk)
+       allocate(wk(size(cand),nw))
+    endif
     if (pass == pass_force) then
        rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
     else
@@ -285,10 +293,12 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
           fl%den(i) = 0._dp
           cycle
        endif
-       call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb)
+       call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb, &
+                              r2nb)
        if (pass == pass_force) then
-          call force_on(k, ntree, fl%pmass, fl%h(i), fl%rhostar(i), entfac(i), pj, weighted, pw, size(dvn, 3), dvn, &
-                        jnb(1:nnb), dxnb(:,1:nnb), fl%ien_type, gravitating, c_cour, fl%fxyz(:,i), fl%den(i), dtp(i))
+          call force_on(k, ntree, fl%pmass, fl%h(i), fl%rhostar(i), entfac(i), pj, weighted, size(pw, 2), pw, &
+                        size(dvn, 3), dvn, nnb, jnb, dxnb, fl%ien_type, gravitating, c_cour, size(wk, 1), wk, &
+                        fl%fxyz(:,i), fl%den(i), dtp(i))
           if (limiting) then
              ! Saitoh & Makino (2009): no neighbour more than one bin (a factor 2) slower
              binwake = binj(k) - 1
@@ -300,113 +310,81 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
              enddo
           endif
        else
-          call velocity_gradient(k, pj(jh1,k), nj, ntree, pj, jvn, jnb(1:nnb), dxnb(:,1:nnb), dvn(:,:,k))
+          call velocity_gradient(k, pj(jh1,k), nj, ntree, pj, jvn, nnb, jnb, dxnb, wk(:,w_qa), wk(:,w_wa), &
+                                 wk(:,w_dwa), dvn(:,:,k))
        endif
     enddo
  enddo
  !$omp end do
- deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb)
+ deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb, wk)
  !$omp end parallel
 end subroutine pair_pass
 
-!> The pair sums for the particle in tree position i over its neighbours jnb (tree positions)
+!> The pair sums for the particle in tree position i over its nnb neighbours jnb (tree positions)
 !! at separations dxnb (module header equations), and its Courant step dti;
 !! dvn holds the velocity gradients of the reconstructed viscosity (nd = 1, unread, with the standard one);
-!! pw the weights of the weighted density (unread without).
-pure subroutine force_on(i, n, pmass, hi, rhostari, entfaci, pj, weighted, pw, nd, dvn, jnb, dxnb, ien_type, &
-                         gravitating, c_cour, fi, deni, dti)
- integer,  intent(in)    :: i, n, nd, jnb(:), ien_type
- real(dp), intent(in)    :: pmass, hi, rhostari, entfaci, pj(nj,n), pw(:,:), dvn(3,3,nd), dxnb(:,:), c_cour
+!! pw the weights of the weighted density (npw = 1, unread, without). The sums run in vectorised loops
+!! over the neighbours, with no branch: the kernel of each side is zero beyond its support (kernel_many),
+!! and the viscosity of a pair that does not approach is masked out, not skipped (guarded so that its
+!! unused terms stay finite). wk is scratch space of ldw >= nnb rows.
+pure subroutine force_on(i, n, pmass, hi, rhostari, entfaci, pj, weighted, npw, pw, nd, dvn, nnb, jnb, dxnb, &
+                         ien_type, gravitating, c_cour, ldw, wk, fi, deni, dti)
+ integer,  intent(in)    :: i, n, npw, nd, nnb, jnb(nnb), ien_type, ldw
+ real(dp), intent(in)    :: pmass, hi, rhostari, entfaci, pj(nj,n), pw(nk,npw), dvn(3,3,nd), dxnb(3,nnb), c_cour
  logical,  intent(in)    :: gravitating, weighted
+ real(dp), intent(inout) :: wk(ldw,nw)
  real(dp), intent(out)   :: fi(3), deni, dti
- real(dp) :: rhat(3), vni(3), vi(3), r, hi1, qi, qj, f, df, fa, fb, vstara, vstarb, vab
- real(dp) :: vsiga, vsigb, vsigmax, qa, qb, aterm, bterm, dvr, lvisc, lcond, vsigu, de, csi, qfaca
- real(dp) :: vra, vrb, vvis, gsa, gsb, dmom, gh(3), wa, wb, sphi, svphi, w0
- integer  :: kk, j
- logical  :: recon
+ real(dp) :: vi(3), hi1, csi, gradi, da(3,3), phii, phi1i
+ real(dp) :: fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond, vsigmax, sphi, svphi, gh(3), f, df, w0
+ integer  :: j, kk
 
- fi = 0._dp
- gh = 0._dp
- lvisc = 0._dp
- lcond = 0._dp
- de = 0._dp
  csi = pj(jcs,i)
- vni = pj(jvn:jvn+2,i)
  vi = pj(jv:jv+2,i)
- vsigmax = csi
  hi1 = pj(jh1,i)
- qfaca = -0.5_dp*alpha_av*pj(jwor,i)     ! q_a/(Omega_a rho*_a^2) = qfaca vsig_a dmom
- recon = reconstructing()
+ ! the pair distances and both kernels (wk columns, named w_*)
+ !$omp simd private(j)
+ do kk = 1, nnb
+    j = jnb(kk)
+    wk(kk,w_r) = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)
+    wk(kk,w_qa) = wk(kk,w_r)*hi1
+    wk(kk,w_qb) = wk(kk,w_r)*pj(jh1,j)
+ enddo
+ call kernel_many(nnb, wk(1:nnb,w_qa), wk(1:nnb,w_wa), wk(1:nnb,w_dwa))
+ call kernel_many(nnb, wk(1:nnb,w_qb), wk(1:nnb,w_wb), wk(1:nnb,w_dwb))
+ ! the projected slopes rhat.D.rhat of the reconstruction (zero without it: no reconstruction)
+ if (reconstructing()) then
+    da = dvn(:,:,i)
+    call projected_slopes(nnb, da, nd, dvn, jnb, dxnb, wk(1:nnb,w_r), wk(1:nnb,w_sa), wk(1:nnb,w_sb))
+ else
+    wk(1:nnb,w_sa) = 0._dp
+    wk(1:nnb,w_sb) = 0._dp
+ endif
+ ! the weighted density's pair weights phi_b/phi_a, phi_a/phi_b and the sums of its grad phi terms
+ ! (module header); W_ab(h) = jgrad f/h1
  sphi = 0._dp
  svphi = 0._dp
- do kk = 1, size(jnb)
-    j = jnb(kk)
-    r = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)
-    rhat = dxnb(:,kk)/r
-    qi = r*hi1
-    qj = r*pj(jh1,j)
-    fa = 0._dp
-    fb = 0._dp
-    wa = 0._dp
-    wb = 0._dp
-    if (qi < radkern) then
-       call get_kernel(qi, f, df)
-       fa = pj(jgrad,i)*df
-       wa = f
-    endif
-    if (qj < radkern) then
-       call get_kernel(qj, f, df)
-       fb = pj(jgrad,j)*df
-       wb = f
-    endif
-    ! relativistic relative speed of the projected normal-frame velocities, and signal speed
-    vstara = dot_product(vni, rhat)
-    vstarb = dot_product(pj(jvn:jvn+2,j), rhat)
-    vab = abs(vstara - vstarb)/(1._dp - vstara*vstarb)
-    vsiga = signal_speed(vab, csi)
-    vsigmax = max(vsigmax, vsiga)
-    dvr = dot_product(vi - pj(jv:jv+2,j), rhat)
-    aterm = pj(jptil,i)
-    bterm = pj(jptil,j)
-    if (weighted) then
-       ! the pressure pairs' weights and the sums of the grad phi terms (module header);
-       ! W_ab(h) = jgrad f/h1
-       aterm = aterm*pw(kphi,j)*pw(kphi1,i)
-       bterm = bterm*pw(kphi,i)*pw(kphi1,j)
-       sphi = sphi + pmass*pj(jptil,j)*pw(kphi1,j)*pj(jgrad,j)*wb/pj(jh1,j)
-       svphi = svphi + pmass*pj(jgrad,i)*wa/hi1*dot_product(pj(jv:jv+2,j), pw(kdphi:kdphi+2,j))
-    endif
-    if (dvr < 0._dp) then
-       ! the viscosity of an approaching pair (viscosity.f90: what it sees of V*_a, V*_b, and their
-       ! relative speed, for its signal speeds)
-       vra = vstara
-       vrb = vstarb
-       vvis = vab
-       if (recon) call reconstruct_to_midpoint(vstara, vstarb, r, rhat, nd, dvn, i, j, vra, vrb, vvis)
-       gsa = 1._dp/sqrt(1._dp - vra*vra)
-       gsb = 1._dp/sqrt(1._dp - vrb*vrb)
-       dmom = gsa*vra - gsb*vrb
-       ! approaching in the normal frame too: with a varying shift the two frames can disagree,
-       ! and viscosity there would cool (a negative entropy in cold gas). The test is the same
-       ! seen from b, so the pair force stays antisymmetric; in Minkowski it is dvr < 0.
-       if (dmom < 0._dp) then
-          if (recon) vsiga = signal_speed(vvis, csi)
-          vsigb = signal_speed(vvis, pj(jcs,j))
-          qa = qfaca*vsiga*dmom
-          qb = -0.5_dp*alpha_av*pj(jwor,j)*vsigb*dmom
-          lvisc = lvisc + pmass*qa*dvr*fa
-          aterm = aterm + qa
-          bterm = bterm + qb
-       endif
-    endif
-    fi = fi - pmass*(aterm*fa + bterm*fb)*rhat
-    if (use_selfgravity) gh = gh - pmass*(pj(jgh,i)*fa + pj(jgh,j)*fb)*rhat
-    if (ien_type /= ien_entropy) then
-       de = de - pmass*(aterm*dot_product(pj(jv:jv+2,j), rhat)*fa + bterm*dot_product(vi, rhat)*fb)
-    endif
-    vsigu = conduction_speed(gravitating, vab, pj(jpr,i), pj(jpr,j), pj(jwrho,i), pj(jwrho,j))
-    lcond = lcond + alphau*vsigu*(pj(jetil,i) - pj(jetil,j))*0.5_dp*pmass*(fa*pj(jorho,i) + fb*pj(jorho,j))
- enddo
+ if (weighted) then
+    phii = pw(kphi,i)
+    phi1i = pw(kphi1,i)
+    gradi = pj(jgrad,i)
+    !$omp simd private(j) reduction(+:sphi, svphi)
+    do kk = 1, nnb
+       j = jnb(kk)
+       wk(kk,w_ab) = pw(kphi,j)*phi1i
+       wk(kk,w_ba) = phii*pw(kphi1,j)
+       sphi = sphi + pmass*pj(jptil,j)*pw(kphi1,j)*pj(jgrad,j)*wk(kk,w_wb)/pj(jh1,j)
+       svphi = svphi + pmass*gradi*wk(kk,w_wa)/hi1*(pj(jv,j)*pw(kdphi,j) + pj(jv+1,j)*pw(kdphi+1,j) &
+                                                   + pj(jv+2,j)*pw(kdphi+2,j))
+    enddo
+ else
+    wk(1:nnb,w_ab) = 1._dp
+    wk(1:nnb,w_ba) = 1._dp
+ endif
+ call pair_sums(nnb, pmass, pj(:,i), n, pj, jnb, dxnb, wk(1:nnb,w_r), wk(1:nnb,w_dwa), wk(1:nnb,w_dwb), &
+                wk(1:nnb,w_sa), wk(1:nnb,w_sb), wk(1:nnb,w_ab), wk(1:nnb,w_ba), gravitating, &
+                fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond, vsigmax)
+ fi = [fx, fy, fz]
+ gh = [ghx, ghy, ghz]
  if (weighted) then            ! the grad phi terms, with their b = a parts (module header)
     call get_kernel(0._dp, f, df)
     w0 = pmass*pj(jgrad,i)*f/hi1
@@ -426,8 +404,85 @@ pure subroutine force_on(i, n, pmass, hi, rhostari, entfaci, pj, weighted, pw, n
  else
     deni = de + lcond
  endif
+ vsigmax = max(vsigmax, csi)
  dti = huge(1._dp)
  if (vsigmax > 0._dp) dti = c_cour*hi/vsigmax   ! cold gas at rest: no signal
 end subroutine force_on
+
+!> The pair loop of force_on, vectorised: for particle a (its column pa of pj) and its nnb
+!! neighbours jnb at separations dx, r, with the kernel derivatives dfa = f'(q_a), dfb = f'(q_b),
+!! the projected velocity slopes sa, sb of the reconstruction (zero without) and the pressure
+!! pairs' weights wab = phi_b/phi_a, wba = phi_a/phi_b (one without): the sums of dp/dt (f*),
+!! of the self-gravity's grad-h terms (gh*), of de/dt without its conductivity (de), the viscous
+!! heating lvisc, the conductivity lcond, and the largest signal speed vsigmax. The viscosity of a
+!! pair counts where it approaches in both frames (force_on), by a mask.
+pure subroutine pair_sums(nnb, pmass, pa, n, pj, jnb, dx, r, dfa, dfb, sa, sb, wab, wba, gravitating, &
+                          fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond, vsigmax)
+ integer,  intent(in)  :: nnb, n, jnb(nnb)
+ real(dp), intent(in)  :: pmass, pa(nj), pj(nj,n), dx(3,nnb), r(nnb), dfa(nnb), dfb(nnb), sa(nnb), sb(nnb)
+ real(dp), intent(in)  :: wab(nnb), wba(nnb)
+ logical,  intent(in)  :: gravitating
+ real(dp), intent(out) :: fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond, vsigmax
+ real(dp) :: rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vsigb, vir, vjr, dvr, vra, vrb, vvis
+ real(dp) :: gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu, qfaca, qfacb, grav
+ integer  :: kk, j
+ fx = 0._dp
+ fy = 0._dp
+ fz = 0._dp
+ ghx = 0._dp
+ ghy = 0._dp
+ ghz = 0._dp
+ de = 0._dp
+ lvisc = 0._dp
+ lcond = 0._dp
+ vsigmax = 0._dp
+ qfaca = -0.5_dp*alpha_av*pa(jwor)     ! q_a/(Omega_a rho*_a^2) = qfaca vsig_a dmom
+ qfacb = -0.5_dp*alpha_av
+ grav = merge(1._dp, 0._dp, gravitating)
+ !$omp simd private(j, rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vsigb, vir, vjr, dvr, vra, vrb, vvis) &
+ !$omp private(gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu) &
+ !$omp reduction(+:fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond) reduction(max:vsigmax)
+ do kk = 1, nnb
+    j = jnb(kk)
+    rinv = 1._dp/r(kk)
+    ex = dx(1,kk)*rinv
+    ey = dx(2,kk)*rinv
+    ez = dx(3,kk)*rinv
+    fa = pa(jgrad)*dfa(kk)
+    fb = pj(jgrad,j)*dfb(kk)
+    ! relativistic relative speed of the projected normal-frame velocities, and signal speed
+    vstara = pa(jvn)*ex + pa(jvn+1)*ey + pa(jvn+2)*ez
+    vstarb = pj(jvn,j)*ex + pj(jvn+1,j)*ey + pj(jvn+2,j)*ez
+    vab = abs(vstara - vstarb)/(1._dp - vstara*vstarb)
+    vsiga = signal_speed(vab, pa(jcs))
+    vsigmax = max(vsigmax, vsiga)
+    vir = pa(jv)*ex + pa(jv+1)*ey + pa(jv+2)*ez
+    vjr = pj(jv,j)*ex + pj(jv+1,j)*ey + pj(jv+2,j)*ez
+    dvr = (pa(jv) - pj(jv,j))*ex + (pa(jv+1) - pj(jv+1,j))*ey + (pa(jv+2) - pj(jv+2,j))*ez
+    ! the viscosity (viscosity.f90: what it sees of V*_a, V*_b, and their relative speed, for its
+    ! signal speeds), of a pair that approaches in the normal frame too: with a varying shift the
+    ! two frames can disagree, and viscosity there would cool (a negative entropy in cold gas). The
+    ! test is the same seen from b, so the pair force stays antisymmetric; in Minkowski it is dvr < 0.
+    call reconstruct_to_midpoint(vstara, vstarb, r(kk), sa(kk), sb(kk), vra, vrb, vvis)
+    gsa = 1._dp/sqrt(max(1._dp - vra*vra, tiny(1._dp)))
+    gsb = 1._dp/sqrt(max(1._dp - vrb*vrb, tiny(1._dp)))
+    dmom = gsa*vra - gsb*vrb
+    vis = merge(1._dp, 0._dp, dvr < 0._dp)*merge(1._dp, 0._dp, dmom < 0._dp)
+    qa = qfaca*signal_speed(vvis, pa(jcs))*dmom*vis
+    qb = qfacb*pj(jwor,j)*signal_speed(vvis, pj(jcs,j))*dmom*vis
+    lvisc = lvisc + pmass*qa*dvr*fa
+    aterm = pa(jptil)*wab(kk) + qa
+    bterm = pj(jptil,j)*wba(kk) + qb
+    fx = fx - pmass*(aterm*fa + bterm*fb)*ex
+    fy = fy - pmass*(aterm*fa + bterm*fb)*ey
+    fz = fz - pmass*(aterm*fa + bterm*fb)*ez
+    ghx = ghx - pmass*(pa(jgh)*fa + pj(jgh,j)*fb)*ex
+    ghy = ghy - pmass*(pa(jgh)*fa + pj(jgh,j)*fb)*ey
+    ghz = ghz - pmass*(pa(jgh)*fa + pj(jgh,j)*fb)*ez
+    de = de - pmass*(aterm*vjr*fa + bterm*vir*fb)
+    vsigu = conduction_speed(grav, vab, pa(jpr), pj(jpr,j), pa(jwrho), pj(jwrho,j))
+    lcond = lcond + alphau*vsigu*(pa(jetil) - pj(jetil,j))*0.5_dp*pmass*(fa*pa(jorho) + fb*pj(jorho,j))
+ enddo
+end subroutine pair_sums
 
 end module force

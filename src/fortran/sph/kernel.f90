@@ -10,7 +10,7 @@
 !! Normalisations C_d (exact; checked by quadrature in tests/test_kernel.py):
 !!   cubic 2/3, 10/(7 pi), 1/pi;  quintic 1/120, 7/(478 pi), 1/(120 pi);
 !!   Wendland C4 3/4, 9/(4 pi), 495/(256 pi).
-!! get_kernel returns f and df/dq; dW/dr = C_d f'(q)/h^(d+1) and
+!! get_kernel (kernel_many for many q at once) returns f and df/dq; dW/dr = C_d f'(q)/h^(d+1) and
 !! dW/dh = -C_d (d f + q f')/h^(d+1) (the grad-h term).
 module kernel
  use grsph_kinds, only: dp
@@ -26,7 +26,7 @@ module kernel
  real(dp), public, protected :: radkern2 = 4._dp
  real(dp), public, protected :: cnormk = 1._dp/pi     !< C_d
  real(dp), public, protected :: hfact_default = 1.2_dp
- public :: set_kernel, get_kernel, kernel_properties
+ public :: set_kernel, get_kernel, kernel_many, kernel_properties
 
 contains
 
@@ -79,37 +79,62 @@ subroutine set_kernel(ikern, nd, ierr)
  cnormk = c(nd)
 end subroutine set_kernel
 
-!> Dimensionless kernel f(q) and its derivative df/dq (zero outside the support), written with
-!! max(., 0) in place of branches on q: each piece of a spline kernel is a power of max(k - q, 0),
-!! which vanishes beyond its own break point, so the sum is the kernel everywhere with no branch
-!! a pair loop could mispredict (the same values; the cubic's inner piece, 1 - 3/2 q^2 + 3/4 q^3 =
-!! (2 - q)^3/4 - (1 - q)^3, to round-off).
+!> Dimensionless kernel f(q) and its derivative df/dq (zero outside the support) at one q:
+!! kernel_many for a single value.
 pure subroutine get_kernel(q, f, df)
  real(dp), intent(in)  :: q
  real(dp), intent(out) :: f, df
+ real(dp) :: fv(1), dfv(1)
+ call kernel_many(1, [q], fv, dfv)
+ f = fv(1)
+ df = dfv(1)
+end subroutine get_kernel
+
+!> f(q) and df/dq at m values of q, one vectorised loop per kernel, written with max(., 0) in
+!! place of branches on q: each piece of a spline kernel is a power of max(k - q, 0), which
+!! vanishes beyond its own break point, so the sum is the kernel everywhere (the same values; the
+!! cubic's inner piece, 1 - 3/2 q^2 + 3/4 q^3 = (2 - q)^3/4 - (1 - q)^3, to round-off).
+pure subroutine kernel_many(m, q, f, df)
+ integer,  intent(in)  :: m
+ real(dp), intent(in)  :: q(m)
+ real(dp), intent(out) :: f(m), df(m)
  real(dp) :: t, t1, t2, t3
+ integer  :: k
  select case(ikernel)
  case(ikern_quintic)
-    t3 = max(3._dp - q, 0._dp)
-    t2 = max(2._dp - q, 0._dp)
-    t1 = max(1._dp - q, 0._dp)
-    f = t3**5 - 6._dp*t2**5 + 15._dp*t1**5
-    df = -5._dp*t3**4 + 30._dp*t2**4 - 75._dp*t1**4
+    !$omp simd private(t1, t2, t3)
+    do k = 1, m
+       t3 = max(3._dp - q(k), 0._dp)
+       t2 = max(2._dp - q(k), 0._dp)
+       t1 = max(1._dp - q(k), 0._dp)
+       f(k) = t3**5 - 6._dp*t2**5 + 15._dp*t1**5
+       df(k) = -5._dp*t3**4 + 30._dp*t2**4 - 75._dp*t1**4
+    enddo
  case(ikern_wendlandc4)
-    t = max(1._dp - 0.5_dp*q, 0._dp)
     if (ndim == 1) then
-       f = t**5*(1._dp + 2.5_dp*q + 2._dp*q*q)
-       df = -3.5_dp*q*(1._dp + 2._dp*q)*t**4
+       !$omp simd private(t)
+       do k = 1, m
+          t = max(1._dp - 0.5_dp*q(k), 0._dp)
+          f(k) = t**5*(1._dp + 2.5_dp*q(k) + 2._dp*q(k)*q(k))
+          df(k) = -3.5_dp*q(k)*(1._dp + 2._dp*q(k))*t**4
+       enddo
     else
-       f = t**6*(1._dp + 3._dp*q + 35._dp/12._dp*q*q)
-       df = -14._dp/3._dp*q*(1._dp + 2.5_dp*q)*t**5
+       !$omp simd private(t)
+       do k = 1, m
+          t = max(1._dp - 0.5_dp*q(k), 0._dp)
+          f(k) = t**6*(1._dp + 3._dp*q(k) + 35._dp/12._dp*q(k)*q(k))
+          df(k) = -14._dp/3._dp*q(k)*(1._dp + 2.5_dp*q(k))*t**5
+       enddo
     endif
  case default
-    t2 = max(2._dp - q, 0._dp)
-    t1 = max(1._dp - q, 0._dp)
-    f = 0.25_dp*t2**3 - t1**3
-    df = -0.75_dp*t2*t2 + 3._dp*t1*t1
+    !$omp simd private(t1, t2)
+    do k = 1, m
+       t2 = max(2._dp - q(k), 0._dp)
+       t1 = max(1._dp - q(k), 0._dp)
+       f(k) = 0.25_dp*t2**3 - t1**3
+       df(k) = -0.75_dp*t2*t2 + 3._dp*t1*t1
+    enddo
  end select
-end subroutine get_kernel
+end subroutine kernel_many
 
 end module kernel

@@ -42,28 +42,65 @@ end subroutine fetch_candidates
 !> The candidates (tree positions cand, positions xcand) with 0 < |x_i - x_j|^2 < max(rad2i, rad2cand_j):
 !! nbr(1:nnb) their tree positions and dxnb = x_i - x_j, the pairs of the force sums. Candidates at
 !! zero distance (i itself among them) are left out: the pair force of two particles at one place
-!! is zero.
-pure subroutine select_neighbours(xi, rad2i, cand, xcand, rad2cand, ncand, exact, nbr, dxnb, nnb)
- real(dp), intent(in)  :: xi(3), rad2i, xcand(:,:), rad2cand(:)
- integer,  intent(in)  :: cand(:), ncand
+!! is zero. In three loops, none with a branch: the test of every candidate into keep (1 or 0;
+!! vectorised when no pair needs a minimum image), the kept candidates' numbers packed to the
+!! front of nbr, and the separations of those kept.
+pure subroutine select_neighbours(xi, rad2i, cand, xcand, rad2cand, ncand, exact, nbr, dxnb, nnb, keep)
+ integer,  intent(in)  :: ncand, cand(ncand)
+ real(dp), intent(in)  :: xi(3), rad2i, xcand(3,ncand), rad2cand(ncand)
  logical,  intent(in)  :: exact
- integer,  intent(out) :: nbr(:), nnb
- real(dp), intent(out) :: dxnb(:,:)
- real(dp) :: x0(3), dx(3), r2
- integer  :: kk
+ integer,  intent(out) :: nbr(ncand), nnb
+ real(dp), intent(out) :: dxnb(3,ncand), keep(ncand)
+ real(dp) :: x0(3), dx(3)
+ integer  :: kk, m
  x0 = 0._dp
  x0(1:ndim) = xi(1:ndim)
+ if (exact) then
+    call reach_mask(ncand, x0, rad2i, xcand, rad2cand, keep)
+ else
+    do kk = 1, ncand
+       dx = x0 - xcand(:,kk)
+       call min_image(dx)
+       keep(kk) = in_reach(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3), rad2i, rad2cand(kk))
+    enddo
+ endif
  nnb = 0
  do kk = 1, ncand
+    nbr(nnb + 1) = kk       ! written in any case, kept by advancing nnb: no branch to mispredict
+    nnb = nnb + int(keep(kk))
+ enddo
+ do m = 1, nnb
+    kk = nbr(m)
     dx = x0 - xcand(:,kk)
     if (.not. exact) call min_image(dx)
-    r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-    ! written in any case, kept by advancing nnb: no branch to mispredict (a third are kept)
-    nbr(nnb + 1) = cand(kk)
-    dxnb(:,nnb + 1) = dx
-    nnb = nnb + merge(1, 0, r2 < max(rad2i, rad2cand(kk)) .and. r2 > 0._dp)
+    dxnb(:,m) = dx
+    nbr(m) = cand(kk)
  enddo
 end subroutine select_neighbours
+
+!> keep(k) = in_reach of candidate k (at xcand(:,k)) from x0: one vectorised loop, no minimum
+!! image (keep is real, not integer: with doubles in and 4-byte integers out, gfortran 12 does not
+!! vectorise the loop).
+pure subroutine reach_mask(ncand, x0, rad2i, xcand, rad2cand, keep)
+ integer,  intent(in)  :: ncand
+ real(dp), intent(in)  :: x0(3), rad2i, xcand(3,ncand), rad2cand(ncand)
+ real(dp), intent(out) :: keep(ncand)
+ real(dp) :: dx1, dx2, dx3
+ integer  :: kk
+ !$omp simd private(dx1, dx2, dx3)
+ do kk = 1, ncand
+    dx1 = x0(1) - xcand(1,kk)
+    dx2 = x0(2) - xcand(2,kk)
+    dx3 = x0(3) - xcand(3,kk)
+    keep(kk) = in_reach(dx1*dx1 + dx2*dx2 + dx3*dx3, rad2i, rad2cand(kk))
+ enddo
+end subroutine reach_mask
+
+!> 1 if a pair at squared distance r2 > 0 is within either reach (squared: rad2i, rad2j), else 0.
+elemental real(dp) function in_reach(r2, rad2i, rad2j)
+ real(dp), intent(in) :: r2, rad2i, rad2j
+ in_reach = merge(1._dp, 0._dp, r2 < max(rad2i, rad2j))*merge(1._dp, 0._dp, r2 > 0._dp)
+end function in_reach
 
 !> The squared distances r2nb(1:nnb) < rad2 from x_i to the candidates xcand, i itself included
 !! (the self term of the density sums), and the candidates' weights wcand of those, in wnb.
@@ -117,7 +154,7 @@ subroutine count_neighbours(n, xyz, h, symmetric, nneigh)
     call leaf_range(ileaf, k1, k2)
     do k = k1, k2
        i = tree_particle(k)
-       call select_neighbours(xyz(:,i), (radkern*h(i))**2, cand, xcand, rad2cand, ncand, exact, nbr, dxnb, nnb)
+       call select_neighbours(xyz(:,i), (radkern*h(i))**2, cand, xcand, rad2cand, ncand, exact, nbr, dxnb, nnb, r2nb)
        nneigh(i) = nnb
     enddo
  enddo

@@ -25,7 +25,7 @@
 module viscosity
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param
- use kernel,      only: ndim, radkern, get_kernel
+ use kernel,      only: ndim, kernel_many
  implicit none
  private
  integer,  public, parameter :: ivisc_standard = 0, ivisc_reconstructed = 1
@@ -34,7 +34,7 @@ module viscosity
  real(dp), public, protected :: alphau = 0.1_dp    !< conductivity parameter
  real(dp), public, protected :: beta_av = 1._dp    !< factor on v_ab in the signal speed
  integer,  public, protected :: ivisc = ivisc_standard   !< which velocity jump the viscosity sees
- public :: set_viscosity_params, reconstructing, signal_speed, reconstruct_to_midpoint, conduction_speed
+ public :: set_viscosity_params, reconstructing, signal_speed, projected_slopes, reconstruct_to_midpoint, conduction_speed
  public :: velocity_gradient
 
 contains
@@ -63,44 +63,60 @@ pure logical function reconstructing()
 end function reconstructing
 
 !> LP19's signal speed (beta v + c_s)/(1 + beta v c_s) for a relative speed v and sound speed cs.
-pure real(dp) function signal_speed(v, cs)
+elemental real(dp) function signal_speed(v, cs)
  real(dp), intent(in) :: v, cs
  signal_speed = (beta_av*v + cs)/(1._dp + beta_av*v*cs)
 end function signal_speed
 
+!> The projected slopes s = rhat.D.rhat of the velocity gradients (module header) of particle a
+!! (da) and of its nnb neighbours (dvn at tree positions jnb), rhat = dx/r, in one vectorised loop.
+pure subroutine projected_slopes(nnb, da, nd, dvn, jnb, dx, r, sa, sb)
+ integer,  intent(in)  :: nnb, nd, jnb(nnb)
+ real(dp), intent(in)  :: da(3,3), dvn(3,3,nd), dx(3,nnb), r(nnb)
+ real(dp), intent(out) :: sa(nnb), sb(nnb)
+ real(dp) :: e(3), ta(3), tb(3)
+ integer  :: kk, j, m
+ !$omp simd private(j, e, ta, tb, m)
+ do kk = 1, nnb
+    j = jnb(kk)
+    e = dx(:,kk)/r(kk)
+    do m = 1, 3
+       ta(m) = da(m,1)*e(1) + da(m,2)*e(2) + da(m,3)*e(3)
+       tb(m) = dvn(m,1,j)*e(1) + dvn(m,2,j)*e(2) + dvn(m,3,j)*e(3)
+    enddo
+    sa(kk) = e(1)*ta(1) + e(2)*ta(2) + e(3)*ta(3)
+    sb(kk) = e(1)*tb(1) + e(2)*tb(2) + e(3)*tb(3)
+ enddo
+end subroutine projected_slopes
+
 !> The reconstructed variant's velocities at the pair midpoint (module header): vra, vrb from
-!! vstara, vstarb with the limited projected slopes of the gradients at tree positions ia, ib, and
-!! their relative speed vvis.
-pure subroutine reconstruct_to_midpoint(vstara, vstarb, r, rhat, nd, dvn, ia, ib, vra, vrb, vvis)
- real(dp), intent(in)  :: vstara, vstarb, r, rhat(3)
- integer,  intent(in)  :: nd, ia, ib
- real(dp), intent(in)  :: dvn(3,3,nd)
+!! vstara, vstarb carried half the separation r along the projected slopes sa, sb, limited, and
+!! their relative speed vvis (with sa = sb = 0: vstara, vstarb and their relative speed). No
+!! branch (it runs for every pair of a vectorised loop, approaching or not); the denominator is
+!! guarded for the pairs whose result is masked out, which need only stay finite.
+elemental subroutine reconstruct_to_midpoint(vstara, vstarb, r, sa, sb, vra, vrb, vvis)
+ real(dp), intent(in)  :: vstara, vstarb, r, sa, sb
  real(dp), intent(out) :: vra, vrb, vvis
- real(dp) :: sa, sb, phi
- sa = dot_product(rhat, matmul(dvn(:,:,ia), rhat))
- sb = dot_product(rhat, matmul(dvn(:,:,ib), rhat))
- phi = 0._dp
- if (sa*sb > 0._dp) phi = min(1._dp, 4._dp*sa*sb/(sa + sb)**2)
+ real(dp) :: phi
+ ! van Leer: 4 sa sb/(sa + sb)^2 <= 1 where sa sb > 0, and 0 where the slopes disagree
+ phi = min(1._dp, max(4._dp*sa*sb, 0._dp)/max((sa + sb)**2, tiny(1._dp)))
  vra = vstara - 0.5_dp*phi*r*sa
  vrb = vstarb + 0.5_dp*phi*r*sb
  ! the viscosity's signal speed from the reconstructed jump too (the step keeps the pair's): a
  ! smooth shear must not raise it where the gas is cold, at a torus's inner edge
- vvis = abs(vra - vrb)/(1._dp - vra*vrb)
+ vvis = abs(vra - vrb)/max(1._dp - vra*vrb, tiny(1._dp))
 end subroutine reconstruct_to_midpoint
 
 !> Signal speed of the conductivity: LP19 eq. 60 without gravity (pra, prb: pressures, wrhoa,
 !! wrhob: w rho), eq. 61 (the relative speed vab) in a gravitational field, curved spacetime or
 !! self-gravity: there a pressure jump is the hydrostatic gradient, and eq. 60 would conduct heat
 !! out of a star in equilibrium (its core contracts, its envelope swells; Price et al. 2018,
-!! PASA 35, e031, Sec. 2.2.9, after Wadsley et al. 2008).
-pure real(dp) function conduction_speed(gravitating, vab, pra, prb, wrhoa, wrhob)
- logical,  intent(in) :: gravitating
- real(dp), intent(in) :: vab, pra, prb, wrhoa, wrhob
- if (gravitating) then
-    conduction_speed = vab
- else
-    conduction_speed = min(1._dp, sqrt(2._dp*abs(pra - prb)/(wrhoa + wrhob)))
- endif
+!! PASA 35, e031, Sec. 2.2.9, after Wadsley et al. 2008). grav is 1 in a gravitational field, 0
+!! otherwise: a weight, not a logical, so that a pair loop has no branch (gfortran turns a merge on
+!! a logical into one, and the loop no longer vectorises).
+elemental real(dp) function conduction_speed(grav, vab, pra, prb, wrhoa, wrhob)
+ real(dp), intent(in) :: grav, vab, pra, prb, wrhoa, wrhob
+ conduction_speed = grav*vab + (1._dp - grav)*min(1._dp, sqrt(2._dp*abs(pra - prb)/(wrhoa + wrhob)))
 end function conduction_speed
 
 !> Linear-exact gradient d(i,k) = dV^i/dx^k of the normal-frame velocity at tree position i,
@@ -108,27 +124,52 @@ end function conduction_speed
 !! exact for a linear field on any particle arrangement, whatever the particle volumes (they
 !! cancel, so equal masses need none). vn(:,j) is V at tree position j, h1 = 1/h_i. The unused
 !! dimensions of a 1D or 2D run get M_kk = 1, so that M stays invertible; with fewer neighbours
-!! than dimensions (M singular) the gradient is zero, the standard viscosity.
-pure subroutine velocity_gradient(i, h1, nj, ncol, pj, jvn, jnb, dxnb, d)
- integer,  intent(in)  :: i, nj, ncol, jvn, jnb(:)
- real(dp), intent(in)  :: h1, pj(nj,ncol), dxnb(:,:)
+!! than dimensions (M singular) the gradient is zero, the standard viscosity. The nnb neighbours
+!! jnb at separations dxnb are summed in one vectorised loop; q, f, df are scratch space.
+pure subroutine velocity_gradient(i, h1, nj, ncol, pj, jvn, nnb, jnb, dxnb, q, f, df, d)
+ integer,  intent(in)  :: i, nj, ncol, jvn, nnb, jnb(nnb)
+ real(dp), intent(in)  :: h1, pj(nj,ncol), dxnb(3,nnb)
+ real(dp), intent(out) :: q(nnb), f(nnb), df(nnb)   ! scratch
  real(dp), intent(out) :: d(3,3)
- real(dp) :: smat(3,3), mmat(3,3), cof(3,3), r, q, f, df, fr, det
+ real(dp) :: smat(3,3), mmat(3,3), cof(3,3), det, fr, dv1, dv2, dv3, x1, x2, x3
+ real(dp) :: s11, s21, s31, s12, s22, s32, s13, s23, s33, m11, m21, m31, m22, m32, m33
  integer  :: kk, j, k
- smat = 0._dp
- mmat = 0._dp
- do kk = 1, size(jnb)
-    j = jnb(kk)
-    r = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)
-    q = r*h1
-    if (q >= radkern) cycle
-    call get_kernel(q, f, df)
-    fr = df/r
-    do k = 1, 3
-       smat(:,k) = smat(:,k) + (pj(jvn:jvn+2,j) - pj(jvn:jvn+2,i))*dxnb(k,kk)*fr
-       mmat(:,k) = mmat(:,k) - dxnb(:,kk)*dxnb(k,kk)*fr
-    enddo
+ !$omp simd
+ do kk = 1, nnb
+    q(kk) = sqrt(dxnb(1,kk)**2 + dxnb(2,kk)**2 + dxnb(3,kk)**2)*h1
  enddo
+ call kernel_many(nnb, q, f, df)      ! zero beyond the kernel: those neighbours add nothing
+ s11 = 0._dp; s21 = 0._dp; s31 = 0._dp; s12 = 0._dp; s22 = 0._dp; s32 = 0._dp; s13 = 0._dp; s23 = 0._dp
+ s33 = 0._dp; m11 = 0._dp; m21 = 0._dp; m31 = 0._dp; m22 = 0._dp; m32 = 0._dp; m33 = 0._dp
+ !$omp simd private(j, fr, dv1, dv2, dv3, x1, x2, x3) &
+ !$omp reduction(+:s11, s21, s31, s12, s22, s32, s13, s23, s33, m11, m21, m31, m22, m32, m33)
+ do kk = 1, nnb
+    j = jnb(kk)
+    fr = df(kk)*h1/q(kk)                ! f'(q)/r (q > 0: i itself is no neighbour)
+    dv1 = (pj(jvn,j) - pj(jvn,i))*fr
+    dv2 = (pj(jvn+1,j) - pj(jvn+1,i))*fr
+    dv3 = (pj(jvn+2,j) - pj(jvn+2,i))*fr
+    x1 = dxnb(1,kk)
+    x2 = dxnb(2,kk)
+    x3 = dxnb(3,kk)
+    s11 = s11 + dv1*x1
+    s21 = s21 + dv2*x1
+    s31 = s31 + dv3*x1
+    s12 = s12 + dv1*x2
+    s22 = s22 + dv2*x2
+    s32 = s32 + dv3*x2
+    s13 = s13 + dv1*x3
+    s23 = s23 + dv2*x3
+    s33 = s33 + dv3*x3
+    m11 = m11 - x1*x1*fr
+    m21 = m21 - x2*x1*fr
+    m31 = m31 - x3*x1*fr
+    m22 = m22 - x2*x2*fr
+    m32 = m32 - x3*x2*fr
+    m33 = m33 - x3*x3*fr
+ enddo
+ smat = reshape([s11, s21, s31, s12, s22, s32, s13, s23, s33], [3, 3])
+ mmat = reshape([m11, m21, m31, m21, m22, m32, m31, m32, m33], [3, 3])
  do k = ndim + 1, 3
     mmat(k,k) = 1._dp
  enddo
