@@ -10,6 +10,9 @@ module boundary
  private
  logical,  public, protected :: periodic(3) = .false.
  real(dp), public, protected :: xmin(3) = 0._dp, xmax(3) = 1._dp, boxsize(3) = 1._dp
+ !> the box size in the periodic directions and its inverse, 0 in the open ones: the nearest
+ !! image of a separation c is c - pwrap floor(c rwrap + 1/2) in every direction, with no branch
+ real(dp), public, protected :: pwrap(3) = 0._dp, rwrap(3) = 0._dp
  public :: set_boundaries, min_image, wrap_position
 
 contains
@@ -29,6 +32,8 @@ subroutine set_boundaries(iperiodic, xmin_in, xmax_in, ierr)
  xmin = xmin_in
  xmax = xmax_in
  boxsize = xmax - xmin
+ pwrap = merge(boxsize, 0._dp, periodic)
+ rwrap = merge(1._dp/boxsize, 0._dp, periodic)
 end subroutine set_boundaries
 
 !> Minimum-image separation dx = x_a - x_b in the periodic directions (unchanged otherwise).

@@ -17,7 +17,7 @@ module linklist
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_size
  use kernel,      only: ndim, radkern
- use boundary,    only: periodic, boxsize
+ use boundary,    only: periodic, boxsize, pwrap, rwrap
  implicit none
  private
  integer, parameter, public :: nleafmax = 32
@@ -290,12 +290,12 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
        do k = node_istart(node), node_iend(node)
           r = rsearch
           if (symmetric) r = max(r, radkern*hsort(k))
-          if (wrap) then
-             gap2 = box_gap2(xsort(:,k) - centre, half)
-          else                   ! the same without the periodic wrap, unrolled
-             g = max(abs(xsort(:,k) - centre) - half, 0._dp)*used
-             gap2 = g(1)*g(1) + g(2)*g(2) + g(3)*g(3)
-          endif
+          ! the particle's squared distance from the box, at its nearest image in the periodic
+          ! directions (pwrap = rwrap = 0 in the open ones; a product, not a division)
+          dc = xsort(:,k) - centre
+          if (wrap) dc = dc - pwrap*floor(dc*rwrap + 0.5_dp)
+          g = max(abs(dc) - half, 0._dp)*used
+          gap2 = g(1)*g(1) + g(2)*g(2) + g(3)*g(3)
           ! written in any case (the last slot once the buffer is full: the caller then calls
           ! again with a larger one), kept by advancing ncand: no branch to mispredict
           cand(min(ncand + 1, size(cand))) = k
@@ -321,7 +321,7 @@ pure real(dp) function box_gap2(dc, half)
  box_gap2 = 0._dp
  do d = 1, ndim
     c = dc(d)
-    if (periodic(d)) c = c - boxsize(d)*floor(c/boxsize(d) + 0.5_dp)
+    if (periodic(d)) c = c - pwrap(d)*floor(c*rwrap(d) + 0.5_dp)
     g = abs(c) - half(d)
     if (g > 0._dp) box_gap2 = box_gap2 + g*g
  enddo

@@ -103,27 +103,48 @@ elemental real(dp) function in_reach(r2, rad2i, rad2j)
 end function in_reach
 
 !> The squared distances r2nb(1:nnb) < rad2 from x_i to the candidates xcand, i itself included
-!! (the self term of the density sums), and the candidates' weights wcand of those, in wnb.
+!! (the self term of the density sums), and the candidates' weights wcand of those, in wnb: the
+!! distances of all candidates in one loop (vectorised, when no pair needs a minimum image), then
+!! those within rad2 packed to the front, in place (a kept one moves only forward), with no branch.
 pure subroutine neighbour_distances(xi, rad2, xcand, ncand, exact, r2nb, nnb, wcand, wnb)
- real(dp), intent(in)  :: xi(3), rad2, xcand(:,:), wcand(:)
  integer,  intent(in)  :: ncand
+ real(dp), intent(in)  :: xi(3), rad2, xcand(3,ncand), wcand(ncand)
  logical,  intent(in)  :: exact
- real(dp), intent(out) :: r2nb(:), wnb(:)
+ real(dp), intent(out) :: r2nb(ncand), wnb(ncand)
  integer,  intent(out) :: nnb
  real(dp) :: x0(3), dx(3), r2
  integer  :: kk
  x0 = 0._dp
  x0(1:ndim) = xi(1:ndim)
+ if (exact) then
+    call squared_distances(ncand, x0, xcand, r2nb)
+ else
+    do kk = 1, ncand
+       dx = x0 - xcand(:,kk)
+       call min_image(dx)
+       r2nb(kk) = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
+    enddo
+ endif
  nnb = 0
  do kk = 1, ncand
-    dx = x0 - xcand(:,kk)
-    if (.not. exact) call min_image(dx)
-    r2 = dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3)
-    r2nb(nnb + 1) = r2              ! as in select_neighbours: no branch
+    r2 = r2nb(kk)
+    r2nb(nnb + 1) = r2               ! written in any case, kept by advancing nnb
     wnb(nnb + 1) = wcand(kk)
     nnb = nnb + merge(1, 0, r2 < rad2)
  enddo
 end subroutine neighbour_distances
+
+!> r2(k) = |x0 - xcand(:,k)|^2, no minimum image, in one vectorised loop.
+pure subroutine squared_distances(ncand, x0, xcand, r2)
+ integer,  intent(in)  :: ncand
+ real(dp), intent(in)  :: x0(3), xcand(3,ncand)
+ real(dp), intent(out) :: r2(ncand)
+ integer  :: kk
+ !$omp simd
+ do kk = 1, ncand
+    r2(kk) = (x0(1) - xcand(1,kk))**2 + (x0(2) - xcand(2,kk))**2 + (x0(3) - xcand(3,kk))**2
+ enddo
+end subroutine squared_distances
 
 !> Number of neighbours j /= i of every live particle: 0 < |r_ij| < radkern h_i (gather) or
 !! < radkern max(h_i, h_j) (symmetric), minimum image in periodic directions, from the tree of

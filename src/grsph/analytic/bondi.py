@@ -21,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 COORDINATES = ("schwarzschild", "kerrschild")
 
@@ -121,36 +120,66 @@ def michel_constants(rc: float = 8.0, gamma: float = 5.0 / 3.0, m: float = 1.0) 
 
 
 def michel_temperature(r: float, k: MichelConstants) -> float:
-    """T at r on the accretion branch: the smaller root of F(T) = 0 (supersonic) inside r_c, the
-    larger (subsonic) outside; F(T) = (1 + (1+n) T)^2 (1 - 2M/r + C1^2/(r^4 T^(2n))) - C2 is convex
-    with one minimum, so each root is bracketed between the minimum and a far end."""
+    """T at one radius r (michel_temperatures)."""
+    return float(michel_temperatures(np.array([float(r)]), k)[0])
+
+
+def michel_temperatures(r: np.ndarray, k: MichelConstants) -> np.ndarray:
+    """T at radii r on the accretion branch: the smaller root of
+    F(T) = (1 + (1+n) T)^2 (A + B T^(-2n)) - C2 (supersonic) inside r_c, the larger (subsonic)
+    outside, with A = 1 - 2M/r, B = C1^2/r^4. F is convex with one minimum, where
+    G(T) = (1+n) A T^(2n+1) + (1+n)(1-n) B T - n B = 0 (T^(2n+1) F'/(2 (1 + (1+n) T)), which is
+    negative as T -> 0 and grows without bound), so the minimum and then each root are bracketed
+    and bisected in log T, for every radius at once, to the last bits of T (where the injection
+    of a Michel inflow spent most of a run's time in a scalar root finder per radius). Inside
+    r = 2M (A <= 0, Kerr-Schild runs) F falls all the way and G has no root: the minimum's
+    bisection then ends at the upper end, and the root is bracketed by the whole range."""
+    r = np.atleast_1d(np.asarray(r, dtype=float))
     n = 1 / (k.gamma - 1)
-    if r == k.rc:
-        return k.tc
+    a = 1 - 2 * k.m / r
+    b = k.c1**2 / r**4
 
-    def f(t: float) -> float:
-        return (1 + (1 + n) * t) ** 2 * (1 - 2 * k.m / r + k.c1**2 / (r**4 * t ** (2 * n))) - k.c2
+    def f(lt: np.ndarray) -> np.ndarray:
+        return (1 + (1 + n) * np.exp(lt)) ** 2 * (a + b * np.exp(-2 * n * lt)) - k.c2
 
-    lo, hi = 1e-12, 1e3 * (1 + k.tc)  # near the smallest sonic radius T_c grows without bound
-    tmin = minimize_scalar(
-        lambda lt: f(np.exp(lt)),
-        bounds=(np.log(lo), np.log(hi)),
-        method="bounded",
-        options={"xatol": 1e-12},
-    ).x
-    tmin = float(np.exp(tmin))
-    if f(tmin) > 0:  # numerically at the double root (r ~ r_c)
-        return tmin
-    if r < k.rc:
-        return brentq(f, lo, tmin, xtol=1e-15, rtol=1e-14)
-    return brentq(f, tmin, hi, xtol=1e-15, rtol=1e-14)
+    def g(lt: np.ndarray) -> np.ndarray:
+        t = np.exp(lt)
+        return (1 + n) * a * t ** (2 * n + 1) + (1 + n) * (1 - n) * b * t - n * b
+
+    lo = np.full(r.shape, np.log(1e-12))
+    hi = np.full(
+        r.shape, np.log(1e3 * (1 + k.tc))
+    )  # near the smallest sonic radius T_c grows without bound
+    lmin = _bisect(g, lo, hi)
+    inside = r < k.rc
+    lt = _bisect(f, np.where(inside, lo, lmin), np.where(inside, lmin, hi))
+    t = np.exp(lt)
+    t = np.where(f(lmin) > 0, np.exp(lmin), t)  # numerically at the double root (r ~ r_c)
+    return np.where(r == k.rc, k.tc, t)
+
+
+def _bisect(fun, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The root of fun in each bracket [lo, hi] (fun of opposite signs at the ends; elementwise),
+    bisected until no bracket can be halved any more; where fun has one sign at both ends, the
+    end nearer to zero is approached."""
+    flo = fun(lo)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        done = (mid <= lo) | (mid >= hi)
+        if done.all():
+            break
+        fmid = fun(mid)
+        left = np.sign(fmid) == np.sign(flo)
+        lo, flo = np.where(left, mid, lo), np.where(left, fmid, flo)
+        hi = np.where(left, hi, mid)
+    return 0.5 * (lo + hi)
 
 
 def michel(r: np.ndarray, k: MichelConstants, coords: str = "schwarzschild") -> Flow:
     """The sonic-point accretion flow at radii r."""
     r = np.atleast_1d(np.asarray(r, dtype=float))
     n = 1 / (k.gamma - 1)
-    t = np.array([michel_temperature(float(ri), k) for ri in r])
+    t = michel_temperatures(r, k)
     rho = t**n
     ur = -k.c1 / (r**2 * t**n)
     return _flow(r, rho, n * t, ur, k.m, coords)
