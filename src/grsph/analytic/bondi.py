@@ -119,11 +119,6 @@ def michel_constants(rc: float = 8.0, gamma: float = 5.0 / 3.0, m: float = 1.0) 
     return MichelConstants(rc, gamma, m, tc, uc, c1, c2)
 
 
-def michel_temperature(r: float, k: MichelConstants) -> float:
-    """T at one radius r (michel_temperatures)."""
-    return float(michel_temperatures(np.array([float(r)]), k)[0])
-
-
 def michel_temperatures(r: np.ndarray, k: MichelConstants) -> np.ndarray:
     """T at radii r on the accretion branch: the smaller root of
     F(T) = (1 + (1+n) T)^2 (A + B T^(-2n)) - C2 (supersonic) inside r_c, the larger (subsonic)
