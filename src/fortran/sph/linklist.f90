@@ -17,7 +17,7 @@ module linklist
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_size
  use kernel,      only: ndim, radkern
- use boundary,    only: periodic, boxsize, pwrap, rwrap
+ use boundary,    only: periodic, boxsize, pwrap, rwrap, nearest_image, image_shift
  implicit none
  private
  integer, parameter, public :: nleafmax = 32
@@ -238,7 +238,7 @@ subroutine leaf_candidates(ileaf, rsearch, symmetric, cand, xcand, ncand, exact)
        xcand(d,1:ncand) = 0._dp
     elseif (periodic(d)) then
        do kk = 1, ncand
-          xcand(d,kk) = xsort(d,cand(kk)) - boxsize(d)*floor((xsort(d,cand(kk)) - centre(d))/boxsize(d) + 0.5_dp)
+          xcand(d,kk) = xsort(d,cand(kk)) - image_shift(xsort(d,cand(kk)) - centre(d), pwrap(d), rwrap(d))
        enddo
        if (rreach + 0.5_dp*(node_hi(d,leaf) - node_lo(d,leaf)) > 0.5_dp*boxsize(d)) exact = .false.
     else
@@ -261,13 +261,13 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
  logical,  intent(in)  :: symmetric
  integer,  intent(out) :: cand(:), ncand
  real(dp), intent(out) :: rreach
- real(dp), parameter :: margin2 = 1._dp + 2.e-10_dp
  integer  :: stack(64), nstack, node, leaf, k
- real(dp) :: r, centre(3), half(3), dc(3), hnode(3), g(3), gap2, used(3)
- logical  :: whole, wrap
+ real(dp) :: r, centre(3), half(3), dc(3), hnode(3), used(3), sym, keep(nleafmax)
+ integer  :: m
+ logical  :: whole
 
  leaf = leaf_node(ileaf)
- wrap = any(periodic(1:ndim))
+ sym = merge(1._dp, 0._dp, symmetric)
  used = merge(1._dp, 0._dp, [1, 2, 3] <= ndim)
  centre = 0.5_dp*(node_lo(:,leaf) + node_hi(:,leaf))
  half = 0.5_dp*(node_hi(:,leaf) - node_lo(:,leaf))
@@ -287,19 +287,19 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
        rreach = max(rreach, r)
        ! the whole leaf within reach of the box (its farthest corner), or each particle tested
        whole = box_gap2(dc, half - hnode) < rsearch*rsearch
+       m = node_iend(node) - node_istart(node) + 1
+       if (whole) then
+          keep(1:m) = 1._dp
+       else
+          call leaf_particles_in_reach(m, xsort(:,node_istart(node):node_iend(node)), &
+                                       hsort(node_istart(node):node_iend(node)), centre, half, used, &
+                                       rsearch, sym, keep)
+       endif
        do k = node_istart(node), node_iend(node)
-          r = rsearch
-          if (symmetric) r = max(r, radkern*hsort(k))
-          ! the particle's squared distance from the box, at its nearest image in the periodic
-          ! directions (pwrap = rwrap = 0 in the open ones; a product, not a division)
-          dc = xsort(:,k) - centre
-          if (wrap) dc = dc - pwrap*floor(dc*rwrap + 0.5_dp)
-          g = max(abs(dc) - half, 0._dp)*used
-          gap2 = g(1)*g(1) + g(2)*g(2) + g(3)*g(3)
           ! written in any case (the last slot once the buffer is full: the caller then calls
           ! again with a larger one), kept by advancing ncand: no branch to mispredict
           cand(min(ncand + 1, size(cand))) = k
-          ncand = ncand + merge(1, 0, whole .or. gap2 < margin2*r*r)
+          ncand = ncand + merge(1, 0, keep(k - node_istart(node) + 1) > 0._dp)
        enddo
     else
        stack(nstack + 1) = node_left(node)
@@ -309,6 +309,31 @@ pure subroutine get_candidates(ileaf, rsearch, symmetric, cand, ncand, rreach)
  enddo
 end subroutine get_candidates
 
+!> keep(k) = 1 for the m particles x(:,k) (with smoothing lengths h) of a leaf within reach of
+!! the box of half-widths half about centre, else 0: within rsearch, or (sym = 1) within their
+!! own kernel's reach radkern h when that is larger, at their nearest periodic image, with a margin
+!! of 1e-10 in r^2 so that no rounding drops a pair a neighbour loop keeps; used = 1 in the run's
+!! dimensions. One vectorised loop (boundary:nearest_image has neither branch nor call).
+pure subroutine leaf_particles_in_reach(m, x, h, centre, half, used, rsearch, sym, keep)
+ integer,  intent(in)  :: m
+ real(dp), intent(in)  :: x(3,m), h(m), centre(3), half(3), used(3), rsearch, sym
+ real(dp), intent(out) :: keep(m)
+ real(dp), parameter :: margin2 = 1._dp + 2.e-10_dp
+ real(dp) :: c1, c2, c3, g1, g2, g3, r
+ integer  :: k
+ !$omp simd private(c1, c2, c3, g1, g2, g3, r)
+ do k = 1, m
+    c1 = nearest_image(x(1,k) - centre(1), pwrap(1), rwrap(1))
+    c2 = nearest_image(x(2,k) - centre(2), pwrap(2), rwrap(2))
+    c3 = nearest_image(x(3,k) - centre(3), pwrap(3), rwrap(3))
+    g1 = max(abs(c1) - half(1), 0._dp)*used(1)
+    g2 = max(abs(c2) - half(2), 0._dp)*used(2)
+    g3 = max(abs(c3) - half(3), 0._dp)*used(3)
+    r = max(rsearch, sym*radkern*h(k))
+    keep(k) = merge(1._dp, 0._dp, g1*g1 + g2*g2 + g3*g3 < margin2*r*r)
+ enddo
+end subroutine leaf_particles_in_reach
+
 !> Squared distance of the point dc from the box of half-widths half about the origin (0 inside;
 !! periodic directions wrapped to the nearest image). With dc the offset between two boxes'
 !! centres and half the sum of their half-widths, the squared gap between the boxes; with half
@@ -316,15 +341,11 @@ end subroutine get_candidates
 !! corner from the first.
 pure real(dp) function box_gap2(dc, half)
  real(dp), intent(in) :: dc(3), half(3)
- real(dp) :: c, g
- integer  :: d
- box_gap2 = 0._dp
- do d = 1, ndim
-    c = dc(d)
-    if (periodic(d)) c = c - pwrap(d)*floor(c*rwrap(d) + 0.5_dp)
-    g = abs(c) - half(d)
-    if (g > 0._dp) box_gap2 = box_gap2 + g*g
- enddo
+ real(dp) :: g(3)
+ g = max(abs(nearest_image(dc, pwrap, rwrap)) - half, 0._dp)
+ box_gap2 = g(1)*g(1)
+ if (ndim > 1) box_gap2 = box_gap2 + g(2)*g(2)
+ if (ndim > 2) box_gap2 = box_gap2 + g(3)*g(3)
 end function box_gap2
 
 !> Reorder idx so that idx(k) holds the k-th smallest key(idx(:)) (Hoare's quickselect).
