@@ -106,10 +106,15 @@ def test_phantom_comparison_needs_a_phantom_checkout(tmp_path, monkeypatch):
     from grsph.apps import phantom_bench
 
     monkeypatch.delenv("PHANTOM_DIR", raising=False)
-    for section in (phantom_bench.srshock_section, phantom_bench.michel_section):
+    sections = (
+        phantom_bench.srshock_section,
+        phantom_bench.michel_section,
+        phantom_bench.disc_section,
+    )
+    for section in sections:
         assert section().startswith("Not measured")
     monkeypatch.setenv("PHANTOM_DIR", str(tmp_path))
-    for section in (phantom_bench.srshock_section, phantom_bench.michel_section):
+    for section in sections:
         with pytest.raises(
             SystemExit, match=f"PHANTOM_DIR={tmp_path}: not a PHANTOM source checkout"
         ):
@@ -192,3 +197,40 @@ def test_side_by_side_runs_alternate():
     assert (
         "| PHANTOM | 10 | 1 | 1.0 (3, 1) |" in table and "| grsph | 10 | 1 | 2.0 (2, 4) |" in table
     )
+
+
+def test_peak_memory_is_the_process_own(tmp_path):
+    """The side-by-side memory is each process's own peak RSS: a child holding 300 MB reports at
+    least that, a bare interpreter run after it far less (not the largest child so far, as
+    RUSAGE_CHILDREN would); a failing command is an error naming it and showing its output."""
+    import sys
+
+    from grsph.apps import phantom_bench
+
+    hold = "b = bytearray(300_000_000); b[::4096] = b'x' * len(b[::4096]); print('held')"
+    _, out, big = phantom_bench._measured([sys.executable, "-c", hold], tmp_path, 1)
+    _, _, small = phantom_bench._measured([sys.executable, "-c", "pass"], tmp_path, 1)
+    assert out.strip() == "held" and big >= 300e6 and small < 100e6
+    with pytest.raises(SystemExit, match=r"-c raise SystemExit\('no'\) in .* failed:\nno"):
+        phantom_bench._measured([sys.executable, "-c", "raise SystemExit('no')"], tmp_path, 1)
+
+
+def test_phantom_disc_tilt_is_measured_as_grsph_measures_its_own(tmp_path):
+    """grsph's disc dumps written as PHANTOM dumps give the same largest change of tilt by the
+    PHANTOM side's measure (read as Boyer-Lindquist Kerr, a = 0.9) as grsph's own dumps (to
+    round-off: the PHANTOM dump carries grsph's whole state)."""
+    from grsph.apps import phantom_bench
+    from grsph.dump import read_dump
+    from grsph.phantom import to_phantom, write_phantom
+    from grsph.scene import setup_and_run
+
+    last, _ = setup_and_run("disc", ["npart=3000", "tmax=2", "ndumps=1"], tmp_path)
+    first = read_dump(tmp_path / "disc_00000.h5")
+    for name, d in (("disc_00000", first), ("disc_00001", last)):
+        write_phantom(tmp_path / name, to_phantom(d))
+    got = phantom_bench._disc_tilt_change(
+        phantom_bench._phantom_as_grsph(tmp_path / "disc_00000", 0.9),
+        phantom_bench._phantom_as_grsph(tmp_path / "disc_00001", 0.9),
+    )
+    want = phantom_bench._disc_tilt_change(first, last)
+    assert want > 0 and got == pytest.approx(want, rel=1e-9)

@@ -38,7 +38,6 @@ from grsph.dump import (
     write_dump,
 )
 from grsph.evfile import EvFile, diagnostics, trajectory_columns, trajectory_row
-from grsph.inject import MichelInflow
 from grsph.particles import ITYPE_BOUNDARY, Particles
 from grsph.runlock import PrefixLock
 from grsph.stopsignals import StopRequests
@@ -146,7 +145,12 @@ class HydroStepper:
         self.p, self.ien = p, values["cons2prim"]["ien_type"]
         self.pmass = float(p.massoftype[0])
         self.nsubsteps = 0
-        self.inflow = MichelInflow.from_header(hdr) if hdr.get("inject") == "michel" else None
+        self.inflow = None
+        if hdr.get("inject") == "michel":
+            # imported here: the analytic flows and scipy (~50 MB resident) serve only the runs that inject
+            from grsph.inject import MichelInflow
+
+            self.inflow = MichelInflow.from_header(hdr)
         self.individual = bool(values["timestep"]["ind_timesteps"])
         self.dtmax = float(values["run"]["dtmax"])
         self.bins_t0 = float(hdr.get("bins_t0", dump.time))

@@ -36,7 +36,10 @@ module density
  integer,  public, protected :: iweight = iweight_auto
  real(dp), parameter, public :: phi_floor = 0.1_dp   !< the least weight (module header)
  integer,  parameter :: itsmax_h = 50
- real(dp), parameter :: hmargin = 1.2_dp          !< candidate radius, in units of the leaf's max h
+ !> candidate radius, in units of the leaf's max h: the h iteration sums over the particles within
+ !! hmargin radkern h, hmargin^3 times its neighbours (1.2 took the Michel flow's density distances and
+ !! sums 15 % more time than 1.1); an h that grows beyond widens the list and is solved again
+ real(dp), parameter :: hmargin = 1.1_dp
  public :: set_density_params, get_density, weighted_density, density_weights, lapse_weight, weight_of
 
 contains

@@ -46,7 +46,7 @@ from grsph import core, params
 from grsph.analytic import coordinates, kerr
 from grsph.analytic import schwarzschild as sw
 from grsph.analytic.polytrope import lane_emden
-from grsph.apps.phantom_bench import michel_section, srshock_section
+from grsph.apps.phantom_bench import disc_section, michel_section, srshock_section
 from grsph.variants import KERNELS
 
 
@@ -1294,6 +1294,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "cons2prim": cons2prim_section,
     "phantom": srshock_section,
     "phantom_michel": michel_section,
+    "phantom_disc": disc_section,
 }
 
 

@@ -2,7 +2,8 @@
 (PHANTOM_DIR), runs its srshock set-up (Marti & Mueller's problem 1 as a 3D close-packed slab,
 quintic kernel) and its Bondi injection set-up (Michel's flow, LP19's test) alternately with
 grsph's matching runs, each with the same threads, and reports particle-steps per second, time to
-solution and the L1 errors at the same time for both.
+solution and the L1 errors at the same time for both, the peak memory of both on the slab, and the
+rates of PHANTOM's tilted Kerr disc (grdisc) and grsph's disc scene.
 
 PHANTOM is run, never copied: its set-up is driven through its own prompts and input file.
 Absolute rates do not carry from one machine to another; the ratios measured here do."""
@@ -13,6 +14,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -99,15 +101,39 @@ def _set_keys(path: Path, values: dict[str, str]) -> None:
 
 def _timed(cmd: list[str], cwd: Path, threads: int, stdin: str = "") -> tuple[float, str]:
     """(wall seconds, output) of a command run with threads OpenMP threads."""
+    wall, out, _ = _measured(cmd, cwd, threads, stdin)
+    return wall, out
+
+
+#: runs argv[1:] and writes its peak RSS (kB) as the last line of stderr: a child's ru_maxrss starts
+#: at its parent's resident size when it forks (Linux records the copied address space's peak at
+#: exec), so the measured process is started from this small interpreter, not from the bench's own
+_PEAK_RSS = (
+    "import resource, subprocess, sys; done = subprocess.run(sys.argv[1:]); "
+    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, file=sys.stderr); "
+    "sys.exit(done.returncode)"
+)
+
+
+def _measured(cmd: list[str], cwd: Path, threads: int, stdin: str = "") -> tuple[float, str, int]:
+    """(wall seconds, output, peak resident memory in bytes) of a command run with threads OpenMP
+    threads (the peak is the process's own: _PEAK_RSS)."""
     env = {**os.environ, "OMP_NUM_THREADS": str(threads)}
     t0 = time.perf_counter()
-    done = subprocess.run(cmd, cwd=cwd, env=env, input=stdin, capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-c", _PEAK_RSS, *cmd],
+        cwd=cwd,
+        env=env,
+        input=stdin,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     wall = time.perf_counter() - t0
+    out, _, peak = done.stdout.rstrip("\n").rpartition("\n")
     if done.returncode != 0:
-        raise SystemExit(
-            f"{' '.join(cmd)} in {cwd} failed:\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
-        )
-    return wall, done.stdout
+        raise SystemExit(f"{' '.join(cmd)} in {cwd} failed:\n{out[-4000:]}")
+    return wall, out, int(peak) * 1024  # Linux reports kilobytes
 
 
 def phantom_setup(bindir: Path, rundir: Path, nx: int, tmax: float) -> Path:
@@ -220,13 +246,49 @@ def srshock_section(nx: int = 128, tmax: float = 0.2, repeats: int = 2, threads:
         )
         own = grsph_slab(nx, nyz, tmax, threads, 0.0)
         runs.setdefault(own.code, []).append(own)
+        memory = memory_table(bindir, work, (nx, 2 * nx), threads)
     intro = (
         f"MM1 as a 3D close-packed slab (quintic kernel) to t = {tmax}, nx = {nx} across the left state: "
         f"PHANTOM's srshock, and grsph's slab with nyz = {nyz} (the same cross section); {threads} threads "
         f"each, the two alternated {repeats} times (best wall time, every run's in brackets), then grsph at its "
         "own slab hfact once."
     )
-    return comparison_table(intro, runs)
+    return comparison_table(intro, runs) + "\n\n" + memory
+
+
+def memory_table(bindir: Path, work: Path, nxs: tuple[int, int], threads: int) -> str:
+    """Peak resident memory of PHANTOM's srshock and of grsph's matching MM1 slab at two
+    resolutions, each code set up first and then run for a few steps (t = 0.002) in a process of
+    its own (phantom NAME.in, grsph-run NAME.in), measured the same way (the process's peak RSS:
+    the executable, the interpreter and its libraries, and every array): the total per particle
+    at each size and the growth per added particle between the two."""
+    rows: dict[str, list[tuple[int, int]]] = {"PHANTOM": [], "grsph": []}
+    tmax = 0.002
+    for nx in nxs:
+        rundir = work / f"mem{nx}"
+        first = phantom_setup(bindir, rundir, nx, tmax)
+        n = len(read_phantom(first).arrays["x"][1])
+        _, _, rss = _measured([str(bindir / "phantom"), "shock.in"], rundir, threads)
+        rows["PHANTOM"].append((n, rss))
+        nyz = matching_nyz(nx, n, work / "probe")
+        rows["grsph"].append(_grsph_slab_memory(work / f"mem{nx}-grsph", nx, nyz, tmax, threads))
+    head = ["code", *(f"nx = {nx}: particles, peak MB, bytes/particle" for nx in nxs)]
+    head.append("bytes per added particle")
+    lines = [
+        f"Peak resident memory of a run of the same slab at nx = {nxs[0]} and {nxs[1]} for a few steps "
+        f"(t = {tmax}), {threads} threads, each code set up first and then run in a process of its own "
+        "(phantom shock.in, grsph-run shocktube.in) and measured the same way (the process's peak resident "
+        "memory: executable, interpreter and libraries, and every array), per particle, and its growth "
+        "per added particle between the two sizes.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
+    for code, sizes in rows.items():
+        cells = [f"{n}, {rss / 1e6:.0f}, {rss / n:.0f}" for n, rss in sizes]
+        (n0, m0), (n1, m1) = sizes
+        lines.append(f"| {code} | {' | '.join(cells)} | {(m1 - m0) / (n1 - n0):.0f} |")
+    return "\n".join(lines)
 
 
 def alternate(repeats: int, *runs: Callable[[], Run]) -> dict[str, list[Run]]:
@@ -245,7 +307,7 @@ def comparison_table(intro: str, runs: dict[str, list[Run]]) -> str:
     best = {code: min(rs, key=lambda r: r.wall) for code, rs in runs.items()}
     ph = best["PHANTOM"]
     names = list(ph.errors)
-    label = {"rho": "L1(rho)", "v": "L1(v_r)", "u": "L1(u)"}
+    label = {"rho": "L1(rho)", "v": "L1(v_r)", "u": "L1(u)", "tilt": "largest tilt change [deg]"}
     head = ["code", "particles", "steps", "wall [s]", "particle-steps/s", "rate / PHANTOM's"]
     head += ["time to solution / PHANTOM's", *(label.get(n, n) for n in names)]
     lines = [intro, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -372,5 +434,115 @@ def michel_section(nfreq: int = 25, tmax: float = 20.0, repeats: int = 2, thread
         f"michel scene, {threads} threads each, the two alternated {repeats} times (best wall time, every run's in "
         "brackets). Particles: the mean of the first and last dumps' live gas; L1 over the gas between 3M and 15M, "
         "the mean relative error per particle, for both codes by grsph's measure."
+    )
+    return comparison_table(intro, runs)
+
+
+def _grsph_slab_memory(
+    rundir: Path, nx: int, nyz: int, tmax: float, threads: int
+) -> tuple[int, int]:
+    """(particles, peak resident bytes) of grsph-run on the MM1 slab (hfact 1.0) set up in rundir."""
+    from grsph.dump import read_dump
+    from grsph.scene import setup
+
+    _fresh(rundir)
+    settings = [
+        "preset=mm1",
+        f"nx={nx}",
+        f"nyz={nyz}",
+        "ndim=3",
+        f"tmax={tmax}",
+        "ndumps=1",
+        "hfact=1.0",
+    ]
+    files = setup("shocktube", settings, rundir)
+    n = read_dump(files.dumpfile).particles.n
+    run = "import sys; from grsph.apps.cli import run_main; sys.exit(run_main())"
+    _, _, rss = _measured(
+        [sys.executable, "-c", run, "--quiet", files.infile.name], rundir, threads
+    )
+    return n, rss
+
+
+def phantom_disc_setup(bindir: Path, rundir: Path, npart: int, tmax: float) -> Path:
+    """PHANTOM's grdisc set up with its defaults (1e6 M_sun hole of spin 0.9, 10 M_sun disc from 4M
+    to 160M, H/R 0.05, 3 degrees of tilt, accretion radius 4M) and npart particles in a fresh
+    rundir, its input file set to run to tmax with one full dump at the end; the initial dump's path."""
+    _fresh(rundir)
+    setup = [str(bindir / "phantomsetup"), "disc", f"--np={npart}"]
+    _timed(setup, rundir, 1)  # writes disc.setup with the defaults and stops
+    _timed(setup, rundir, 1)  # reads it: writes disc.in and the initial dump
+    _set_keys(rundir / "disc.in", {"tmax": f"{tmax}", "dtmax": f"{tmax}", "nfulldump": "1"})
+    return _initial_dump(rundir, "disc")
+
+
+def _disc_tilt_change(first, last) -> float:
+    """The largest change of the rings' tilt (degrees) between two grsph dumps of the disc, in 20
+    shells from 4M to 160M (setups.disc.ring_axes)."""
+    import numpy as np
+
+    from grsph.setups.disc import ring_axes
+
+    edges = np.geomspace(4, 160, 21)
+    tilt = ring_axes(last, edges)["tilt"] - ring_axes(first, edges)["tilt"]
+    return float(np.degrees(np.nanmax(np.abs(tilt))))
+
+
+def _phantom_as_grsph(path: Path, spin: float):
+    """A PHANTOM disc dump read as a grsph dump (Boyer-Lindquist Kerr, cubic kernel)."""
+    from grsph.dump import Dump
+    from grsph.phantom import from_phantom
+
+    header, p, _ = from_phantom(read_phantom(path), path, metric="kerr", spin=spin, kernel="cubic")
+    return Dump(header, p)
+
+
+def phantom_disc(bindir: Path, rundir: Path, npart: int, tmax: float, threads: int) -> Run:
+    """PHANTOM's tilted Kerr disc run to tmax with global steps: the largest change of tilt."""
+    first_path = phantom_disc_setup(bindir, rundir, npart, tmax)
+    first = _phantom_as_grsph(first_path, 0.9)
+    wall, out = _timed([str(bindir / "phantom"), "disc.in"], rundir, threads)
+    last = _phantom_as_grsph(rundir / "disc_00001", 0.9)
+    n = (int((first.particles.h > 0).sum()) + int((last.particles.h > 0).sum())) // 2
+    tilt = _disc_tilt_change(first, last)
+    return Run("PHANTOM", n, _phantom_steps(out, rundir), wall, {"tilt": tilt})
+
+
+def grsph_disc(npart: int, tmax: float) -> Run:
+    """grsph's disc scene (the same set-up as grdisc's defaults) with global steps to tmax."""
+    from grsph.apps.bench import scene_run
+
+    settings = [f"npart={npart}", f"tmax={tmax}", "ndumps=1", "ind_timesteps=false"]
+    first, last, result, _ = scene_run("disc", settings)
+    n = (int((first.particles.h > 0).sum()) + int((last.particles.h > 0).sum())) // 2
+    tilt = _disc_tilt_change(first, last)
+    return Run("grsph", n, round(result.steps_this_run / n), result.walltime, {"tilt": tilt})
+
+
+def disc_section(
+    npart: int = 100_000, tmax: float = 20.0, repeats: int = 2, threads: int = 2
+) -> str:
+    """Section 20: PHANTOM's grdisc (GR build, Kerr metric, global steps) and grsph's disc scene,
+    alternately, repeats times each."""
+    src = phantom_dir()
+    if src is None:
+        return "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
+    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
+        work = Path(tmp)
+        # grdisc's default build is Newtonian with a precession term and individual steps
+        extra = ["GR=yes", "METRIC=kerr", "IND_TIMESTEPS=no"]
+        bindir = build_phantom(src, "grdisc", work / "grdisc", extra)
+        runs = alternate(
+            repeats,
+            lambda: phantom_disc(bindir, work / "run", npart, tmax, threads),
+            lambda: grsph_disc(npart, tmax),
+        )
+    intro = (
+        f"The tilted disc around an a = 0.9 hole (grdisc's defaults: {npart} particles from 4M to 160M, H/R "
+        f"0.05, 3 degrees of tilt, cubic kernel, accretion radius 4M, Boyer-Lindquist), to t = {tmax:g}M with "
+        f"global steps: PHANTOM's GR build of grdisc and grsph's disc scene, {threads} threads each, the two "
+        f"alternated {repeats} times (best wall time, every run's in brackets). Particles: the mean of the first "
+        "and last dumps' live gas; the last column is the largest change of the rings' tilt in degrees "
+        "(20 shells, setups/disc.py: ring_axes), by grsph's measure for both."
     )
     return comparison_table(intro, runs)
