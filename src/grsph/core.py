@@ -20,6 +20,28 @@ from grsph.variants import ENERGY_VARIABLES, VISCOSITIES, kernel, metric
 
 api = _core.api
 
+
+def _keep_freed_memory() -> None:
+    """Have glibc's malloc keep freed memory in the heap for reuse instead of returning it to the
+    kernel. Each step allocates and frees some thirty per-particle work arrays in the core (and
+    numpy its temporaries); above malloc's default thresholds every one was a fresh mapping the
+    kernel had to fault in and zero page by page on first touch, mostly in the serial parts of
+    the step: a 7e4-particle slab spent 3 % of its time there, and the change took 3-4 % off its
+    steps. The peak memory is that of the arrays themselves either way. Other C libraries are
+    left as they are."""
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3  # glibc's malloc.h
+    mallopt(m_mmap_threshold, 32 * 2**20)  # the largest glibc allows on 64-bit systems
+    mallopt(m_trim_threshold, 2**30)
+
+
+_keep_freed_memory()
+
 #: Messages for the codes of src/fortran/base/errors.f90 (a test checks they stay in step).
 ERROR_MESSAGES: dict[int, str] = {
     1: "unknown metric selector",
