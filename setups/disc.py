@@ -238,3 +238,11 @@ def ring_axes(d, edges: np.ndarray) -> dict[str, np.ndarray]:
         "count": count,
         "nodal": nodal,
     }
+
+
+def largest_tilt_change(first, last, edges: np.ndarray | None = None) -> float:
+    """The largest change of the rings' tilt (degrees) between two dumps of a disc, in shells of BL
+    radius between ``edges`` (default: 20 logarithmic shells from 4M to 160M, grdisc's extent)."""
+    edges = np.geomspace(4, 160, 21) if edges is None else edges
+    tilt = ring_axes(last, edges)["tilt"] - ring_axes(first, edges)["tilt"]
+    return float(np.degrees(np.nanmax(np.abs(tilt))))

@@ -219,6 +219,8 @@ def test_phantom_disc_tilt_is_measured_as_grsph_measures_its_own(tmp_path):
     """grsph's disc dumps written as PHANTOM dumps give the same largest change of tilt by the
     PHANTOM side's measure (read as Boyer-Lindquist Kerr, a = 0.9) as grsph's own dumps (to
     round-off: the PHANTOM dump carries grsph's whole state)."""
+    from grsph.setups.disc import largest_tilt_change
+
     from grsph.apps import phantom_bench
     from grsph.dump import read_dump
     from grsph.phantom import to_phantom, write_phantom
@@ -228,9 +230,9 @@ def test_phantom_disc_tilt_is_measured_as_grsph_measures_its_own(tmp_path):
     first = read_dump(tmp_path / "disc_00000.h5")
     for name, d in (("disc_00000", first), ("disc_00001", last)):
         write_phantom(tmp_path / name, to_phantom(d))
-    got = phantom_bench._disc_tilt_change(
+    got = largest_tilt_change(
         phantom_bench._phantom_as_grsph(tmp_path / "disc_00000", 0.9),
         phantom_bench._phantom_as_grsph(tmp_path / "disc_00001", 0.9),
     )
-    want = phantom_bench._disc_tilt_change(first, last)
+    want = largest_tilt_change(first, last)
     assert want > 0 and got == pytest.approx(want, rel=1e-9)

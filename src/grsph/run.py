@@ -147,7 +147,7 @@ class HydroStepper:
         self.nsubsteps = 0
         self.inflow = None
         if hdr.get("inject") == "michel":
-            # imported here: the analytic flows and scipy (~50 MB resident) serve only the runs that inject
+            # imported here: the analytic flows and scipy (~45 MB resident) serve only the runs that inject
             from grsph.inject import MichelInflow
 
             self.inflow = MichelInflow.from_header(hdr)

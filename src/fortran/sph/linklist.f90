@@ -249,8 +249,8 @@ end subroutine leaf_candidates
 
 !> The tree walk of leaf_candidates. ncand > size(cand) on return means the buffer was too
 !! small (nothing else is valid; call again with ncand entries). rreach is the largest search
-!! radius of the nodes accepted. The particles of an accepted leaf are tested one by one against
-!! the box (the same test with the particle's own reach): a whole leaf near the box brought about
+!! radius of the nodes accepted. The particles of an accepted leaf are tested against the box
+!! (leaf_particles_in_reach, with each particle's own reach): a whole leaf near the box brought about
 !! twelve candidates for each neighbour of a particle (1e5-particle star, cubic kernel), each of
 !! them a distance in every neighbour loop; the candidates kept stay in tree order, so the sums
 !! over neighbours are unchanged, and those dropped are beyond reach by a margin of 1e-10 of it

@@ -683,7 +683,7 @@ def lp19_section() -> str:
     """Section 15: LP19's blast wave as PHANTOM's srblast sets it up, at three resolutions, and the
     tilted disc of 1e5 particles (PHANTOM's grdisc) with global and individual steps."""
     from grsph.setups.blastwave import shell_radii
-    from grsph.setups.disc import ring_axes
+    from grsph.setups.disc import largest_tilt_change
 
     rows = []
     for npartx in (20, 30, 40):
@@ -718,11 +718,9 @@ def lp19_section() -> str:
     for ind in (False, True):
         settings = ["tmax=20", "ndumps=1", f"ind_timesteps={'true' if ind else 'false'}"]
         first, last, result, _ = scene_run("disc", settings)
-        edges = np.geomspace(4, 160, 21)
-        tilt = np.degrees(ring_axes(last, edges)["tilt"] - ring_axes(first, edges)["tilt"])
         rows.append(["individual" if ind else "global", str(last.particles.n), f"{result.walltime:.1f}",
                      f"{result.steps_this_run / result.integration_time:.3g}",
-                     f"{np.nanmax(np.abs(tilt)):.2f}"])  # fmt: skip
+                     f"{largest_tilt_change(first, last):.2f}"])  # fmt: skip
     disc = _table(
         ["steps", "particles", "wall [s] to t = 20M", "updates/s", "largest tilt change [deg]"],
         rows,

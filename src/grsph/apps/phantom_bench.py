@@ -476,16 +476,9 @@ def phantom_disc_setup(bindir: Path, rundir: Path, npart: int, tmax: float) -> P
     return _initial_dump(rundir, "disc")
 
 
-def _disc_tilt_change(first, last) -> float:
-    """The largest change of the rings' tilt (degrees) between two grsph dumps of the disc, in 20
-    shells from 4M to 160M (setups.disc.ring_axes)."""
-    import numpy as np
-
-    from grsph.setups.disc import ring_axes
-
-    edges = np.geomspace(4, 160, 21)
-    tilt = ring_axes(last, edges)["tilt"] - ring_axes(first, edges)["tilt"]
-    return float(np.degrees(np.nanmax(np.abs(tilt))))
+def _mean_live(first, last) -> int:
+    """The mean number of live (not accreted) particles of two grsph dumps."""
+    return (int(first.particles.alive.sum()) + int(last.particles.alive.sum())) // 2
 
 
 def _phantom_as_grsph(path: Path, spin: float):
@@ -500,22 +493,28 @@ def _phantom_as_grsph(path: Path, spin: float):
 def phantom_disc(bindir: Path, rundir: Path, npart: int, tmax: float, threads: int) -> Run:
     """PHANTOM's tilted Kerr disc run to tmax with global steps: the largest change of tilt."""
     first_path = phantom_disc_setup(bindir, rundir, npart, tmax)
-    first = _phantom_as_grsph(first_path, 0.9)
+    from grsph import params
+    from grsph.setups import disc
+
+    spin = params.defaults(disc.SCHEMA)["disc"]["spin"]  # grdisc's default too
+    first = _phantom_as_grsph(first_path, spin)
     wall, out = _timed([str(bindir / "phantom"), "disc.in"], rundir, threads)
-    last = _phantom_as_grsph(rundir / "disc_00001", 0.9)
-    n = (int((first.particles.h > 0).sum()) + int((last.particles.h > 0).sum())) // 2
-    tilt = _disc_tilt_change(first, last)
-    return Run("PHANTOM", n, _phantom_steps(out, rundir), wall, {"tilt": tilt})
+    last = _phantom_as_grsph(rundir / "disc_00001", spin)
+    tilt = disc.largest_tilt_change(first, last)
+    return Run(
+        "PHANTOM", _mean_live(first, last), _phantom_steps(out, rundir), wall, {"tilt": tilt}
+    )
 
 
 def grsph_disc(npart: int, tmax: float) -> Run:
     """grsph's disc scene (the same set-up as grdisc's defaults) with global steps to tmax."""
     from grsph.apps.bench import scene_run
+    from grsph.setups.disc import largest_tilt_change
 
     settings = [f"npart={npart}", f"tmax={tmax}", "ndumps=1", "ind_timesteps=false"]
     first, last, result, _ = scene_run("disc", settings)
-    n = (int((first.particles.h > 0).sum()) + int((last.particles.h > 0).sum())) // 2
-    tilt = _disc_tilt_change(first, last)
+    n = _mean_live(first, last)
+    tilt = largest_tilt_change(first, last)
     return Run("grsph", n, round(result.steps_this_run / n), result.walltime, {"tilt": tilt})
 
 
