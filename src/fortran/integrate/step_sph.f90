@@ -65,13 +65,16 @@ module step_sph
  !! state at the start of the step (x0, p0, en0, and for the energy form its entropy ent0, the
  !! fall-back of cons2prim:dual_energy_primitive), the momentum after the half kick and the metric
  !! part (pm) and the energy variable after the half kick (enhalf), the position at the end of
- !! the step (xend, wrapped into a periodic box) and the displacement dx to it (unwrapped), the
- !! velocities (v0, v1) and metric forces (g0, g1) at the start and end of the metric part (the
- !! path between, module header), and its self-gravity from the last time it was computed
- !! (gself, the grad-h coefficients gradh).
+ !! the step (xend, wrapped into a periodic box), and its self-gravity from the last time it was
+ !! computed (gself, the grad-h coefficients gradh). With paths set (individual timesteps: a
+ !! particle is seen between the ends of its step) also the displacement dx to xend (unwrapped)
+ !! and the velocities (v0, v1) and metric forces (g0, g1) at the start and end of the metric part
+ !! (the path between, module header). What a run does not read is not allocated (size 0): the
+ !! path with global steps, gself and gradh without self-gravity (15 and 4 reals a particle).
  type, public :: step_state_t
     real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), ent0(:), pm(:,:), enhalf(:), xend(:,:), dx(:,:)
     real(dp), allocatable :: v0(:,:), v1(:,:), g0(:,:), g1(:,:), gself(:,:), gradh(:)
+    logical :: paths = .false.
  end type step_state_t
 
  !> The limiter's data of one substep (block_steps.f90): the particles' bins, and what the force
@@ -85,12 +88,18 @@ module step_sph
 
 contains
 
-!> Space for the step state of n particles (zero self-gravity until it is computed).
-subroutine allocate_step_state(st, n)
+!> Space for the step state of n particles, with their paths if paths is set (zero self-gravity
+!! until it is computed).
+subroutine allocate_step_state(st, n, paths)
  type(step_state_t), intent(out) :: st
  integer,            intent(in)  :: n
- allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%ent0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%dx(3,n), &
-          st%v0(3,n), st%v1(3,n), st%g0(3,n), st%g1(3,n), st%gself(3,n), st%gradh(n))
+ logical,            intent(in)  :: paths
+ integer :: np, ng
+ np = merge(n, 0, paths)
+ ng = merge(n, 0, use_selfgravity)
+ st%paths = paths
+ allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%ent0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%dx(3,np), &
+          st%v0(3,np), st%v1(3,np), st%g0(3,np), st%g1(3,np), st%gself(3,ng), st%gradh(ng))
  st%x0 = 0._dp
  st%p0 = 0._dp
  st%en0 = 0._dp
@@ -118,7 +127,7 @@ subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad, dtpart)
  real(dp), intent(out), optional     :: dtpart(:)
  integer, allocatable :: ierrs(:)
  real(dp), allocatable :: gself(:,:), gradh(:)
- allocate(gself(3,fl%n), gradh(fl%n))
+ allocate(gself(3,merge(fl%n, 0, use_selfgravity)), gradh(merge(fl%n, 0, use_selfgravity)))
  gself = 0._dp
  gradh = 0._dp
  call density_and_gravity(fl, mc, gself, gradh, ierr, ibad)
@@ -177,7 +186,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
  integer :: n
  n = fl%n
  allocate(dtstep(n), dtpart(n), all_of_them(n))
- call allocate_step_state(st, n)
+ call allocate_step_state(st, n, .false.)
  dtstep = dt
  all_of_them = .true.
  call step_block(fl, mc, st, all_of_them, all_of_them, dtstep, dtstep, accradius, dtpart, nsub, ierr, ibad)
@@ -236,11 +245,13 @@ subroutine begin_steps(fl, mc, st, begin, restart, ends_now, dtstep, accradius, 
     !$omp parallel do default(none) shared(n, fl, st, begin, dtstep, ierrs) private(i)
     do i = 1, n
        if (.not. begin(i) .or. ierrs(i) /= ierr_ok) cycle
-       st%v0(:,i) = fl%vxyz(:,i)
-       st%v1(:,i) = fl%vxyz(:,i)
-       st%g0(:,i) = 0._dp
-       st%g1(:,i) = 0._dp
-       st%dx(:,i) = dtstep(i)*fl%vxyz(:,i)
+       if (st%paths) then
+          st%v0(:,i) = fl%vxyz(:,i)
+          st%v1(:,i) = fl%vxyz(:,i)
+          st%g0(:,i) = 0._dp
+          st%g1(:,i) = 0._dp
+          st%dx(:,i) = dtstep(i)*fl%vxyz(:,i)
+       endif
        st%xend(:,i) = st%x0(:,i) + dtstep(i)*fl%vxyz(:,i)
        call wrap_position(st%xend(:,i))
     enddo
@@ -470,8 +481,10 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
                           sqrtg, dgcov, s, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
     call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
-    st%v0(:,i) = s%v
-    st%g0(:,i) = fgr
+    if (st%paths) then
+       st%v0(:,i) = s%v
+       st%g0(:,i) = fgr
+    endif
     dtext = dt_metric_substep(metric_radius(s%x), fl%h(i), norm2(fgr))
     nsubi = 1
     if (dtext < dtstep(i)) nsubi = ceiling(dtstep(i)/dtext)
@@ -510,10 +523,12 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
     xnew = s%x
     call wrap_position(xnew)
     st%xend(:,i) = xnew
-    st%dx(:,i) = s%x - st%x0(:,i)
     st%pm(:,i) = s%p
-    st%v1(:,i) = s%v
-    call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, st%g1(:,i))
+    if (st%paths) then
+       st%dx(:,i) = s%x - st%x0(:,i)
+       st%v1(:,i) = s%v
+       call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, st%g1(:,i))
+    endif
     fl%w(i) = s%w
     ! the sub-steps' last evaluation is the metric at xend (unless wrapped into the box): its
     ! derivatives are read where the next step begins, the metric itself kept for a step that

@@ -80,7 +80,7 @@ contains
 !! active set: individual timesteps; the others keep theirs), from the primitive variables
 !! (dens = rho, u, pr, w) and the density results (rhostar, omega, h), with the metric of the
 !! cache mc, plus the self-gravity acceleration gself and its grad-h terms of coefficients gradh
-!! (zero without it; module header). The tree of the last density call is reused (its h are
+!! (both empty without it). The tree of the last density call is reused (its h are
 !! refreshed). dtcourant is min_a of c_cour h_a/v_sig,a and c_force sqrt(h_a/|f_a|), f_a with
 !! gravity (module header), over the particles computed; dtpart, if present, each one's own.
 !! With the timestep bins ibin (individual timesteps) present, the Saitoh & Makino (2009)
@@ -121,7 +121,12 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  gravitating = has_gravity() .or. use_selfgravity
  ntree = tree_size()
  limiting = present(ibin)
- allocate(binj(max(ntree, 1)), bin_neigh(n), bin_wake(n))
+ ! the limiter's bins in tree order and per particle (individual timesteps; else not read)
+ if (limiting) then
+    allocate(binj(max(ntree, 1)), bin_neigh(n), bin_wake(n))
+ else
+    allocate(binj(1), bin_neigh(1), bin_wake(1))
+ endif
  binj = 0
  bin_neigh = 0
  bin_wake = 0
@@ -147,7 +152,8 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  ! per-particle quantities, once, in tree order (column k is particle tree_particle(k))
  allocate(pj(nj,max(ntree, 1)), entfac(n))
  entfac = 0._dp
- !$omp parallel do default(none) shared(ntree, fl, mc, gradh, pj, entfac, ndim, cnormk, limiting, ibin, binj) &
+ !$omp parallel do default(none) &
+ !$omp shared(ntree, fl, mc, gradh, pj, entfac, ndim, cnormk, limiting, ibin, binj, use_selfgravity) &
  !$omp private(k, i, m, alpha, betaup, gammaup, lorentz)
  do k = 1, ntree
     i = tree_particle(k)
@@ -165,7 +171,8 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
     pj(jpr,k) = fl%pr(i)
     pj(jgrad,k) = cnormk/fl%h(i)**(ndim + 1)
     pj(jh1,k) = 1._dp/fl%h(i)
-    pj(jgh,k) = gradh(i)
+    pj(jgh,k) = 0._dp
+    if (use_selfgravity) pj(jgh,k) = gradh(i)   ! without self-gravity gradh is empty
     ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha
     entfac(i) = entropy_factor(fl%dens(i))*lorentz/alpha
     ! walls (fixed particles) take no steps: no bin for the limiter (PHANTOM skips boundary particles)
@@ -236,11 +243,13 @@ subroutine add_gravity_and_force_step(fl, solve, gself, c_force, dtp)
  real(dp),      intent(inout) :: dtp(:)
  real(dp) :: fnorm
  integer  :: i
- !$omp parallel do default(none) shared(fl, solve, gself, c_force, dtp) private(i, fnorm)
+ !$omp parallel do default(none) shared(fl, solve, gself, c_force, dtp, use_selfgravity) private(i, fnorm)
  do i = 1, fl%n
     if (.not. solve(i) .or. fl%ifixed(i) /= 0) cycle
-    fl%fxyz(:,i) = fl%fxyz(:,i) + gself(:,i)
-    if (fl%ien_type /= ien_entropy) fl%den(i) = fl%den(i) + dot_product(fl%vxyz(:,i), gself(:,i))
+    if (use_selfgravity) then     ! (without it gself is empty)
+       fl%fxyz(:,i) = fl%fxyz(:,i) + gself(:,i)
+       if (fl%ien_type /= ien_entropy) fl%den(i) = fl%den(i) + dot_product(fl%vxyz(:,i), gself(:,i))
+    endif
     fnorm = norm2(fl%fxyz(:,i))
     if (fnorm > 1.e-300_dp*fl%h(i)) dtp(i) = min(dtp(i), c_force*sqrt(fl%h(i)/fnorm))   ! h/|f| stays finite
  enddo
