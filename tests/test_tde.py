@@ -13,7 +13,7 @@ from grsph import core
 from grsph.analytic import kerr
 from grsph.apps.cli import plot_main
 from grsph.dump import read_dump
-from grsph.evfile import read_ev
+from grsph.evfile import energy_and_lorentz, read_ev
 from grsph.params import ParamError
 from grsph.scene import setup, setup_and_run
 
@@ -287,9 +287,10 @@ def test_hard_cases_spinning_holes_inclined_kerr_schild(star_dump, tmp_path, spi
 def test_debris_through_the_kerr_schild_horizon_stays_physical(star_dump, tmp_path):
     """A hard case: beta = 11 parabolic around a = 0 in Kerr-Schild (pericentre 4.3M, just outside the marginally
     bound 4M): about 40 % of the gas falls through the horizon and is accreted at r = 1M inside it; the run stays
-    finite and the rest mass is accounted for (live + accreted = the star's, to round-off). (The total energy is not
-    yet closed here: the gas loses about 8 Delta-epsilon per unit accreted mass inside the horizon, whatever the
-    step; test particles on such orbits conserve it to 0.02 Delta-epsilon; open in the hard-cases issue.)"""
+    finite, the rest mass is accounted for (live + accreted = the star's, to round-off), and the energy to 1.2
+    Delta-epsilon of the star's, the accreted energy counted with the pdV work each removal takes from the live gas
+    (step_sph.f90: add_removal_work; measured 0.80: the work, 3.5, is first order in the particle mass and counts
+    the live gas's loss, 2.7, 30 % high in this plunge, where many neighbours go at once; docs/theory.md)."""
     d, _ = setup_and_run("tde", [f"relaxed_dump={star_dump}", "npart=1000", "beta=11", "ecc=1",
                                  "metric=kerrschild", "r0=2", "ndumps=4"], tmp_path)  # fmt: skip
     f = d.particles.fluid
@@ -297,8 +298,14 @@ def test_debris_through_the_kerr_schild_horizon_stays_physical(star_dump, tmp_pa
     assert all(np.all(np.isfinite(f[k][live])) for k in ("dens", "u", "pr", "en"))
     ev = read_ev(tmp_path / "tde.ev")
     mstar = float(d.header["star_mass"])
+    scale = mstar * float(d.header["tde_deps"])
     assert 0.2 < ev["macc"][-1] / mstar < 0.6
     assert abs(ev["mass"][-1] + ev["macc"][-1] - mstar) < 1e-12 * mstar
+    assert np.abs(ev["etot"] - ev["etot"][0]).max() < 1.2 * scale
+    energy, _, _ = energy_and_lorentz(d.particles)
+    dead = ~live
+    own = np.sum(d.particles.mass[dead] * energy[dead])  # the accreted gas's e alone
+    assert ev["eacc"][-1] - own > 3 * abs(ev["etot"][-1] - ev["etot"][0])
 
 
 def test_every_key_of_the_scene_changed(tmp_path):

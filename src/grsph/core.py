@@ -78,9 +78,17 @@ class Interrupted(Exception):  # noqa: N818 (a request, not an error)
     done; with individual timesteps a synchronisation point, ``tick`` on the interval's grid) or
     None (test particles: the arrays are partly advanced)."""
 
-    def __init__(self, time: float | None, dtnext: float = 0.0, nupdates: int = 0, tick: int = 0):
+    def __init__(
+        self,
+        time: float | None,
+        dtnext: float = 0.0,
+        nupdates: int = 0,
+        tick: int = 0,
+        removal_work: float = 0.0,
+    ):
         super().__init__("interrupted on request")
         self.time, self.dtnext, self.nupdates, self.tick = time, dtnext, nupdates, tick
+        self.removal_work = removal_work  #: the fluid's accretion work reached (evolve_hydro)
 
 
 def no_interrupt() -> np.ndarray:
@@ -549,7 +557,7 @@ def _hydro(
 def derivs_hydro(p, pmass: float, ien_type: str, dtmax: float = 0.0) -> float:
     """Density, primitives and forces of the current state in place; returns the next Courant
     step. With dtmax > 0, p.fluid["ibin"] gets each particle's timestep bin in intervals dtmax."""
-    clock = np.zeros(3)
+    clock = np.zeros(4)
     *_, ierr, ibad = _hydro(1, p, clock, dtmax, pmass, ien_type)
     check(ierr, ibad, "derivs", _fluid_describer(p, ien_type))
     return float(clock[1])
@@ -563,21 +571,24 @@ def evolve_hydro(
     pmass: float,
     ien_type: str,
     interrupt: np.ndarray | None = None,
-) -> tuple[float, int, int, int]:
+    removal_work: float = 0.0,
+) -> tuple[float, int, int, int, float]:
     """Advance the fluid from t to tout in place; returns (next Courant step, steps, particle-updates,
-    particle-sub-steps of the metric force). If ``interrupt`` (no_interrupt()) is set meanwhile,
-    raises Interrupted at the next step boundary, with the time reached."""
-    clock = np.array([t, dtnext, 0.0])
+    particle-sub-steps of the metric force, removal_work): removal_work accumulates the energy
+    accretion takes from the live gas besides the accreted particles' own (entropy form;
+    step_sph.f90: add_removal_work). If ``interrupt`` (no_interrupt()) is set meanwhile, raises
+    Interrupted at the next step boundary, with the time reached."""
+    clock = np.array([t, dtnext, 0.0, removal_work])
     nsteps, nupdates, nsub, ierr, ibad = _hydro(2, p, clock, tout, pmass, ien_type, interrupt)
     if ierr == IERR_INTERRUPTED:
-        raise Interrupted(float(clock[0]), float(clock[1]), int(nupdates))
+        raise Interrupted(float(clock[0]), float(clock[1]), int(nupdates), 0, float(clock[3]))
     check(
         ierr,
         ibad,
         f"evolve from t={t} to {tout} (stopped at t={clock[0]})",
         _fluid_describer(p, ien_type),
     )
-    return float(clock[1]), int(nsteps), int(nupdates), int(nsub)
+    return float(clock[1]), int(nsteps), int(nupdates), int(nsub), float(clock[3])
 
 
 #: the finest bin of individual timesteps (block_steps.f90: maxbin), and the ticks of a grid
@@ -610,21 +621,22 @@ def evolve_hydro_blocks(
     pmass: float,
     ien_type: str,
     interrupt: np.ndarray | None = None,
-) -> tuple[float, int, int, int, int]:
+    removal_work: float = 0.0,
+) -> tuple[float, int, int, int, int, float]:
     """Advance the fluid with individual timesteps (block_steps.f90) over the grid interval
     [t0, tout] from tick ``tick`` (0 at t0; TICKS at tout) to its end, with the bins in
     p.fluid["ibin"]; returns (time reached, tick reached, substeps, particle-updates,
-    particle-sub-steps of the metric force). If ``interrupt`` is set meanwhile, raises
-    Interrupted at the next synchronisation point (every particle's step ended), its time and
-    ``tick`` the tick reached."""
-    clock = np.array([t0, float(tick), t0])
+    particle-sub-steps of the metric force, removal_work as evolve_hydro's). If ``interrupt`` is
+    set meanwhile, raises Interrupted at the next synchronisation point (every particle's step
+    ended), its time and ``tick`` the tick reached."""
+    clock = np.array([t0, float(tick), t0, removal_work])
     nsteps, nupdates, nsub, ierr, ibad = _hydro(3, p, clock, tout, pmass, ien_type, interrupt)
     if ierr == IERR_INTERRUPTED:
-        raise Interrupted(float(clock[2]), 0.0, int(nupdates), int(clock[1]))
+        raise Interrupted(float(clock[2]), 0.0, int(nupdates), int(clock[1]), float(clock[3]))
     check(
         ierr,
         ibad,
         f"evolve from t={t0} to {tout} with individual timesteps (stopped at t={clock[2]})",
         _fluid_describer(p, ien_type),
     )
-    return float(clock[2]), int(clock[1]), int(nsteps), int(nupdates), int(nsub)
+    return float(clock[2]), int(clock[1]), int(nsteps), int(nupdates), int(nsub), float(clock[3])

@@ -5,6 +5,13 @@ include the accreted particles, whose state is frozen at accretion, so the conse
 sum_a m_a e_a and angular momentum sum_a m_a L_z,a stay constant in a stationary, axisymmetric
 metric even while particles are accreted.
 
+An accreted particle is counted with the energy it carried out of the gas. With the energy
+variable e evolved, that is its e: its neighbours keep theirs. With the entropy evolved, the
+neighbours' densities fall when it goes, and with them their energies, by the pdV work its
+pressure did on them (about m P/(rho U^0)); the core adds that work up as those neighbours next
+compute their densities (step_sph.f90: add_removal_work), and it is counted with the accreted
+energy (docs/theory.md, accretion).
+
 A restart rebuilds the file to match the dumps on disk (EvFile.rebuild): after any sequence of
 kills and restarts it holds the rows the uninterrupted run would have written.
 """
@@ -23,14 +30,17 @@ from grsph.particles import Particles
 
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("time", "simulation time [GM/c^3]"),
-    ("etot", "conserved energy sum m e (e = -p_0) + epot, accreted particles included"),
+    ("etot", "conserved energy sum m e (e = -p_0) + epot, the accreted particles' eacc included"),
     ("epot", "self-gravity potential energy (1/2) sum m phi of live particles (0 without it)"),
     ("etherm", "thermal energy sum m u of live particles"),
     ("angmomz", "conserved angular momentum sum m (x p_y - y p_x), accreted included"),
     ("totmom", "|sum m p_i| of live particles"),
     ("mass", "rest mass of live particles"),
     ("macc", "accreted rest mass"),
-    ("eacc", "energy carried into the hole"),
+    (
+        "eacc",
+        "energy carried into the hole: sum m e of accreted gas, and the work its removal took",
+    ),
     ("lzacc", "angular momentum carried into the hole"),
     ("nalive", "number of live particles"),
     ("lorentzmax", "largest normal-frame Lorentz factor of live particles"),
@@ -63,10 +73,15 @@ def energy_and_lorentz(p: Particles) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def diagnostics(
-    p: Particles, t: float, nsteps: int, activity: tuple[int, int] = (0, 0)
+    p: Particles,
+    t: float,
+    nsteps: int,
+    activity: tuple[int, int] = (0, 0),
+    removal_work: float = 0.0,
 ) -> dict[str, float]:
     """One .ev row for the particles at time t; activity is the (steps, particle-updates) of the
-    interval that ended there."""
+    interval that ended there, removal_work the energy accretion has taken from the live gas
+    besides the accreted particles' own e (module header)."""
     energy, lorentz, minus_ut = energy_and_lorentz(p)
     m = p.mass
     lz = p.xyz[:, 0] * p.pxyz[:, 1] - p.xyz[:, 1] * p.pxyz[:, 0]
@@ -77,14 +92,14 @@ def diagnostics(
     etherm = float(np.sum(m[live] * p.fluid["u"][live])) if p.is_fluid else 0.0
     return {
         "time": t,
-        "etot": float(np.sum(m * energy)) + epot,
+        "etot": float(np.sum(m * energy)) + epot + removal_work,
         "epot": epot,
         "etherm": etherm,
         "angmomz": float(np.sum(m * lz)),
         "totmom": float(np.linalg.norm((m[live, None] * p.pxyz[live]).sum(axis=0))),
         "mass": float(m[live].sum()),
         "macc": float(m[dead].sum()),
-        "eacc": float(np.sum(m[dead] * energy[dead])),
+        "eacc": float(np.sum(m[dead] * energy[dead])) + removal_work,
         "lzacc": float(np.sum(m[dead] * lz[dead])),
         "nalive": int(live.sum()),
         "lorentzmax": float(lorentz[live].max()) if live.any() else 0.0,

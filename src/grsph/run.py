@@ -101,6 +101,8 @@ def configure_core(values: params.Values, header: dict | None = None) -> None:
 class DustStepper:
     """Advances test particles (ieos = 11): each particle independently to the output time."""
 
+    removal_work = 0.0  #: test particles take no energy from one another when accreted
+
     def __init__(self, dump: Dump, values: params.Values):
         self.p = dump.particles
         self._saved: tuple[np.ndarray, ...] = ()
@@ -157,6 +159,9 @@ class HydroStepper:
         self.bins_dt = float(hdr.get("bins_dt", 0.0)) if self.individual else 0.0
         self.bins_tick = int(hdr.get("bins_tick", 0)) if self.individual else 0
         self.dtnext = float(hdr.get("dtnext", 0.0))
+        #: energy accretion has taken from the live gas besides the accreted particles' own
+        #: (entropy form: step_sph.f90, add_removal_work), for the .ev's totals
+        self.removal_work = dump_removal_work(hdr)
         if not values["gravity"]["selfgravity"]:
             # phi is the self-gravity potential, 0 without it (a star relaxed with it and then run
             # without, the mock disruption, must not carry its old potential into the .ev's epot)
@@ -224,11 +229,11 @@ class HydroStepper:
 
     def _evolve(self, t: float, tout: float, interrupt: np.ndarray) -> int:
         try:
-            self.dtnext, nsteps, nupdates, nsub = core.evolve_hydro(
-                self.p, t, tout, self.dtnext, self.pmass, self.ien, interrupt
+            self.dtnext, nsteps, nupdates, nsub, self.removal_work = core.evolve_hydro(
+                self.p, t, tout, self.dtnext, self.pmass, self.ien, interrupt, self.removal_work
             )
         except core.Interrupted as exc:
-            self.dtnext = exc.dtnext
+            self.dtnext, self.removal_work = exc.dtnext, exc.removal_work
             raise
         self.nsubsteps += nsub
         self.substeps += nsteps
@@ -254,11 +259,19 @@ class HydroStepper:
             else:  # a dump of global steps: each particle in the bin of its own step
                 core.derivs_hydro(self.p, self.pmass, self.ien, tout - t0)
         try:
-            _, _, nsteps, nupdates, nsub = core.evolve_hydro_blocks(
-                self.p, t0, tout, self.bins_tick, self.pmass, self.ien, interrupt
+            *_, nsteps, nupdates, nsub, self.removal_work = core.evolve_hydro_blocks(
+                self.p,
+                t0,
+                tout,
+                self.bins_tick,
+                self.pmass,
+                self.ien,
+                interrupt,
+                self.removal_work,
             )
         except core.Interrupted as exc:
             self.bins_t0, self.bins_dt, self.bins_tick = t0, tout - t0, exc.tick
+            self.removal_work = exc.removal_work
             raise
         self.bins_t0, self.bins_dt, self.bins_tick = tout, tout - t0, 0
         live = self.p.alive & (self.p.itype != ITYPE_BOUNDARY)
@@ -280,7 +293,11 @@ class HydroStepper:
         return f", bins {int(ibin.min())}-{int(ibin.max())}, {active:.2%} active per substep"
 
     def header(self) -> dict:
-        steps = {"interval_steps": self.substeps, "interval_updates": self.updates}
+        steps = {
+            "interval_steps": self.substeps,
+            "interval_updates": self.updates,
+            "removal_work": self.removal_work,
+        }
         if not self.individual:
             return {"dtnext": self.dtnext, **steps}
         return {
@@ -416,12 +433,19 @@ def later_dumps(prefix: Path, idump: int, overwrite: bool) -> list[Path]:
 
 #: a row of the .ev or .traj: (particles, time, particle-steps so far, the steps and particle-updates
 #: of the interval that ended there: Stepper.activity, or from a dump's header) -> values
-RowMaker = Callable[[Particles, float, int, tuple[int, int]], dict[str, float]]
+#: one row of a .ev or .traj file: (particles, time, nsteps, activity, removal_work) -> values
+RowMaker = Callable[[Particles, float, int, tuple[int, int], float], dict[str, float]]
 
 
 def dump_activity(header: dict) -> tuple[int, int]:
     """The (steps, particle-updates) of the interval that ended at a dump, from its header."""
     return int(header.get("interval_steps", 0)), int(header.get("interval_updates", 0))
+
+
+def dump_removal_work(header: dict) -> float:
+    """The energy accretion had taken from the live gas by a dump, besides the accreted particles'
+    own (HydroStepper.removal_work; 0 in dumps from before it was kept)."""
+    return float(header.get("removal_work", 0.0))
 
 
 def rebuilt_rows(
@@ -439,14 +463,20 @@ def rebuilt_rows(
         if sum(time < dump.time for time in rowfile.rows()) < idump - first:
             earlier = {dump_time(path): partial(_row_from_dump, make_row, path) for path in dumps}
     nsteps = int(dump.header.get("nstep", 0))
-    row = make_row(dump.particles, dump.time, nsteps, dump_activity(dump.header))
+    header = dump.header
+    row = make_row(
+        dump.particles, dump.time, nsteps, dump_activity(header), dump_removal_work(header)
+    )
     rowfile.rebuild(dump.time, row, earlier, keep=own)
     return rowfile
 
 
 def _row_from_dump(make_row: RowMaker, path: Path) -> dict[str, float]:
     d = read_dump(path)
-    return make_row(d.particles, d.time, int(d.header.get("nstep", 0)), dump_activity(d.header))
+    nsteps = int(d.header.get("nstep", 0))
+    return make_row(
+        d.particles, d.time, nsteps, dump_activity(d.header), dump_removal_work(d.header)
+    )
 
 
 def run(
@@ -578,7 +608,7 @@ def _evolve(
                 if full_at_last_output:
                     last_good = full_dump()
                 for rowfile, make_row in rowfiles:
-                    rowfile.append(make_row(p, t, nsteps, stepper.activity()))
+                    rowfile.append(make_row(p, t, nsteps, stepper.activity(), stepper.removal_work))
                 result.outputs += 1
                 bar.update(t - bar.n)
                 rate = (nsteps - result.nsteps) / max(wallclock.perf_counter() - t0, 1e-9)

@@ -407,7 +407,9 @@ end subroutine api_fluid_fields
 !! the Courant step in and out), nsteps, nupdates and nsubsteps counting steps, particle-updates
 !! and particle-sub-steps of the metric force. Task 3 evolves it with individual timesteps over the
 !! grid interval [clock(1), tout] from the tick clock(2) (0: its start) to its end, clock(2) then
-!! the tick reached and clock(3) its time (ibin: the particles' bins; block_steps.f90).
+!! the tick reached and clock(3) its time (ibin: the particles' bins; block_steps.f90). clock(4)
+!! carries the energy accretion has taken from the live gas besides the accreted particles' own
+!! (fluid_state: removal_work), in and out.
 !! interrupt(1) may be set non-zero by another thread during tasks 2 and 3 (the GIL is released)
 !! to stop them at the next step (task 3: synchronisation point; evolve.f90).
 subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, ifixed, &
@@ -420,7 +422,7 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  !f2py threadsafe
  integer,     intent(in)            :: task, n, ien_type
  integer,     intent(inout)         :: interrupt(1)
- real(dp),    intent(inout)         :: clock(3)
+ real(dp),    intent(inout)         :: clock(4)
  real(dp),    intent(in)            :: tout, pmass
  real(dp),    intent(inout), target :: xyz(3,n), pxyz(3,n), vxyz(3,n), h(n)
  integer(i1), intent(inout), target :: ifixed(n)
@@ -438,6 +440,7 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  fl%n = n
  fl%pmass = pmass
  fl%ien_type = ien_type
+ fl%removal_work = clock(4)
  fl%xyz => xyz
  fl%pxyz => pxyz
  fl%vxyz => vxyz
@@ -468,6 +471,7 @@ subroutine api_hydro(task, n, clock, tout, pmass, ien_type, xyz, pxyz, vxyz, h, 
  case default
     ierr = ierr_bad_param
  end select
+ clock(4) = fl%removal_work
 end subroutine api_hydro
 
 !> The kernel's line-of-sight integral F(q) at n values of q^2 (render.f90; the kernel set in 3D).

@@ -18,11 +18,14 @@ module fluid_state
  !! wall flags (/= 0: not moved), then the fluid fields: entropy K or energy e, rho*, Omega,
  !! rho, u, P, the enthalpy w (also the next cons2prim guess), dp_i/dt and d(en)/dt, the
  !! self-gravity potential phi (0 without self-gravity) and, with individual timesteps, the bin
- !! of each particle's next step (block_steps.f90).
+ !! of each particle's next step (block_steps.f90). removal_work accumulates the energy that
+ !! accretion takes from the live gas besides the accreted particles' own (entropy form:
+ !! step_sph.f90:add_removal_work), carried from call to call by the caller.
  type, public :: fluid_t
     integer  :: n = 0
     real(dp) :: pmass = 0._dp
     integer  :: ien_type = 0
+    real(dp) :: removal_work = 0._dp
     real(dp),    pointer, contiguous :: xyz(:,:) => null(), pxyz(:,:) => null(), vxyz(:,:) => null()
     real(dp),    pointer, contiguous :: h(:) => null()
     integer(i1), pointer, contiguous :: ifixed(:) => null()

@@ -106,7 +106,7 @@ subroutine evolve_blocks(fl, mc, t0, tout, itick, accradius, interrupt, nsteps, 
  endif
  allocate(tick0(n), tick1(n), dtstep(n), tau(n), dtpart(n), moving(n), starting(n), ending(n), woken(n), cached(n))
  allocate(lim%ibin(n), lim%ibin_neigh(n), lim%ibin_wake(n))
- call allocate_step_state(st, n, .true.)
+ call allocate_step_state(st, fl, .true., accradius > 0._dp)
  moving = (fl%h > 0._dp .and. fl%ifixed == 0)
  do i = 1, n
     b = fl%ibin(i)

@@ -48,7 +48,8 @@ module step_sph
  use boundary,     only: wrap_position
  use metric,       only: has_gravity, metric_radius, get_metric, get_metric_derivs
  use metric_cache, only: metric_cache_t, slot
- use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy
+ use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy, ien_entropy
+ use kernel,       only: radkern, cnormk, ndim, get_kernel
  use eos,          only: entropy_from_pressure
  use density,      only: get_density, weighted_density, weight_of
  use force,        only: get_force
@@ -57,6 +58,7 @@ module step_sph
  use timestep,     only: dt_metric_substep, c_cour, c_force, tolv
  use extern_gr,    only: get_grforce
  use selfgravity,  only: use_selfgravity, gravity_on_tree
+ use softening,    only: softened
  implicit none
  private
  integer, parameter :: itsmax_corr = 10
@@ -69,11 +71,13 @@ module step_sph
  !! computed (gself, the grad-h coefficients gradh). With paths set (individual timesteps: a
  !! particle is seen between the ends of its step) also the displacement dx to xend (unwrapped)
  !! and the velocities (v0, v1) and metric forces (g0, g1) at the start and end of the metric part
- !! (the path between, module header). What a run does not read is not allocated (size 0): the
- !! path with global steps, gself and gradh without self-gravity (15 and 4 reals a particle).
+ !! (the path between, module header). With accretion (entropy form or self-gravity), pend holds the energy
+ !! each particle will lose when its density is next computed, for neighbours accreted since
+ !! (add_removal_work). What a run does not read is not allocated (size 0): the path with global
+ !! steps, gself and gradh without self-gravity (15 and 4 reals a particle), pend without accretion.
  type, public :: step_state_t
     real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), ent0(:), pm(:,:), enhalf(:), xend(:,:), dx(:,:)
-    real(dp), allocatable :: v0(:,:), v1(:,:), g0(:,:), g1(:,:), gself(:,:), gradh(:)
+    real(dp), allocatable :: v0(:,:), v1(:,:), g0(:,:), g1(:,:), gself(:,:), gradh(:), pend(:)
     logical :: paths = .false.
  end type step_state_t
 
@@ -88,18 +92,22 @@ module step_sph
 
 contains
 
-!> Space for the step state of n particles, with their paths if paths is set (zero self-gravity
-!! until it is computed).
-subroutine allocate_step_state(st, n, paths)
+!> Space for the step state of the n particles of fluid fl, with their paths if paths is set and
+!! the pending removal work if accreting (accretion in the entropy form or with self-gravity);
+!! zero self-gravity until it is computed.
+subroutine allocate_step_state(st, fl, paths, accreting)
  type(step_state_t), intent(out) :: st
- integer,            intent(in)  :: n
- logical,            intent(in)  :: paths
- integer :: np, ng
+ type(fluid_t),      intent(in)  :: fl
+ logical,            intent(in)  :: paths, accreting
+ integer :: n, np, ng, na
+ n = fl%n
  np = merge(n, 0, paths)
  ng = merge(n, 0, use_selfgravity)
+ na = merge(n, 0, accreting .and. has_gravity() .and. (fl%ien_type == ien_entropy .or. use_selfgravity))
  st%paths = paths
  allocate(st%x0(3,n), st%p0(3,n), st%en0(n), st%ent0(n), st%pm(3,n), st%enhalf(n), st%xend(3,n), st%dx(3,np), &
-          st%v0(3,np), st%v1(3,np), st%g0(3,np), st%g1(3,np), st%gself(3,ng), st%gradh(ng))
+          st%v0(3,np), st%v1(3,np), st%g0(3,np), st%g1(3,np), st%gself(3,ng), st%gradh(ng), st%pend(na))
+ st%pend = 0._dp
  st%x0 = 0._dp
  st%p0 = 0._dp
  st%en0 = 0._dp
@@ -186,7 +194,7 @@ subroutine step_hydro(fl, mc, dt, accradius, dtcourant, nsub, ierr, ibad)
  integer :: n
  n = fl%n
  allocate(dtstep(n), dtpart(n), all_of_them(n))
- call allocate_step_state(st, n, .false.)
+ call allocate_step_state(st, fl, .false., accradius > 0._dp)
  dtstep = dt
  all_of_them = .true.
  call step_block(fl, mc, st, all_of_them, all_of_them, dtstep, dtstep, accradius, dtpart, nsub, ierr, ibad)
@@ -282,8 +290,8 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  type(limiter_t),      intent(inout), optional :: lim
  real(dp), allocatable :: ppred(:,:), p2(:)
  integer, allocatable  :: ierrs(:)
- logical, allocatable  :: live(:), moving(:), fin(:), upd(:), cached(:), restart(:)
- real(dp) :: errmax, dtcourant, dpm(3)
+ logical, allocatable  :: live(:), moving(:), fin(:), upd(:), cached(:), restart(:), gone(:)
+ real(dp) :: errmax, dtcourant, dpm(3), dwork
  integer  :: i, its, n
  logical  :: curved
 
@@ -291,7 +299,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  nsub = 0
  n = fl%n
  dtpart = huge(1._dp)
- allocate(ppred(3,n), p2(n), ierrs(n), live(n), moving(n), fin(n), upd(n), cached(n), restart(n))
+ allocate(ppred(3,n), p2(n), ierrs(n), live(n), moving(n), fin(n), upd(n), cached(n), restart(n), gone(n))
  live = (fl%h > 0._dp)
  moving = (live .and. fl%ifixed == 0)
  fin = ending .and. moving     ! kicked and corrected
@@ -321,9 +329,15 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
     call refresh_metric(fl, mc, moving .and. .not. cached, ierr, ibad)
     if (ierr /= ierr_ok) return
     if (accradius > 0._dp) then
+       gone = fin .and. [(metric_radius(fl%xyz(:,i)) < accradius, i = 1, n)]
        do i = 1, n
-          if (fin(i) .and. metric_radius(fl%xyz(:,i)) < accradius) call accrete(i)
+          if (gone(i)) call accrete(i)
        enddo
+       if (size(st%pend) > 0 .and. any(gone)) then
+          dwork = 0._dp
+          call add_removal_work(fl, mc, gone, st%pend, dwork)
+          fl%removal_work = fl%removal_work + dwork
+       endif
     endif
  endif
  ! the predicted conserved state at t_end: the predictor of the finishing particles, the first-
@@ -349,6 +363,13 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
                       fl%pr, ierrs, live, st%ent0)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
+ ! the energies of the particles whose density is new now hold the loss from neighbours accreted
+ ! since their last one (in one order: the sum repeats bit for bit)
+ do i = 1, size(st%pend)
+    if (.not. upd(i)) cycle
+    fl%removal_work = fl%removal_work + st%pend(i)
+    st%pend(i) = 0._dp
+ enddo
  if (.not. any(upd)) return
  do its = 1, itsmax_corr
     if (present(lim)) then
@@ -406,6 +427,72 @@ subroutine accrete(k)
 end subroutine accrete
 
 end subroutine step_block
+
+!> The energy the live gas loses, besides the accreted particles' own, when the particles with
+!! gone set are accreted (just now: h < 0; docs/theory.md, accretion), as the .ev measures it
+!! (sum m e + E_pot of the live gas, each particle's e and phi as last computed). In the entropy
+!! form each one b leaves rho*_a of a neighbour a (b inside a's kernel) lower by m (phi_b/phi_a)
+!! W(|x_a - x_b|, h_a)/Omega_a (density.f90: the weights phi and the change of h) at fixed p_a
+!! and K_a, and LP19's Hamiltonian H = sum m e changes by m sqrt(-g) P/rho*^2 per unit rho* of a
+!! particle (the derivative that gives the pressure force); with self-gravity, b's share
+!! m phi_b/2 leaves E_pot at once (in either form) and each live particle's share of the pair, m^2 psi_ab/2 (the
+!! softened pair potential), when its potential is next computed. To first order in m:
+!!   work += sum_b m phi_b/2,
+!!   pend_a += m sqrt(-g)_a P_a/(rho*_a^2 Omega_a) sum_b m (phi_b/phi_a) W_ab(h_a) + sum_b m^2 psi_ab/2,
+!! the pdV part about m_b P_b/(rho_b U^0_b) for each b in smooth gas. pend_a is counted in the
+!! work when a's density (and potential) is next computed; what was pending on the particles
+!! gone is dropped, since their frozen states never saw it. Every live particle is tested against
+!! every one gone (few at a time: O(n) per accretion).
+subroutine add_removal_work(fl, mc, gone, pend, work)
+ type(fluid_t),        intent(in)    :: fl
+ type(metric_cache_t), intent(in)    :: mc
+ logical,              intent(in)    :: gone(:)
+ real(dp),             intent(inout) :: pend(:), work
+ integer, allocatable :: bs(:)
+ real(dp), allocatable :: phib(:)
+ real(dp) :: phia, r, r2, f, df, sum_a, psi_a, fa, pa, ia, fb, pb, ib
+ integer  :: a, j
+ logical  :: weighted
+ bs = pack([(a, a = 1, fl%n)], gone)
+ weighted = weighted_density()
+ allocate(phib(size(bs)))
+ phib = 1._dp
+ if (weighted) phib = [(weight_of(mc%gcon(0,0,slot(mc, bs(j)))), j = 1, size(bs))]
+ if (use_selfgravity) then
+    do j = 1, size(bs)
+       work = work + 0.5_dp*fl%pmass*fl%phi(bs(j))
+    enddo
+ endif
+ !$omp parallel do default(none) &
+ !$omp shared(fl, mc, bs, phib, weighted, pend, radkern, cnormk, ndim, use_selfgravity) &
+ !$omp private(a, j, phia, r, r2, f, df, sum_a, psi_a, fa, pa, ia, fb, pb, ib)
+ do a = 1, fl%n
+    if (.not. (fl%h(a) > 0._dp)) cycle
+    sum_a = 0._dp
+    psi_a = 0._dp
+    do j = 1, size(bs)
+       r2 = sum((fl%xyz(:,a) - fl%xyz(:,bs(j)))**2)
+       if (use_selfgravity) then
+          r = sqrt(r2)
+          call softened(r/fl%h(a), fa, pa, ia)
+          call softened(r/abs(fl%h(bs(j))), fb, pb, ib)
+          psi_a = psi_a + 0.5_dp*(pa/fl%h(a) + pb/abs(fl%h(bs(j))))
+       endif
+       if (r2 >= (radkern*fl%h(a))**2) cycle
+       call get_kernel(sqrt(r2)/fl%h(a), f, df)
+       sum_a = sum_a + phib(j)*f
+    enddo
+    phia = 1._dp
+    if (weighted) phia = weight_of(mc%gcon(0,0,slot(mc, a)))
+    if (sum_a > 0._dp .and. fl%pr(a) > 0._dp .and. fl%ien_type == ien_entropy) then
+       pend(a) = pend(a) + fl%pmass**2*mc%sqrtg(slot(mc, a))*fl%pr(a)/(fl%rhostar(a)**2*fl%omega(a)) &
+                           *cnormk*sum_a/(phia*fl%h(a)**ndim)
+    endif
+    pend(a) = pend(a) + 0.5_dp*fl%pmass**2*psi_a
+ enddo
+ !$omp end parallel do
+ where (gone) pend = 0._dp
+end subroutine add_removal_work
 
 !> The cubic Hermite interpolant at s in [0, 1] of a change from 0 (slope d0) to d1 (slope e1),
 !! slopes in units of the interval: s(1-s)^2 d0 + s^2(3-2s) d1 + s^2(s-1) e1.
