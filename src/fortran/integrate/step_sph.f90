@@ -49,7 +49,7 @@ module step_sph
  use metric,       only: has_gravity, metric_radius, get_metric, get_metric_derivs
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy, ien_entropy
- use kernel,       only: radkern, cnormk, ndim, get_kernel
+ use kernel,       only: radkern
  use eos,          only: entropy_from_pressure
  use density,      only: get_density, weighted_density, weight_of
  use force,        only: get_force
@@ -159,21 +159,32 @@ subroutine density_and_gravity(fl, mc, gself, gradh, ierr, ibad, active)
  real(dp),             intent(inout) :: gself(:,:), gradh(:)
  integer,              intent(out)   :: ierr, ibad
  logical,              intent(in), optional :: active(:)
+ call density_of(fl, mc, fl%h, fl%rhostar, fl%omega, ierr, ibad, active)
+ if (ierr /= ierr_ok .or. .not. use_selfgravity) return
+ call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh, active)
+end subroutine density_and_gravity
+
+!> The density (rho*, Omega, h) of fl's particles with active set, or of all, into the arrays
+!! given, weighted by the lapse of the metric cache mc if the density is (density.f90).
+subroutine density_of(fl, mc, h, rhostar, omega, ierr, ibad, active)
+ type(fluid_t),        intent(in)    :: fl
+ type(metric_cache_t), intent(in)    :: mc
+ real(dp),             intent(inout) :: h(:), rhostar(:), omega(:)
+ integer,              intent(out)   :: ierr, ibad
+ logical,              intent(in), optional :: active(:)
  real(dp), allocatable :: weight(:)
  integer :: i
  if (weighted_density()) then
     allocate(weight(fl%n))
     weight = 1._dp
     do i = 1, fl%n
-       if (fl%h(i) > 0._dp) weight(i) = weight_of(mc%gcon(0,0,slot(mc, i)))
+       if (h(i) > 0._dp) weight(i) = weight_of(mc%gcon(0,0,slot(mc, i)))
     enddo
-    call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active, weight)
+    call get_density(fl%n, fl%xyz, fl%pmass, h, rhostar, omega, ierr, ibad, active, weight)
  else
-    call get_density(fl%n, fl%xyz, fl%pmass, fl%h, fl%rhostar, fl%omega, ierr, ibad, active)
+    call get_density(fl%n, fl%xyz, fl%pmass, h, rhostar, omega, ierr, ibad, active)
  endif
- if (ierr /= ierr_ok .or. .not. use_selfgravity) return
- call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh, active)
-end subroutine density_and_gravity
+end subroutine density_of
 
 !> Advance every live particle by dt (module header): one substep in which every moving particle
 !! begins and ends its step. On entry fl%fxyz, fl%den are the forces of the current state and mc
@@ -431,67 +442,90 @@ end subroutine step_block
 !> The energy the live gas loses, besides the accreted particles' own, when the particles with
 !! gone set are accreted (just now: h < 0; docs/theory.md, accretion), as the .ev measures it
 !! (sum m e + E_pot of the live gas, each particle's e and phi as last computed). In the entropy
-!! form each one b leaves rho*_a of a neighbour a (b inside a's kernel) lower by m (phi_b/phi_a)
-!! W(|x_a - x_b|, h_a)/Omega_a (density.f90: the weights phi and the change of h) at fixed p_a
-!! and K_a, and LP19's Hamiltonian H = sum m e changes by m sqrt(-g) P/rho*^2 per unit rho* of a
-!! particle (the derivative that gives the pressure force); with self-gravity, b's share
-!! m phi_b/2 leaves E_pot at once (in either form) and each live particle's share of the pair, m^2 psi_ab/2 (the
-!! softened pair potential), when its potential is next computed. To first order in m:
-!!   work += sum_b m phi_b/2,
-!!   pend_a += m sqrt(-g)_a P_a/(rho*_a^2 Omega_a) sum_b m (phi_b/phi_a) W_ab(h_a) + sum_b m^2 psi_ab/2,
-!! the pdV part about m_b P_b/(rho_b U^0_b) for each b in smooth gas. pend_a is counted in the
-!! work when a's density (and potential) is next computed; what was pending on the particles
-!! gone is dropped, since their frozen states never saw it. Every live particle is tested against
-!! every one gone (few at a time: O(n) per accretion).
+!! form the neighbours a of the particles gone (those in a's kernel) lose density, and with it
+!! energy at fixed p_a and K_a (LP19's Hamiltonian H = sum m e changes by m sqrt(-g) P/rho*^2 per
+!! unit rho*, the derivative that gives the pressure force): m [e_a(rho*_with) - e_a(rho*_without)],
+!! both densities solved here for those neighbours at the present positions, with and without the
+!! particles gone (the first-order estimate, m sqrt(-g) P/(rho*^2 Omega) m W_ab, overstates it
+!! where h responds strongly: by 3-13 % for 1-30 removals from sparse gas at the horizon). With
+!! self-gravity, b's share m phi_b/2 leaves E_pot at once (in either form) and each live
+!! particle's share of the pair, m^2 psi_ab/2 (the softened pair potential), when its potential
+!! is next computed. So work += sum_b m phi_b/2 and pend_a gets the rest, which step_block counts
+!! when a's density (and potential) is next computed; what was pending on the particles gone is
+!! dropped, since their frozen states never saw it. The neighbours are found by testing every
+!! live particle against every one gone (few at a time: O(n) per accretion); the two density
+!! solves build the tree twice more.
 subroutine add_removal_work(fl, mc, gone, pend, work)
  type(fluid_t),        intent(in)    :: fl
  type(metric_cache_t), intent(in)    :: mc
  logical,              intent(in)    :: gone(:)
  real(dp),             intent(inout) :: pend(:), work
  integer, allocatable :: bs(:)
- real(dp), allocatable :: phib(:)
- real(dp) :: phia, r, r2, f, df, sum_a, psi_a, fa, pa, ia, fb, pb, ib
- integer  :: a, j
- logical  :: weighted
+ logical, allocatable :: near(:)
+ real(dp), allocatable :: h1(:), rs1(:), om1(:), h2(:), rs2(:), om2(:)
+ real(dp) :: r, r2, psi_a, fa, pa, ia, fb, pb, ib
+ integer  :: a, j, ierr1, ierr2, ibad
  bs = pack([(a, a = 1, fl%n)], gone)
- weighted = weighted_density()
- allocate(phib(size(bs)))
- phib = 1._dp
- if (weighted) phib = [(weight_of(mc%gcon(0,0,slot(mc, bs(j)))), j = 1, size(bs))]
+ allocate(near(fl%n))
  if (use_selfgravity) then
     do j = 1, size(bs)
        work = work + 0.5_dp*fl%pmass*fl%phi(bs(j))
     enddo
  endif
- !$omp parallel do default(none) &
- !$omp shared(fl, mc, bs, phib, weighted, pend, radkern, cnormk, ndim, use_selfgravity) &
- !$omp private(a, j, phia, r, r2, f, df, sum_a, psi_a, fa, pa, ia, fb, pb, ib)
+ !$omp parallel do default(none) shared(fl, bs, near, pend, radkern, use_selfgravity) &
+ !$omp private(a, j, r, r2, psi_a, fa, pa, ia, fb, pb, ib)
  do a = 1, fl%n
+    near(a) = .false.
     if (.not. (fl%h(a) > 0._dp)) cycle
-    sum_a = 0._dp
     psi_a = 0._dp
     do j = 1, size(bs)
        r2 = sum((fl%xyz(:,a) - fl%xyz(:,bs(j)))**2)
+       near(a) = near(a) .or. r2 < (radkern*fl%h(a))**2
        if (use_selfgravity) then
           r = sqrt(r2)
           call softened(r/fl%h(a), fa, pa, ia)
           call softened(r/abs(fl%h(bs(j))), fb, pb, ib)
           psi_a = psi_a + 0.5_dp*(pa/fl%h(a) + pb/abs(fl%h(bs(j))))
        endif
-       if (r2 >= (radkern*fl%h(a))**2) cycle
-       call get_kernel(sqrt(r2)/fl%h(a), f, df)
-       sum_a = sum_a + phib(j)*f
     enddo
-    phia = 1._dp
-    if (weighted) phia = weight_of(mc%gcon(0,0,slot(mc, a)))
-    if (sum_a > 0._dp .and. fl%pr(a) > 0._dp .and. fl%ien_type == ien_entropy) then
-       pend(a) = pend(a) + fl%pmass**2*mc%sqrtg(slot(mc, a))*fl%pr(a)/(fl%rhostar(a)**2*fl%omega(a)) &
-                           *cnormk*sum_a/(phia*fl%h(a)**ndim)
-    endif
     pend(a) = pend(a) + 0.5_dp*fl%pmass**2*psi_a
  enddo
  !$omp end parallel do
+ near = near .and. fl%pr > 0._dp
+ if (fl%ien_type == ien_entropy .and. any(near)) then
+    h1 = merge(abs(fl%h), fl%h, gone)        ! the particles gone, back for the first solve
+    rs1 = fl%rhostar
+    om1 = fl%omega
+    call density_of(fl, mc, h1, rs1, om1, ierr1, ibad, near)
+    h2 = fl%h
+    rs2 = fl%rhostar
+    om2 = fl%omega
+    call density_of(fl, mc, h2, rs2, om2, ierr2, ibad, near)
+    if (ierr1 == ierr_ok .and. ierr2 == ierr_ok) then
+       !$omp parallel do default(none) shared(fl, mc, near, rs1, rs2, pend) private(a)
+       do a = 1, fl%n
+          if (near(a)) pend(a) = pend(a) + fl%pmass*(energy_at(a, rs1(a)) - energy_at(a, rs2(a)))
+       enddo
+       !$omp end parallel do
+    endif
+ endif
  where (gone) pend = 0._dp
+
+contains
+
+ !> The canonical energy e = p_i v^i + (1 + u)/U^0 of particle k at its p and K with rho* = rs.
+real(dp) function energy_at(k, rs)
+ integer,  intent(in) :: k
+ real(dp), intent(in) :: rs
+ real(dp) :: w, v(3), dens, u, pr, u0
+ integer  :: m, ierr
+ m = slot(mc, k)
+ w = fl%w(k)
+ call conservative_to_primitive(mc%gcon(:,:,m), mc%sqrtg(m), rs, fl%pxyz(:,k), fl%en(k), fl%ien_type, w, v, &
+                                dens, u, pr, ierr, u0=u0)
+ energy_at = merge(dot_product(fl%pxyz(:,k), v) + (1._dp + u)/u0, 0._dp, ierr == ierr_ok)
+end function energy_at
+
 end subroutine add_removal_work
 
 !> The cubic Hermite interpolant at s in [0, 1] of a change from 0 (slope d0) to d1 (slope e1),
