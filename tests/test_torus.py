@@ -200,7 +200,7 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     conserved to 3e-4 (pair forces at unequal times: measured 9.3e-5, 3.2e-5, 2.2e-5; with global steps, pairwise
     forces in an axisymmetric metric keep it to 1e-11, test_timesteps.py) and the worst drift of sum m e, accreted
     gas included, below 2e-3 (the entropy form with dissipation conserves it only to the accuracy of the step:
-    measured 2.4e-5 (a = 0.99), 3.1e-4 (a = -0.99), 5.5e-5 (Kerr-Schild), with the work each removal takes from
+    measured 1.8e-6 (a = 0.99), 3.3e-4 (a = -0.99), 1.7e-5 (Kerr-Schild), with the work each removal takes from
     the live gas counted with the accreted energy; 1.3e-4, 2.2e-4, 7.5e-4 without it)."""
     dumps, ev = _torus_run(
         tmp_path, "hard",

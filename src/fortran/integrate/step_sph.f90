@@ -301,7 +301,8 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  type(limiter_t),      intent(inout), optional :: lim
  real(dp), allocatable :: ppred(:,:), p2(:)
  integer, allocatable  :: ierrs(:)
- logical, allocatable  :: live(:), moving(:), fin(:), upd(:), cached(:), restart(:), gone(:)
+ logical, allocatable  :: live(:), moving(:), fin(:), upd(:), cached(:), restart(:), gone(:), near(:)
+ real(dp), allocatable :: rs_with(:)
  real(dp) :: errmax, dtcourant, dpm(3), dwork
  integer  :: i, its, n
  logical  :: curved
@@ -346,7 +347,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
        enddo
        if (size(st%pend) > 0 .and. any(gone)) then
           dwork = 0._dp
-          call add_removal_work(fl, mc, gone, st%pend, dwork)
+          call add_removal_work(fl, mc, gone, st%pend, dwork, near, rs_with)
           fl%removal_work = fl%removal_work + dwork
        endif
     endif
@@ -374,6 +375,8 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
                       fl%pr, ierrs, live, st%ent0)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
+ ! the neighbours of the particles accreted here: their loss at fixed p and K (add_removal_work)
+ if (allocated(near)) call pdv_of_removal(fl, mc, near, upd, rs_with, st%pend)
  ! the energies of the particles whose density is new now hold the loss from neighbours accreted
  ! since their last one (in one order: the sum repeats bit for bit)
  do i = 1, size(st%pend)
@@ -442,29 +445,30 @@ end subroutine step_block
 !> The energy the live gas loses, besides the accreted particles' own, when the particles with
 !! gone set are accreted (just now: h < 0; docs/theory.md, accretion), as the .ev measures it
 !! (sum m e + E_pot of the live gas, each particle's e and phi as last computed). In the entropy
-!! form the neighbours a of the particles gone (those in a's kernel) lose density, and with it
-!! energy at fixed p_a and K_a (LP19's Hamiltonian H = sum m e changes by m sqrt(-g) P/rho*^2 per
-!! unit rho*, the derivative that gives the pressure force): m [e_a(rho*_with) - e_a(rho*_without)],
-!! both densities solved here for those neighbours at the present positions, with and without the
-!! particles gone (the first-order estimate, m sqrt(-g) P/(rho*^2 Omega) m W_ab, overstates it
-!! where h responds strongly: by 3-13 % for 1-30 removals from sparse gas at the horizon). With
-!! self-gravity, b's share m phi_b/2 leaves E_pot at once (in either form) and each live
-!! particle's share of the pair, m^2 psi_ab/2 (the softened pair potential), when its potential
-!! is next computed. So work += sum_b m phi_b/2 and pend_a gets the rest, which step_block counts
-!! when a's density (and potential) is next computed; what was pending on the particles gone is
-!! dropped, since their frozen states never saw it. The neighbours are found by testing every
-!! live particle against every one gone (few at a time: O(n) per accretion); the two density
-!! solves build the tree twice more.
-subroutine add_removal_work(fl, mc, gone, pend, work)
+!! form the neighbours a of the particles gone (those in a's kernel: near) lose density, and with
+!! it energy at fixed p_a and K_a (LP19's Hamiltonian H = sum m e changes by m sqrt(-g) P/rho*^2
+!! per unit rho*, the derivative that gives the pressure force): m [e_a(rho*_with) -
+!! e_a(rho*_without)], both at the present positions, rs_with solved here with the particles gone
+!! put back, rho*_without by the substep's own density or pdv_of_removal (the first-order
+!! estimate, m sqrt(-g) P/(rho*^2 Omega) m W_ab, overstates the loss by 3-13 % where h responds
+!! strongly: 1-30 removals from the sparse gas at a horizon). With self-gravity, b's share
+!! m phi_b/2 leaves E_pot at once (in either form) and each live particle's share of the pair,
+!! m^2 psi_ab/2 (the softened pair potential), when its potential is next computed. So work +=
+!! sum_b m phi_b/2 and pend_a gets the rest, which step_block counts when a's density (and
+!! potential) is next computed; what was pending on the particles gone is dropped, since their
+!! frozen states never saw it. The neighbours are found in the box of the particles gone; the
+!! potentials take every live particle against every one gone (few at a time).
+subroutine add_removal_work(fl, mc, gone, pend, work, near, rs_with)
  type(fluid_t),        intent(in)    :: fl
  type(metric_cache_t), intent(in)    :: mc
  logical,              intent(in)    :: gone(:)
  real(dp),             intent(inout) :: pend(:), work
+ logical,  allocatable, intent(out)  :: near(:)
+ real(dp), allocatable, intent(out)  :: rs_with(:)
  integer, allocatable :: bs(:)
- logical, allocatable :: near(:)
- real(dp), allocatable :: h1(:), rs1(:), om1(:), h2(:), rs2(:), om2(:)
- real(dp) :: r, r2, psi_a, fa, pa, ia, fb, pb, ib
- integer  :: a, j, ierr1, ierr2, ibad
+ real(dp), allocatable :: h1(:), om1(:)
+ real(dp) :: r, r2, psi_a, fa, pa, ia, fb, pb, ib, lo(3), hi(3), reach
+ integer  :: a, j, ierr, ibad
  bs = pack([(a, a = 1, fl%n)], gone)
  allocate(near(fl%n))
  if (use_selfgravity) then
@@ -472,51 +476,77 @@ subroutine add_removal_work(fl, mc, gone, pend, work)
        work = work + 0.5_dp*fl%pmass*fl%phi(bs(j))
     enddo
  endif
- !$omp parallel do default(none) shared(fl, bs, near, pend, radkern, use_selfgravity) &
- !$omp private(a, j, r, r2, psi_a, fa, pa, ia, fb, pb, ib)
+ ! the box of the particles gone: a neighbour's kernel reaches it (no pair is tested outside)
+ lo = minval(fl%xyz(:,bs), dim=2)
+ hi = maxval(fl%xyz(:,bs), dim=2)
+ !$omp parallel do default(none) shared(fl, bs, near, pend, radkern, use_selfgravity, lo, hi) &
+ !$omp private(a, j, r, r2, psi_a, fa, pa, ia, fb, pb, ib, reach)
  do a = 1, fl%n
     near(a) = .false.
     if (.not. (fl%h(a) > 0._dp)) cycle
+    reach = radkern*fl%h(a)
+    if (all(fl%xyz(:,a) > lo - reach .and. fl%xyz(:,a) < hi + reach)) then
+       do j = 1, size(bs)
+          near(a) = near(a) .or. sum((fl%xyz(:,a) - fl%xyz(:,bs(j)))**2) < reach**2
+       enddo
+    endif
+    if (.not. use_selfgravity) cycle
     psi_a = 0._dp
     do j = 1, size(bs)
        r2 = sum((fl%xyz(:,a) - fl%xyz(:,bs(j)))**2)
-       near(a) = near(a) .or. r2 < (radkern*fl%h(a))**2
-       if (use_selfgravity) then
-          r = sqrt(r2)
-          call softened(r/fl%h(a), fa, pa, ia)
-          call softened(r/abs(fl%h(bs(j))), fb, pb, ib)
-          psi_a = psi_a + 0.5_dp*(pa/fl%h(a) + pb/abs(fl%h(bs(j))))
-       endif
+       r = sqrt(r2)
+       call softened(r/fl%h(a), fa, pa, ia)
+       call softened(r/abs(fl%h(bs(j))), fb, pb, ib)
+       psi_a = psi_a + 0.5_dp*(pa/fl%h(a) + pb/abs(fl%h(bs(j))))
     enddo
     pend(a) = pend(a) + 0.5_dp*fl%pmass**2*psi_a
  enddo
  !$omp end parallel do
- near = near .and. fl%pr > 0._dp
- if (fl%ien_type == ien_entropy .and. any(near)) then
-    h1 = merge(abs(fl%h), fl%h, gone)        ! the particles gone, back for the first solve
-    rs1 = fl%rhostar
-    om1 = fl%omega
-    call density_of(fl, mc, h1, rs1, om1, ierr1, ibad, near)
-    h2 = fl%h
-    rs2 = fl%rhostar
-    om2 = fl%omega
-    call density_of(fl, mc, h2, rs2, om2, ierr2, ibad, near)
-    if (ierr1 == ierr_ok .and. ierr2 == ierr_ok) then
-       !$omp parallel do default(none) shared(fl, mc, near, rs1, rs2, pend) private(a)
-       do a = 1, fl%n
-          if (near(a)) pend(a) = pend(a) + fl%pmass*(energy_at(a, rs1(a)) - energy_at(a, rs2(a)))
-       enddo
-       !$omp end parallel do
-    endif
- endif
  where (gone) pend = 0._dp
+ near = near .and. fl%pr > 0._dp
+ if (fl%ien_type /= ien_entropy .or. .not. any(near)) then
+    deallocate(near)            ! nothing for pdv_of_removal
+    return
+ endif
+ h1 = merge(abs(fl%h), fl%h, gone)        ! the particles gone put back
+ rs_with = fl%rhostar
+ om1 = fl%omega
+ call density_of(fl, mc, h1, rs_with, om1, ierr, ibad, near)
+ if (ierr /= ierr_ok) deallocate(near)    ! a diagnostic: no count rather than a failed run
+end subroutine add_removal_work
 
-contains
+!> The pdV part of add_removal_work, once the substep's density is solved (the particles with upd
+!! set) and the primitives are of the predicted state: pend_a += m [e_a(rs_with) - e_a(rho*_without)]
+!! for the neighbours (near) of the particles accreted in this substep, both at a's present p and K,
+!! rho*_without the substep's own where a's density is new, else solved here.
+subroutine pdv_of_removal(fl, mc, near, upd, rs_with, pend)
+ type(fluid_t),        intent(in)    :: fl
+ type(metric_cache_t), intent(in)    :: mc
+ logical,              intent(in)    :: near(:), upd(:)
+ real(dp),             intent(in)    :: rs_with(:)
+ real(dp),             intent(inout) :: pend(:)
+ real(dp), allocatable :: h2(:), rs2(:), om2(:)
+ integer :: a, ierr, ibad
+ rs2 = fl%rhostar
+ if (any(near .and. .not. upd)) then
+    h2 = fl%h
+    om2 = fl%omega
+    call density_of(fl, mc, h2, rs2, om2, ierr, ibad, near .and. .not. upd)
+    if (ierr /= ierr_ok) return
+ endif
+ !$omp parallel do default(none) shared(fl, mc, near, rs_with, rs2, pend) private(a)
+ do a = 1, fl%n
+    if (near(a)) pend(a) = pend(a) + fl%pmass*(energy_at(fl, mc, a, rs_with(a)) - energy_at(fl, mc, a, rs2(a)))
+ enddo
+ !$omp end parallel do
+end subroutine pdv_of_removal
 
- !> The canonical energy e = p_i v^i + (1 + u)/U^0 of particle k at its p and K with rho* = rs.
-real(dp) function energy_at(k, rs)
- integer,  intent(in) :: k
- real(dp), intent(in) :: rs
+!> The canonical energy e = p_i v^i + (1 + u)/U^0 of particle k of fl at its p and K with rho* = rs.
+real(dp) function energy_at(fl, mc, k, rs)
+ type(fluid_t),        intent(in) :: fl
+ type(metric_cache_t), intent(in) :: mc
+ integer,              intent(in) :: k
+ real(dp),             intent(in) :: rs
  real(dp) :: w, v(3), dens, u, pr, u0
  integer  :: m, ierr
  m = slot(mc, k)
@@ -525,8 +555,6 @@ real(dp) function energy_at(k, rs)
                                 dens, u, pr, ierr, u0=u0)
  energy_at = merge(dot_product(fl%pxyz(:,k), v) + (1._dp + u)/u0, 0._dp, ierr == ierr_ok)
 end function energy_at
-
-end subroutine add_removal_work
 
 !> The cubic Hermite interpolant at s in [0, 1] of a change from 0 (slope d0) to d1 (slope e1),
 !! slopes in units of the interval: s(1-s)^2 d0 + s^2(3-2s) d1 + s^2(s-1) e1.
