@@ -302,7 +302,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  real(dp), allocatable :: ppred(:,:), p2(:)
  integer, allocatable  :: ierrs(:)
  logical, allocatable  :: live(:), moving(:), fin(:), upd(:), cached(:), restart(:), gone(:), near(:)
- real(dp), allocatable :: rs_with(:)
+ real(dp), allocatable :: rs_with(:), rs_without(:)
  real(dp) :: errmax, dtcourant, dpm(3), dwork
  integer  :: i, its, n
  logical  :: curved
@@ -347,7 +347,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
        enddo
        if (size(st%pend) > 0 .and. any(gone)) then
           dwork = 0._dp
-          call add_removal_work(fl, mc, gone, st%pend, dwork, near, rs_with)
+          call add_removal_work(fl, mc, gone, upd, st%pend, dwork, near, rs_with, rs_without)
           fl%removal_work = fl%removal_work + dwork
        endif
     endif
@@ -376,7 +376,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
  ! the neighbours of the particles accreted here: their loss at fixed p and K (add_removal_work)
- if (allocated(near)) call pdv_of_removal(fl, mc, near, upd, rs_with, st%pend)
+ if (allocated(near)) call pdv_of_removal(fl, mc, near, upd, rs_with, rs_without, st%pend)
  ! the energies of the particles whose density is new now hold the loss from neighbours accreted
  ! since their last one (in one order: the sum repeats bit for bit)
  do i = 1, size(st%pend)
@@ -449,7 +449,8 @@ end subroutine step_block
 !! it energy at fixed p_a and K_a (LP19's Hamiltonian H = sum m e changes by m sqrt(-g) P/rho*^2
 !! per unit rho*, the derivative that gives the pressure force): m [e_a(rho*_with) -
 !! e_a(rho*_without)], both at the present positions, rs_with solved here with the particles gone
-!! put back, rho*_without by the substep's own density or pdv_of_removal (the first-order
+!! put back, rho*_without by the substep's own density where it computes a's (upd), else solved
+!! here too, into rs_without (before the substep's density, whose tree the forces reuse; the first-order
 !! estimate, m sqrt(-g) P/(rho*^2 Omega) m W_ab, overstates the loss by 3-13 % where h responds
 !! strongly: 1-30 removals from the sparse gas at a horizon). With self-gravity, b's share
 !! m phi_b/2 leaves E_pot at once (in either form) and each live particle's share of the pair,
@@ -458,13 +459,13 @@ end subroutine step_block
 !! potential) is next computed; what was pending on the particles gone is dropped, since their
 !! frozen states never saw it. The neighbours are found in the box of the particles gone; the
 !! potentials take every live particle against every one gone (few at a time).
-subroutine add_removal_work(fl, mc, gone, pend, work, near, rs_with)
+subroutine add_removal_work(fl, mc, gone, upd, pend, work, near, rs_with, rs_without)
  type(fluid_t),        intent(in)    :: fl
  type(metric_cache_t), intent(in)    :: mc
- logical,              intent(in)    :: gone(:)
+ logical,              intent(in)    :: gone(:), upd(:)
  real(dp),             intent(inout) :: pend(:), work
  logical,  allocatable, intent(out)  :: near(:)
- real(dp), allocatable, intent(out)  :: rs_with(:)
+ real(dp), allocatable, intent(out)  :: rs_with(:), rs_without(:)
  integer, allocatable :: bs(:)
  real(dp), allocatable :: h1(:), om1(:)
  real(dp) :: r, r2, psi_a, fa, pa, ia, fb, pb, ib, lo(3), hi(3), reach
@@ -512,31 +513,30 @@ subroutine add_removal_work(fl, mc, gone, pend, work, near, rs_with)
  rs_with = fl%rhostar
  om1 = fl%omega
  call density_of(fl, mc, h1, rs_with, om1, ierr, ibad, near)
+ rs_without = fl%rhostar
+ if (ierr == ierr_ok .and. any(near .and. .not. upd)) then
+    h1 = fl%h
+    om1 = fl%omega
+    call density_of(fl, mc, h1, rs_without, om1, ierr, ibad, near .and. .not. upd)
+ endif
  if (ierr /= ierr_ok) deallocate(near)    ! a diagnostic: no count rather than a failed run
 end subroutine add_removal_work
 
 !> The pdV part of add_removal_work, once the substep's density is solved (the particles with upd
 !! set) and the primitives are of the predicted state: pend_a += m [e_a(rs_with) - e_a(rho*_without)]
 !! for the neighbours (near) of the particles accreted in this substep, both at a's present p and K,
-!! rho*_without the substep's own where a's density is new, else solved here.
-subroutine pdv_of_removal(fl, mc, near, upd, rs_with, pend)
+!! rho*_without the substep's own where a's density is new (upd), else add_removal_work's rs_without.
+subroutine pdv_of_removal(fl, mc, near, upd, rs_with, rs_without, pend)
  type(fluid_t),        intent(in)    :: fl
  type(metric_cache_t), intent(in)    :: mc
  logical,              intent(in)    :: near(:), upd(:)
- real(dp),             intent(in)    :: rs_with(:)
+ real(dp),             intent(in)    :: rs_with(:), rs_without(:)
  real(dp),             intent(inout) :: pend(:)
- real(dp), allocatable :: h2(:), rs2(:), om2(:)
- integer :: a, ierr, ibad
- rs2 = fl%rhostar
- if (any(near .and. .not. upd)) then
-    h2 = fl%h
-    om2 = fl%omega
-    call density_of(fl, mc, h2, rs2, om2, ierr, ibad, near .and. .not. upd)
-    if (ierr /= ierr_ok) return
- endif
- !$omp parallel do default(none) shared(fl, mc, near, rs_with, rs2, pend) private(a)
+ integer :: a
+ !$omp parallel do default(none) shared(fl, mc, near, upd, rs_with, rs_without, pend) private(a)
  do a = 1, fl%n
-    if (near(a)) pend(a) = pend(a) + fl%pmass*(energy_at(fl, mc, a, rs_with(a)) - energy_at(fl, mc, a, rs2(a)))
+    if (near(a)) pend(a) = pend(a) + fl%pmass*(energy_at(fl, mc, a, rs_with(a)) &
+                                               - energy_at(fl, mc, a, merge(fl%rhostar(a), rs_without(a), upd(a))))
  enddo
  !$omp end parallel do
 end subroutine pdv_of_removal
