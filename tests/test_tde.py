@@ -287,10 +287,10 @@ def test_hard_cases_spinning_holes_inclined_kerr_schild(star_dump, tmp_path, spi
 def test_debris_through_the_kerr_schild_horizon_stays_physical(star_dump, tmp_path):
     """A hard case: beta = 11 parabolic around a = 0 in Kerr-Schild (pericentre 4.3M, just outside the marginally
     bound 4M): about 40 % of the gas falls through the horizon and is accreted at r = 1M inside it; the run stays
-    finite, the rest mass is accounted for (live + accreted = the star's, to round-off), and the energy to 1.0
+    finite, the rest mass is accounted for (live + accreted = the star's, to round-off), and the energy to 0.5
     Delta-epsilon of the star's, the accreted energy counted with the pdV work each removal takes from the live gas
-    (step_sph.f90: add_removal_work; measured 0.67: the work, 3.4 at fixed positions, counts the live gas's loss
-    in this plunge, 2.75, 24 % high; without it the loss itself is the error; docs/theory.md)."""
+    (step_sph.f90: add_removal_work; measured 0.28 against a work of about 3: without it the loss itself is the
+    error; 0.67 when a particle stopped where it crossed the accretion radius; docs/theory.md)."""
     d, _ = setup_and_run("tde", [f"relaxed_dump={star_dump}", "npart=1000", "beta=11", "ecc=1",
                                  "metric=kerrschild", "r0=2", "ndumps=4"], tmp_path)  # fmt: skip
     f = d.particles.fluid
@@ -301,11 +301,12 @@ def test_debris_through_the_kerr_schild_horizon_stays_physical(star_dump, tmp_pa
     scale = mstar * float(d.header["tde_deps"])
     assert 0.2 < ev["macc"][-1] / mstar < 0.6
     assert abs(ev["mass"][-1] + ev["macc"][-1] - mstar) < 1e-12 * mstar
-    assert np.abs(ev["etot"] - ev["etot"][0]).max() < 1.0 * scale
+    assert np.abs(ev["etot"] - ev["etot"][0]).max() < 0.5 * scale
     energy, _, _ = energy_and_lorentz(d.particles)
     dead = ~live
     own = np.sum(d.particles.mass[dead] * energy[dead])  # the accreted gas's e alone
-    assert ev["eacc"][-1] - own > 4 * abs(ev["etot"][-1] - ev["etot"][0])
+    print(f"energy {(ev['etot'][-1] - ev['etot'][0]) / scale:.3f}, removal work {(ev['eacc'][-1] - own) / scale:.3f} Delta-epsilon")
+    assert ev["eacc"][-1] - own > 6 * abs(ev["etot"][-1] - ev["etot"][0])
 
 
 def test_every_key_of_the_scene_changed(tmp_path):

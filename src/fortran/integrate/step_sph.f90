@@ -46,7 +46,7 @@ module step_sph
  use grsph_kinds,  only: dp
  use errors,       only: ierr_ok, ierr_metric_singular, first_error
  use boundary,     only: wrap_position
- use metric,       only: has_gravity, metric_radius, get_metric, get_metric_derivs
+ use metric,       only: has_gravity, metric_radius, get_metric, get_metric_derivs, imetric, metric_properties
  use metric_cache, only: metric_cache_t, slot
  use cons2prim,    only: cons2prim_fluid, conservative_to_primitive, ien_energy, ien_entropy
  use kernel,       only: radkern
@@ -593,11 +593,16 @@ end subroutine refresh_metric
 !! ceiling(Delta/dt_ext) from its own metric force at the start of the step: the metric part
 !! couples no particles, so the gas far from the hole need not take the sub-steps of the gas
 !! closest to it. Where dt_ext falls along the way (a plunge), the rest of the step is cut into
-!! more sub-steps. A particle that falls inside accradius on the way stops there, to be accreted
-!! where its step ends (a plunge on a long step of its own would otherwise go on through the
-!! horizon, where Boyer-Lindquist coordinates end); a sub-step that would jump from within twice
-!! accradius into a singular horizon is halved until it lands inside accradius. nsub returns the
-!! particle-sub-steps taken.
+!! more sub-steps. A particle inside accradius is accreted where its step ends; until then its
+!! neighbours see it. Where the horizon is a coordinate singularity (Boyer-Lindquist) it stops
+!! where it falls inside accradius (a plunge on a long step of its own would otherwise go on
+!! through the horizon, where the coordinates end), and a sub-step that would jump from within
+!! twice accradius into the horizon is halved until it lands inside accradius. Where the
+!! coordinates go on through the horizon (Kerr-Schild) it runs on, and stops only where a sub-step
+!! from inside accradius fails or lands within accradius/2 (that sub-step undone: the singularity
+!! at r = 0 is near): one that stopped at accradius sat still for the rest of its step while the
+!! gas fell onto it, and a plunge's energy budget missed by 0.67 Delta-epsilon instead of 0.28
+!! (first order in the step; docs/theory.md, accretion). nsub returns the particle-sub-steps taken.
 subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, nsub, ierrs)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(inout) :: mc
@@ -608,11 +613,14 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
  integer,  intent(out)   :: nsub, ierrs(:)
  type(geo_state) :: s, sprev
  real(dp) :: dtext, ds, remaining, fgr(3), xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
- integer  :: i, k, nsubi
+ integer  :: i, k, nsubi, ierr
+ logical  :: rotating, singular_horizon, curved, inside, deeper
  nsub = 0
+ call metric_properties(imetric, rotating, singular_horizon, curved, ierr)
  !$omp parallel do default(none) schedule(dynamic, 64) &
- !$omp shared(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, ierrs) &
- !$omp private(i, k, s, sprev, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov) reduction(+:nsub)
+ !$omp shared(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, ierrs, singular_horizon) &
+ !$omp private(i, k, s, sprev, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov, inside, deeper) &
+ !$omp reduction(+:nsub)
  do i = 1, fl%n
     ierrs(i) = ierr_ok
     if (.not. begin(i)) cycle
@@ -642,7 +650,17 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
     k = 0
     do while (nsubi > 0)
        sprev = s
+       inside = (metric_radius(s%x) < accradius)
        call leapfrog_substep(ds, s, ierrs(i))
+       if (inside .and. .not. singular_horizon) then
+          deeper = .true.
+          if (ierrs(i) == ierr_ok) deeper = (metric_radius(s%x) < 0.5_dp*accradius)
+          if (deeper) then
+             s = sprev      ! inside a regular horizon: it stops where it was (routine header)
+             ierrs(i) = ierr_ok
+             exit
+          endif
+       endif
        if (ierrs(i) == ierr_metric_singular .and. metric_radius(sprev%x) < 2._dp*accradius &
            .and. ds > 1.e-8_dp*dtstep(i)) then
           ! the sub-step jumped the accretion radius into the horizon: halve it and go again,
@@ -657,7 +675,9 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
        k = k + 1
        nsubi = nsubi - 1
        remaining = remaining - ds
-       if (nsubi == 0 .or. metric_radius(s%x) < accradius) exit
+       if (nsubi == 0) exit
+       inside = (metric_radius(s%x) < accradius)
+       if (inside .and. singular_horizon) exit
        ! a particle falling into a stronger field (a plunge inside one long step of its own) gets
        ! more, shorter sub-steps for the rest of the step; never fewer
        call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
