@@ -343,7 +343,11 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
     if (accradius > 0._dp) then
        gone = fin .and. [(metric_radius(fl%xyz(:,i)) < accradius, i = 1, n)]
        do i = 1, n
-          if (gone(i)) call accrete(i)
+          if (gone(i)) call accrete(i, ierr)
+          if (ierr /= ierr_ok) then
+             ibad = i      ! no physical state: loudly, not a frozen NaN in the totals
+             return
+          endif
        enddo
        if (size(st%pend) > 0 .and. any(gone)) then
           dwork = 0._dp
@@ -423,14 +427,15 @@ contains
 
  !> Remove particle k: h < 0, and its state (x^{n+1}, p and en after the metric drift, the
  !! primitives of that state, from the metric at x^{n+1}) frozen, so that what it carried in stays
- !! in the totals.
-subroutine accrete(k)
- integer, intent(in) :: k
- integer :: ierrk
+ !! in the totals; ierrk from cons2prim of that state.
+subroutine accrete(k, ierrk)
+ integer, intent(in)  :: k
+ integer, intent(out) :: ierrk
  fl%pxyz(:,k) = st%pm(:,k)
  fl%en(k) = st%enhalf(k)
  call conservative_to_primitive(mc%gcon(:,:,k), mc%sqrtg(k), fl%rhostar(k), fl%pxyz(:,k), fl%en(k), fl%ien_type, &
                                  fl%w(k), fl%vxyz(:,k), fl%dens(k), fl%u(k), fl%pr(k), ierrk)
+ if (ierrk /= ierr_ok) return
  fl%h(k) = -abs(fl%h(k))
  live(k) = .false.
  moving(k) = .false.
