@@ -305,7 +305,9 @@ def test_debris_through_the_kerr_schild_horizon_stays_physical(star_dump, tmp_pa
     energy, _, _ = energy_and_lorentz(d.particles)
     dead = ~live
     own = np.sum(d.particles.mass[dead] * energy[dead])  # the accreted gas's e alone
-    print(f"energy {(ev['etot'][-1] - ev['etot'][0]) / scale:.3f}, removal work {(ev['eacc'][-1] - own) / scale:.3f} Delta-epsilon")
+    print(
+        f"energy {(ev['etot'][-1] - ev['etot'][0]) / scale:.3f}, removal work {(ev['eacc'][-1] - own) / scale:.3f} Delta-epsilon"
+    )
     assert ev["eacc"][-1] - own > 6 * abs(ev["etot"][-1] - ev["etot"][0])
 
 
