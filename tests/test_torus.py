@@ -195,12 +195,13 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     """Hard cases: tori around a = +-0.99 holes (the retrograde one outside its 9M ISCO) and the default torus in
     Kerr-Schild coordinates, 4000 particles (the scene's solver) for two orbits at r_max while the tori spread and
     feed the hole, with the scene's individual timesteps: no NaN, no negative pressure, no cons2prim failure (the
-    run reaches tmax; a particle on a long step of its own that plunges inside the accretion radius stops there and
-    is accreted at its step's end, where it once went on through the a = -0.99 horizon); L_z, accreted gas included,
-    conserved to 3e-4 (pair forces at unequal times: measured 9.3e-5, 3.2e-5, 2.2e-5; with global steps, pairwise
+    run reaches tmax; a particle on a long step of its own that plunges inside the accretion radius stops there in
+    Boyer-Lindquist coordinates and is accreted at its step's end, where it once went on through the a = -0.99
+    horizon; in Kerr-Schild it runs on to its step's end, or to half the accretion radius); L_z, accreted gas included,
+    conserved to 3e-4 (pair forces at unequal times: measured 9.3e-5, 3.3e-5, 4.1e-5; with global steps, pairwise
     forces in an axisymmetric metric keep it to 1e-11, test_timesteps.py) and the worst drift of sum m e, accreted
     gas included, below 2e-3 (the entropy form with dissipation conserves it only to the accuracy of the step:
-    measured 1.8e-6 (a = 0.99), 3.3e-4 (a = -0.99), 1.7e-5 (Kerr-Schild), with the work each removal takes from
+    measured 1.8e-6 (a = 0.99), 3.3e-4 (a = -0.99), 1.2e-5 (Kerr-Schild), with the work each removal takes from
     the live gas counted with the accreted energy; 1.3e-4, 2.2e-4, 7.5e-4 without it)."""
     dumps, ev = _torus_run(
         tmp_path, "hard",
