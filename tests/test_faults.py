@@ -703,3 +703,23 @@ def test_run_in_a_thread_other_than_the_main_one(tmp_path):
     worker.start()
     worker.join(timeout=120)
     assert out["result"].outputs == 10 and out["result"].stopped_by is None
+
+
+def test_ev_row_of_a_particle_without_finite_energy_fails_loudly():
+    """A particle whose state has no finite energy (an accreted one frozen here at a superluminal velocity) stops
+    the .ev row with an error that names it and its state, instead of a NaN in the totals."""
+    from grsph import core, evfile
+    from grsph.particles import Particles
+
+    core.set_metric("minkowski", 1.0, 0.0)
+    p = Particles.zeros(3)
+    p.add_fluid()
+    p.vxyz[2] = [2.0, 0.0, 0.0]
+    p.h[2] = -1.0
+    with pytest.raises(
+        core.GrsphError,
+        match=r"1 particle\(s\) without a finite energy .* the first 2 \(accreted\)",
+    ):
+        evfile.diagnostics(p, 1.0, 0)
+    p.vxyz[2] = [0.5, 0.0, 0.0]
+    assert np.isfinite(evfile.diagnostics(p, 1.0, 0)["etot"])

@@ -83,6 +83,16 @@ def diagnostics(
     interval that ended there, removal_work the energy accretion has taken from the live gas
     besides the accreted particles' own e (module header)."""
     energy, lorentz, minus_ut = energy_and_lorentz(p)
+    if not np.all(np.isfinite(energy)):  # loudly: a NaN total hides which particle went wrong
+        bad = np.flatnonzero(~np.isfinite(energy))
+        i = int(bad[0])
+        raise core.GrsphError(
+            f"t = {t}: {len(bad)} particle(s) without a finite energy e = p_i v^i + (1 + u)/U^0, the first "
+            f"{i} ({'live' if p.alive[i] else 'accreted'}) at x = {p.xyz[i].tolist()}, p = {p.pxyz[i].tolist()}, "
+            f"v = {p.vxyz[i].tolist()}",
+            8,  # errors.f90: ierr_nonfinite
+            i,
+        )
     m = p.mass
     lz = p.xyz[:, 0] * p.pxyz[:, 1] - p.xyz[:, 1] * p.pxyz[:, 0]
     live = p.alive
