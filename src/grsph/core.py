@@ -59,6 +59,7 @@ ERROR_MESSAGES: dict[int, str] = {
     13: "the particle's step is below the finest timestep bin (dtmax/2^30): shorten dtmax",
 }
 IERR_INTERRUPTED = 12
+IERR_NONFINITE = 8
 
 DEBUG_BUILD: bool = bool(api.api_debug_build())
 

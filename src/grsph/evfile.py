@@ -90,7 +90,7 @@ def diagnostics(
             f"t = {t}: {len(bad)} particle(s) without a finite energy e = p_i v^i + (1 + u)/U^0, the first "
             f"{i} ({'live' if p.alive[i] else 'accreted'}) at x = {p.xyz[i].tolist()}, p = {p.pxyz[i].tolist()}, "
             f"v = {p.vxyz[i].tolist()}",
-            8,  # errors.f90: ierr_nonfinite
+            core.IERR_NONFINITE,
             i,
         )
     m = p.mass

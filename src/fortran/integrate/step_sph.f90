@@ -341,8 +341,9 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
     call refresh_metric(fl, mc, moving .and. .not. cached, ierr, ibad)
     if (ierr /= ierr_ok) return
     if (accradius > 0._dp) then
-       gone = fin .and. [(metric_radius(fl%xyz(:,i)) < accradius, i = 1, n)]
+       gone = fin
        do i = 1, n
+          if (gone(i)) gone(i) = (metric_radius(fl%xyz(:,i)) < accradius)   ! of those whose step ends only
           if (gone(i)) call accrete(i, ierr)
           if (ierr /= ierr_ok) then
              ibad = i      ! no physical state: loudly, not a frozen NaN in the totals
@@ -619,12 +620,13 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
  type(geo_state) :: s, sprev
  real(dp) :: dtext, ds, remaining, fgr(3), xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
  integer  :: i, k, nsubi, ierr
- logical  :: rotating, singular_horizon, curved, inside, deeper
+ real(dp) :: rnow, rprev
+ logical  :: rotating, singular_horizon, curved
  nsub = 0
  call metric_properties(imetric, rotating, singular_horizon, curved, ierr)
  !$omp parallel do default(none) schedule(dynamic, 64) &
  !$omp shared(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, ierrs, singular_horizon) &
- !$omp private(i, k, s, sprev, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov, inside, deeper) &
+ !$omp private(i, k, s, sprev, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov, rnow, rprev) &
  !$omp reduction(+:nsub)
  do i = 1, fl%n
     ierrs(i) = ierr_ok
@@ -647,7 +649,8 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
        st%v0(:,i) = s%v
        st%g0(:,i) = fgr
     endif
-    dtext = dt_metric_substep(metric_radius(s%x), fl%h(i), norm2(fgr))
+    rnow = metric_radius(s%x)
+    dtext = dt_metric_substep(rnow, fl%h(i), norm2(fgr))
     nsubi = 1
     if (dtext < dtstep(i)) nsubi = ceiling(dtstep(i)/dtext)
     ds = dtstep(i)/nsubi
@@ -655,22 +658,22 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
     k = 0
     do while (nsubi > 0)
        sprev = s
-       inside = (metric_radius(s%x) < accradius)
+       rprev = rnow      ! the metric radius of each state, evaluated once
        call leapfrog_substep(ds, s, ierrs(i))
-       if (inside .and. .not. singular_horizon) then
-          deeper = .true.
-          if (ierrs(i) == ierr_ok) deeper = (metric_radius(s%x) < 0.5_dp*accradius)
-          if (deeper) then
+       if (ierrs(i) == ierr_ok) rnow = metric_radius(s%x)
+       if (rprev < accradius .and. .not. singular_horizon) then
+          if (ierrs(i) /= ierr_ok .or. rnow < 0.5_dp*accradius) then
              s = sprev      ! inside a regular horizon: it stops where it was (routine header)
+             rnow = rprev
              ierrs(i) = ierr_ok
              exit
           endif
        endif
-       if (ierrs(i) == ierr_metric_singular .and. metric_radius(sprev%x) < 2._dp*accradius &
-           .and. ds > 1.e-8_dp*dtstep(i)) then
+       if (ierrs(i) == ierr_metric_singular .and. rprev < 2._dp*accradius .and. ds > 1.e-8_dp*dtstep(i)) then
           ! the sub-step jumped the accretion radius into the horizon: halve it and go again,
           ! until one lands inside accradius (outside the horizon) and the plunge stops there
           s = sprev
+          rnow = rprev
           ierrs(i) = ierr_ok
           ds = 0.5_dp*ds
           nsubi = ceiling(remaining/ds)
@@ -680,13 +683,11 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
        k = k + 1
        nsubi = nsubi - 1
        remaining = remaining - ds
-       if (nsubi == 0) exit
-       inside = (metric_radius(s%x) < accradius)
-       if (inside .and. singular_horizon) exit
+       if (nsubi == 0 .or. (rnow < accradius .and. singular_horizon)) exit
        ! a particle falling into a stronger field (a plunge inside one long step of its own) gets
        ! more, shorter sub-steps for the rest of the step; never fewer
        call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
-       dtext = dt_metric_substep(metric_radius(s%x), fl%h(i), norm2(fgr))
+       dtext = dt_metric_substep(rnow, fl%h(i), norm2(fgr))
        if (remaining > nsubi*dtext) then
           nsubi = ceiling(remaining/dtext)
           ds = remaining/nsubi
