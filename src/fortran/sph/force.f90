@@ -46,8 +46,8 @@ module force
  use density,      only: weighted_density, lapse_weight
  use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, projected_slopes, reconstruct_to_midpoint, &
                          conduction_speed, velocity_gradient
- use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, leaf_count, leaf_range, leaf_hmax, &
-                         tree_particle, tree_size
+ use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, listed_separations, leaf_count, &
+                         leaf_range, leaf_hmax, tree_particle, tree_size
  implicit none
  private
  ! What the pair sums need of each particle, packed in one column per particle so that a
@@ -72,6 +72,11 @@ module force
  ! the projected slopes, the pressure pairs' weights
  integer, parameter :: w_r = 1, w_qa = 2, w_qb = 3, w_wa = 4, w_dwa = 5, w_wb = 6, w_dwb = 7, w_sa = 8, w_sb = 9
  integer, parameter :: w_ab = 10, w_ba = 11, nw = 11
+ !> The force neighbours of the particles of one leaf, found by the gradient pass for the force
+ !! pass (tree positions): those of the leaf's k-th particle are nbr(first(k):first(k+1)-1)
+ type leaf_neighbours_t
+    integer, allocatable :: first(:), nbr(:)
+ end type leaf_neighbours_t
  public :: get_force
 
 contains
@@ -100,7 +105,8 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  integer,  intent(inout), optional   :: ibin_wake(:)
  real(dp), allocatable :: pj(:,:), pw(:,:), entfac(:), dvn(:,:,:), dtp(:)
  integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:)
- logical,  allocatable :: solve(:)
+ logical,  allocatable :: solve(:), reach(:)
+ type(leaf_neighbours_t), allocatable :: lnb(:)
  real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz, a2, da2(3)
  integer  :: i, k, m, n, ntree
  logical  :: gravitating, limiting, weighted
@@ -181,16 +187,18 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  !$omp end parallel do
  call update_hmax(n, fl%h)
  if (reconstructing()) then
-    ! the velocity gradients of the computed particles and of their neighbours (which need theirs)
-    allocate(dvn(3,3,max(ntree, 1)))
+    ! the velocity gradients of the computed particles and of their neighbours (which need theirs),
+    ! the force neighbours found once for both passes (lnb)
+    allocate(dvn(3,3,max(ntree, 1)), lnb(leaf_count()), reach(n))
     dvn = 0._dp
-    call pair_pass(pass_gradient, fl, within_reach(n, solve), gravitating, weighted, pj, pw, entfac, dvn, c_cour, &
-                   dtp, limiting, binj, bin_neigh, bin_wake)
+    call force_neighbours(fl, pj, solve, lnb, reach)
+    call pair_pass(pass_gradient, fl, reach, gravitating, weighted, pj, pw, entfac, dvn, c_cour, &
+                   dtp, limiting, binj, bin_neigh, bin_wake, lnb, solve)
  else
-    allocate(dvn(3,3,1))   ! not read by the standard viscosity
+    allocate(dvn(3,3,1), lnb(0))   ! not read by the standard viscosity
  endif
  call pair_pass(pass_force, fl, solve, gravitating, weighted, pj, pw, entfac, dvn, c_cour, dtp, limiting, binj, &
-                bin_neigh, bin_wake)
+                bin_neigh, bin_wake, lnb, solve)
  call add_gravity_and_force_step(fl, solve, gself, c_force, dtp)
  where (fl%h <= 0._dp) fl%den = 0._dp
  dtcourant = minval(dtp, mask=solve)
@@ -201,36 +209,51 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  endif
 end subroutine get_force
 
-!> The particles within kernel reach (either kernel) of a particle with solve set: solve itself,
-!! or, for a subset (individual timesteps), solve and the candidates of every leaf holding one
-!! of them, a superset of their force neighbours.
-function within_reach(n, solve) result(reach)
- integer, intent(in) :: n
- logical, intent(in) :: solve(n)
- logical :: reach(n)
+!> The force neighbours (within either kernel) of every particle with solve set, kept per leaf in
+!! lnb for the two passes of the reconstructed viscosity, and in reach those particles and all
+!! their neighbours: the particles whose velocity gradients the forces read.
+subroutine force_neighbours(fl, pj, solve, lnb, reach)
+ type(fluid_t),           intent(in)    :: fl
+ real(dp),                intent(in)    :: pj(:,:)
+ logical,                 intent(in)    :: solve(:)
+ type(leaf_neighbours_t), intent(inout) :: lnb(:)
+ logical,                 intent(out)   :: reach(:)
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:)
- integer,  allocatable :: cand(:), jnb(:)
- integer :: ileaf, k, k1, k2, ncand
+ integer,  allocatable :: cand(:), jnb(:), kept(:)
+ integer :: ileaf, k, k1, k2, ncand, nnb, nkept, i, kk
  logical :: exact
  reach = solve
- if (count(solve) >= tree_size()) return     ! every live particle (the tree's) is computed
- !$omp parallel default(none) shared(solve, reach, radkern) &
- !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, ileaf, ncand, k, k1, k2, exact)
- allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096))
+ !$omp parallel default(none) shared(fl, pj, solve, lnb, reach, radkern) &
+ !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, kept, ileaf, ncand, nnb, nkept, k, k1, k2, i, kk, exact)
+ allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096), kept(4096))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
     call leaf_range(ileaf, k1, k2)
     if (.not. any([(solve(tree_particle(k)), k = k1, k2)])) cycle
     call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., cand, xcand, ncand, exact, jnb, dxnb, r2nb, rad2cand)
-    do k = 1, ncand
-       !$omp atomic write
-       reach(tree_particle(cand(k))) = .true.
+    rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
+    allocate(lnb(ileaf)%first(k2 - k1 + 2))
+    nkept = 0
+    lnb(ileaf)%first(1) = 1
+    do k = k1, k2
+       i = tree_particle(k)
+       if (solve(i)) then
+          call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, &
+                                 nnb, r2nb)
+          call append(kept, nkept, jnb(1:nnb))
+          do kk = 1, nnb
+             !$omp atomic write
+             reach(tree_particle(jnb(kk))) = .true.
+          enddo
+       endif
+       lnb(ileaf)%first(k - k1 + 2) = nkept + 1
     enddo
+    lnb(ileaf)%nbr = kept(1:nkept)
  enddo
  !$omp end do
- deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb)
+ deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb, kept)
  !$omp end parallel
-end function within_reach
+end subroutine force_neighbours
 
 !> Add the self-gravity acceleration g to dp_i/dt of every computed (solve), unfixed particle, and
 !! v.g to de/dt when the energy is evolved (e = -p_0 changes by v^i dp_i under a force on p_i:
@@ -260,39 +283,57 @@ end subroutine add_gravity_and_force_step
 !! with the velocity gradients (neighbours inside h_i), pass_force the forces, den and each
 !! particle's Courant step in dtp (neighbours inside either kernel), and, when limiting, the
 !! limiter's neighbour bins (get_force). Columns of pj, pw (weighted only), dvn and binj are tree positions.
+!! The particles with listed set take their neighbours from the lists lnb of force_neighbours (lnb
+!! of size leaf_count(); of size 0, the pass finds every particle's own): the force neighbours,
+!! which for the gradient are a wider list than needed, but the kernel is zero beyond its support,
+!! so the sum is the same. (The neighbour search was a third of the torus's force evaluation.)
 subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn, c_cour, dtp, limiting, binj, &
-                     bin_neigh, bin_wake)
+                     bin_neigh, bin_wake, lnb, listed)
  integer,       intent(in)    :: pass
  type(fluid_t), intent(inout) :: fl
- logical,       intent(in)    :: solve(:), gravitating, weighted, limiting
+ logical,       intent(in)    :: solve(:), gravitating, weighted, limiting, listed(:)
  real(dp),      intent(in)    :: pj(:,:), pw(:,:), entfac(:), c_cour
  integer,       intent(in)    :: binj(:)
  real(dp),      intent(inout) :: dvn(:,:,:), dtp(:)
  integer,       intent(inout) :: bin_neigh(:), bin_wake(:)
+ type(leaf_neighbours_t), intent(inout) :: lnb(:)
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:), wk(:,:)
  integer,  allocatable :: cand(:), jnb(:)
- integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake
- logical  :: exact
+ integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake, m0
+ logical  :: exact, fetching, reading
  ntree = tree_size()
  !$omp parallel default(none) shared(pass, fl, solve, pj, pw, entfac, dvn, radkern, gravitating, ntree, c_cour, dtp) &
- !$omp shared(limiting, binj, bin_neigh, bin_wake, weighted) &
- !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, wk, ileaf, ncand, nnb, k, k1, k2, i, exact, kk, j, binwake)
+ !$omp shared(limiting, binj, bin_neigh, bin_wake, weighted, lnb, listed) &
+ !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, wk, ileaf, ncand, nnb, k, k1, k2, i, exact, kk, j, binwake) &
+ !$omp private(m0, fetching, reading)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096), wk(4096,nw))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
     call leaf_range(ileaf, k1, k2)
     if (.not. any([(solve(tree_particle(k)), k = k1, k2)])) cycle
-    ! the gradient needs only the own kernels of the leaf: no symmetric search
-    call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), pass == pass_force, cand, xcand, ncand, exact, &
-                          jnb, dxnb, r2nb, rad2cand)
-    if (size(wk, 1) < size(cand)) then
-       deallocate(wk)
-       allocate(wk(size(cand),nw))
+    reading = .false.
+    if (size(lnb) > 0) reading = allocated(lnb(ileaf)%first)
+    ! candidates for the particles not listed, in buffers that hold the lists too
+    fetching = .not. reading
+    if (reading) then
+       fetching = any([(solve(tree_particle(k)) .and. .not. listed(tree_particle(k)), k = k1, k2)])
+       m0 = maxval(lnb(ileaf)%first(2:) - lnb(ileaf)%first(:k2-k1+1))
+       if (m0 > size(jnb)) then
+          deallocate(jnb, dxnb, r2nb, rad2cand)
+          allocate(jnb(2*m0), dxnb(3,2*m0), r2nb(2*m0), rad2cand(2*m0))
+       endif
+       call grow_scratch(m0, wk)
     endif
-    if (pass == pass_force) then
-       rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
-    else
-       rad2cand(1:ncand) = 0._dp     ! the gradient of i sums over its own kernel only
+    if (fetching) then
+       ! the gradient needs only the own kernels of the leaf: no symmetric search
+       call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), pass == pass_force, cand, xcand, ncand, exact, &
+                             jnb, dxnb, r2nb, rad2cand)
+       call grow_scratch(size(cand), wk)
+       if (pass == pass_force) then
+          rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
+       else
+          rad2cand(1:ncand) = 0._dp     ! the gradient of i sums over its own kernel only
+       endif
     endif
     do k = k1, k2
        i = tree_particle(k)
@@ -302,8 +343,15 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
           fl%den(i) = 0._dp
           cycle
        endif
-       call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, nnb, &
-                              r2nb)
+       if (reading .and. listed(i)) then
+          m0 = lnb(ileaf)%first(k - k1 + 1)
+          nnb = lnb(ileaf)%first(k - k1 + 2) - m0
+          jnb(1:nnb) = lnb(ileaf)%nbr(m0:m0+nnb-1)
+          call listed_separations(fl%xyz(:,i), nnb, jnb, dxnb)
+       else
+          call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, &
+                                 nnb, r2nb)
+       endif
        if (pass == pass_force) then
           call force_on(k, ntree, fl%pmass, fl%h(i), fl%rhostar(i), entfac(i), pj, weighted, size(pw, 2), pw, &
                         size(dvn, 3), dvn, nnb, jnb, dxnb, fl%ien_type, gravitating, c_cour, size(wk, 1), wk, &
@@ -328,6 +376,30 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
  deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb, wk)
  !$omp end parallel
 end subroutine pair_pass
+
+!> The scratch columns wk of force_on grown to at least m rows.
+pure subroutine grow_scratch(m, wk)
+ integer,  intent(in)                 :: m
+ real(dp), allocatable, intent(inout) :: wk(:,:)
+ if (size(wk, 1) >= m) return
+ deallocate(wk)
+ allocate(wk(m,nw))
+end subroutine grow_scratch
+
+!> Append v to list(1:nlist), growing the list as needed.
+pure subroutine append(list, nlist, v)
+ integer, allocatable, intent(inout) :: list(:)
+ integer,              intent(inout) :: nlist
+ integer,              intent(in)    :: v(:)
+ integer, allocatable :: tmp(:)
+ if (nlist + size(v) > size(list)) then
+    allocate(tmp(2*(nlist + size(v))))
+    tmp(1:nlist) = list(1:nlist)
+    call move_alloc(tmp, list)
+ endif
+ list(nlist+1:nlist+size(v)) = v
+ nlist = nlist + size(v)
+end subroutine append
 
 !> The pair sums for the particle in tree position i over its nnb neighbours jnb (tree positions)
 !! at separations dxnb (module header equations), and its Courant step dti;

@@ -11,13 +11,13 @@
 module neighbours
  use grsph_kinds, only: dp
  use kernel,      only: ndim, radkern
- use boundary,    only: min_image
+ use boundary,    only: min_image, periodic
  use linklist,    only: build_tree, update_hmax, leaf_candidates, leaf_hmax, leaf_count, leaf_range, &
-                        tree_particle, tree_size
+                        tree_particle, tree_size, tree_position
  implicit none
  private
  public :: build_tree, update_hmax, leaf_hmax, leaf_count, leaf_range, tree_particle, tree_size
- public :: fetch_candidates, select_neighbours, neighbour_distances, count_neighbours
+ public :: fetch_candidates, select_neighbours, listed_separations, neighbour_distances, count_neighbours
 
 contains
 
@@ -77,6 +77,27 @@ pure subroutine select_neighbours(xi, rad2i, cand, xcand, rad2cand, ncand, exact
     nbr(m) = cand(kk)
  enddo
 end subroutine select_neighbours
+
+!> The separations dxnb(:,m) = x_i - x_j, at the minimum image, of the neighbours nbr(1:nnb)
+!! (tree positions) of a particle at xi: for a neighbour list kept from an earlier loop over the
+!! same tree (force.f90), the same separations select_neighbours gives.
+pure subroutine listed_separations(xi, nnb, nbr, dxnb)
+ integer,  intent(in)  :: nnb, nbr(nnb)
+ real(dp), intent(in)  :: xi(3)
+ real(dp), intent(out) :: dxnb(3,nnb)
+ real(dp) :: x0(3), dx(3)
+ integer  :: m
+ logical  :: wrap
+ wrap = any(periodic)
+ x0 = 0._dp
+ x0(1:ndim) = xi(1:ndim)
+ do m = 1, nnb
+    dx = x0 - tree_position(nbr(m))
+    dx(ndim+1:3) = 0._dp
+    if (wrap) call min_image(dx)
+    dxnb(:,m) = dx
+ enddo
+end subroutine listed_separations
 
 !> keep(k) = in_reach of candidate k (at xcand(:,k)) from x0: one vectorised loop, no minimum
 !! image (keep is real, not integer: with doubles in and 4-byte integers out, gfortran 12 does not
