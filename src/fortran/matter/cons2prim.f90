@@ -236,7 +236,7 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
  real(dp), intent(in), optional :: fw0, dfw0, fnoise0
  real(dp) :: wl, wh, fl, fh, fw, dfw, wnew, fnoise
  integer  :: its
- logical  :: have_first
+ logical  :: have_first, newton
  ok = .false.
  wl = a
  wh = b
@@ -275,8 +275,10 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
        wh = w
     endif
     wnew = w - fw/dfw
-    if (.not.(wnew > wl .and. wnew < wh)) wnew = 0.5_dp*(wl + wh)   ! Newton left the bracket
-    if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl .or. abs(fw) <= 2._dp*fnoise) then
+    newton = (wnew > wl .and. wnew < wh)
+    if (.not. newton) wnew = 0.5_dp*(wl + wh)   ! Newton left the bracket
+    if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl .or. abs(fw) <= 2._dp*fnoise &
+        .or. (newton .and. quadratic_error(w, wnew, dfw) < 0.1_dp*tol_c2p)) then
        w = wnew
        ok = .true.
        return
@@ -284,6 +286,21 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
     w = wnew
  enddo
 end subroutine safe_newton
+
+ !> The error of the Newton iterate wnew from w, where f'(w) = dfw, relative to wnew - 1 (that of
+ !! u and P), for the entropy form (huge for the energy form): F w ((wnew - w)/w)^2/(wnew - 1),
+ !! F = |f''| w/(2|f'|) <= 1.5 (1 + f')/(-f'). (With g = gfac K rho^(gamma-1), f = 1 + g - w:
+ !! f'' = g' [(gamma + 1) v^2 - 3]/w and g' = 1 + f' >= 0, and |(gamma + 1) v^2 - 3| <= 3 for
+ !! gamma <= 5; docs/theory.md.) An iterate it puts below the tolerance ends the solve without the
+ !! residual that would confirm it: in the metric sub-steps, where each guess is the last
+ !! solve's w, one pow instead of two a solve.
+pure real(dp) function quadratic_error(w, wnew, dfw) result(err)
+ real(dp), intent(in) :: w, wnew, dfw
+ err = huge(1._dp)
+ if (ien_type == ien_entropy .and. dfw < 0._dp .and. wnew > 1._dp) then
+    err = 1.5_dp*(1._dp + dfw)/(-dfw)*(wnew - w)**2/(w*(wnew - 1._dp))
+ endif
+end function quadratic_error
 
  !> f(w) and f'(w) of the module header for the current conserved state, and fnoise, the
  !! rounding error of f: eps w for the entropy form; for the energy form the pressure is the

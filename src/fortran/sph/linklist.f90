@@ -15,7 +15,7 @@
 !! arrays outgrow the cache (force.f90 packs its per-particle data in tree order too).
 module linklist
  use grsph_kinds, only: dp
- use errors,      only: ierr_ok, ierr_bad_size
+ use errors,      only: ierr_ok
  use kernel,      only: ndim, radkern
  use boundary,    only: periodic, boxsize, pwrap, rwrap, nearest_image, image_shift
  implicit none
@@ -35,22 +35,25 @@ module linklist
 contains
 
 !> Build the tree over n particles at xyz(3,n) with smoothing lengths h (h <= 0: dead, skipped).
+!! The subtrees are built as OpenMP tasks: a node of m particles always splits into ceiling(m/2)
+!! and floor(m/2), so the number of nodes and leaves below it depends on m alone, and each task
+!! knows the numbers its nodes and leaves get (those of one depth-first pass: children after
+!! their parents, leaves in spatial order) whatever the order the tasks run in: the tree is the
+!! same with any number of threads.
 subroutine build_tree(n, xyz, h, ierr)
  integer,  intent(in)  :: n
  real(dp), intent(in)  :: xyz(3,n), h(n)
  integer,  intent(out) :: ierr
- integer :: maxnodes, nstack, node, i0, i1, m, d, k, nlive
- integer, allocatable :: stack(:)
- real(dp) :: lo(3), hi(3)
+ integer :: maxnodes, i0, k, nlive
 
  ierr = ierr_ok
  nlive = count(h > 0._dp)
- maxnodes = max(1, 4*(nlive/(nleafmax/2) + 1))
+ maxnodes = max(1, 2*leaves_below(nlive) - 1)
  if (allocated(iorder)) deallocate(iorder, leaf_node, node_istart, node_iend, node_left, node_right, &
                                    node_lo, node_hi, node_hmax, xsort, hsort)
  allocate(iorder(max(nlive, 1)), leaf_node(maxnodes), node_istart(maxnodes), node_iend(maxnodes), &
           node_left(maxnodes), node_right(maxnodes), node_lo(3,maxnodes), node_hi(3,maxnodes), &
-          node_hmax(maxnodes), stack(maxnodes), xsort(3,max(nlive, 1)), hsort(max(nlive, 1)))
+          node_hmax(maxnodes), xsort(3,max(nlive, 1)), hsort(max(nlive, 1)))
  k = 0
  do i0 = 1, n
     if (h(i0) > 0._dp) then
@@ -62,58 +65,96 @@ subroutine build_tree(n, xyz, h, ierr)
  nnodes = 0
  nleaves = 0
  if (nlive == 0) return
- nnodes = 1
- node_istart(1) = 1
- node_iend(1) = nlive
- nstack = 1
- stack(1) = 1
- do while (nstack > 0)
-    node = stack(nstack)
-    nstack = nstack - 1
-    i0 = node_istart(node)
-    i1 = node_iend(node)
-    lo = huge(1._dp)
-    hi = -huge(1._dp)
-    node_hmax(node) = 0._dp
-    do k = i0, i1
-       lo = min(lo, xyz(:,iorder(k)))
-       hi = max(hi, xyz(:,iorder(k)))
-       node_hmax(node) = max(node_hmax(node), h(iorder(k)))
-    enddo
-    node_lo(:,node) = lo
-    node_hi(:,node) = hi
-    node_left(node) = 0
-    node_right(node) = 0
-    if (i1 - i0 + 1 <= nleafmax) then
-       nleaves = nleaves + 1
-       leaf_node(nleaves) = node
-       cycle
-    endif
-    if (nnodes + 2 > maxnodes) then
-       ierr = ierr_bad_size
-       return
-    endif
-    d = maxloc(hi(1:ndim) - lo(1:ndim), dim=1)
-    m = (i0 + i1)/2
-    call select_kth(iorder(i0:i1), xyz(d,:), m - i0 + 1)
-    node_left(node) = nnodes + 1
-    node_right(node) = nnodes + 2
-    node_istart(nnodes + 1) = i0
-    node_iend(nnodes + 1) = m
-    node_istart(nnodes + 2) = m + 1
-    node_iend(nnodes + 2) = i1
-    nnodes = nnodes + 2
-    ! right first, so that the left child is processed next: leaves come out in depth-first,
-    ! i.e. spatial, order
-    stack(nstack + 1) = nnodes
-    stack(nstack + 2) = nnodes - 1
-    nstack = nstack + 2
- enddo
+ nnodes = maxnodes
+ nleaves = leaves_below(nlive)
+ !$omp parallel default(none) shared(n, xyz, h, nlive)
+ !$omp single
+ call build_node(n, xyz, h, 1, 1, nlive, 2, 1)
+ !$omp end single
+ !$omp end parallel
+ !$omp parallel do default(none) shared(nlive, xyz, h, xsort, hsort, iorder) private(k)
  do k = 1, nlive
     xsort(:,k) = xyz(:,iorder(k))
     hsort(k) = h(iorder(k))
  enddo
+ !$omp end parallel do
 end subroutine build_tree
+
+!> Node number node over the particles iorder(i0:i1): its box and hmax, and, unless it is a
+!! leaf (at most nleafmax particles; then leaf number ileaf), the median split along the longest
+!! side of its box into children numbered next and next + 1, whose subtrees follow (build_tree).
+recursive subroutine build_node(n, xyz, h, node, i0, i1, next, ileaf)
+ integer,  intent(in) :: n, node, i0, i1, next, ileaf
+ real(dp), intent(in) :: xyz(3,n), h(n)
+ integer, parameter :: ntask = 4096     ! smaller subtrees are built by the task that reaches them
+ real(dp) :: lo(3), hi(3), hmax
+ integer  :: k, d, m, nleft
+ lo = huge(1._dp)
+ hi = -huge(1._dp)
+ hmax = 0._dp
+ do k = i0, i1
+    lo = min(lo, xyz(:,iorder(k)))
+    hi = max(hi, xyz(:,iorder(k)))
+    hmax = max(hmax, h(iorder(k)))
+ enddo
+ node_istart(node) = i0
+ node_iend(node) = i1
+ node_lo(:,node) = lo
+ node_hi(:,node) = hi
+ node_hmax(node) = hmax
+ node_left(node) = 0
+ node_right(node) = 0
+ if (i1 - i0 + 1 <= nleafmax) then
+    leaf_node(ileaf) = node
+    return
+ endif
+ d = maxloc(hi(1:ndim) - lo(1:ndim), dim=1)
+ m = (i0 + i1)/2
+ call select_kth(iorder(i0:i1), xyz(d,:), m - i0 + 1)
+ node_left(node) = next
+ node_right(node) = next + 1
+ nleft = m - i0 + 1
+ ! the left subtree's nodes below its root are next + 2 onwards, 2 leaves_below(nleft) - 2 of them
+ if (i1 - i0 + 1 > ntask) then
+    !$omp task default(none) shared(xyz, h) firstprivate(n, next, i0, m, ileaf)
+    call build_node(n, xyz, h, next, i0, m, next + 2, ileaf)
+    !$omp end task
+ else
+    call build_node(n, xyz, h, next, i0, m, next + 2, ileaf)
+ endif
+ call build_node(n, xyz, h, next + 1, m + 1, i1, next + 2*leaves_below(nleft), ileaf + leaves_below(nleft))
+end subroutine build_node
+
+!> Number of leaves of the subtree over m particles. Its nodes of one depth hold s or s + 1
+!! particles (ns and ns1 of them), and their children floor(s/2) or floor(s/2) + 1.
+pure integer function leaves_below(m) result(nl)
+ integer, intent(in) :: m
+ integer :: s, ns, ns1, nk, nk1
+ s = m
+ ns = 1
+ ns1 = 0
+ nl = 0
+ do
+    if (s + 1 <= nleafmax .or. (ns1 == 0 .and. s <= nleafmax)) then
+       nl = nl + ns + ns1
+       exit
+    endif
+    if (s <= nleafmax) then     ! s = nleafmax: those of s particles are leaves
+       nl = nl + ns
+       ns = 0
+    endif
+    if (mod(s, 2) == 0) then
+       nk = 2*ns + ns1
+       nk1 = ns1
+    else
+       nk = ns
+       nk1 = ns + 2*ns1
+    endif
+    s = s/2
+    ns = nk
+    ns1 = nk1
+ enddo
+end function leaves_below
 
 !> Refresh the largest smoothing length of every node after h has changed.
 subroutine update_hmax(n, h)
