@@ -129,14 +129,18 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  limiting = present(ibin)
  ! the limiter's bins in tree order and per particle (individual timesteps; else not read)
  if (limiting) then
-    allocate(binj(max(ntree, 1)), bin_neigh(n), bin_wake(n))
+    allocate(binj(max(ntree, 1)), bin_neigh(n), bin_wake(max(ntree, 1)))
  else
     allocate(binj(1), bin_neigh(1), bin_wake(1))
  endif
  binj = 0
  bin_neigh = 0
  bin_wake = 0
- if (limiting) bin_wake = ibin_wake
+ if (limiting) then
+    do k = 1, ntree               ! in tree order
+       bin_wake(k) = ibin_wake(tree_particle(k))
+    enddo
+ endif
  ! the density's weights (density.f90) from the metric cache: alpha^2 of every particle at its
  ! position; its gradient is current for the particles computed (their steps end here, where
  ! the sub-steps left the derivatives), while a neighbour between its steps (individual
@@ -205,7 +209,9 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  if (present(dtpart)) dtpart = dtp
  if (limiting) then
     ibin_neigh = bin_neigh
-    ibin_wake = bin_wake
+    do k = 1, ntree
+       ibin_wake(tree_particle(k)) = bin_wake(k)
+    enddo
  endif
 end subroutine get_force
 
@@ -282,7 +288,8 @@ end subroutine add_gravity_and_force_step
 !> One pass over the computed particles (solve), leaf by leaf (OpenMP): pass_gradient fills dvn
 !! with the velocity gradients (neighbours inside h_i), pass_force the forces, den and each
 !! particle's Courant step in dtp (neighbours inside either kernel), and, when limiting, the
-!! limiter's neighbour bins (get_force). Columns of pj, pw (weighted only), dvn and binj are tree positions.
+!! limiter's neighbour bins (get_force). Columns of pj, pw (weighted only), dvn, binj and bin_wake are tree
+!! positions.
 !! The particles with listed set take their neighbours from the lists lnb of force_neighbours (lnb
 !! of size leaf_count(); of size 0, the pass finds every particle's own): the force neighbours,
 !! which for the gradient are a wider list than needed, but the kernel is zero beyond its support,
@@ -299,13 +306,13 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
  type(leaf_neighbours_t), intent(inout) :: lnb(:)
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:), wk(:,:)
  integer,  allocatable :: cand(:), jnb(:)
- integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake, m0
+ integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake, m0, bw
  logical  :: exact, fetching, reading
  ntree = tree_size()
  !$omp parallel default(none) shared(pass, fl, solve, pj, pw, entfac, dvn, radkern, gravitating, ntree, c_cour, dtp) &
  !$omp shared(limiting, binj, bin_neigh, bin_wake, weighted, lnb, listed) &
  !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, wk, ileaf, ncand, nnb, k, k1, k2, i, exact, kk, j, binwake) &
- !$omp private(m0, fetching, reading)
+ !$omp private(m0, fetching, reading, bw)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096), wk(4096,nw))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
@@ -358,12 +365,18 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
                         fl%fxyz(:,i), fl%den(i), dtp(i))
           if (limiting) then
              ! Saitoh & Makino (2009): no neighbour more than one bin (a factor 2) slower
+             ! (bin_wake in tree order; read first, so that only a raise takes the atomic update:
+             ! updating every pair was 9 % of the torus's force pass)
              binwake = binj(k) - 1
              do kk = 1, nnb
                 j = jnb(kk)
                 bin_neigh(i) = max(bin_neigh(i), binj(j))
-                !$omp atomic update
-                bin_wake(tree_particle(j)) = max(bin_wake(tree_particle(j)), binwake)
+                !$omp atomic read
+                bw = bin_wake(j)
+                if (binwake > bw) then
+                   !$omp atomic update
+                   bin_wake(j) = max(bin_wake(j), binwake)
+                endif
              enddo
           endif
        else
