@@ -43,13 +43,19 @@ contains
 pure subroutine velocity_from_momentum(gcon, w, pmom, v, lorentz, u0)
  real(dp), intent(in)  :: gcon(0:3,0:3), w, pmom(3)
  real(dp), intent(out) :: v(3), lorentz, u0
- real(dp) :: alpha, betaup(3), gammaup(3,3), pup(3)
+ real(dp) :: alpha, betaup(3), gammaup(3,3)
  call unpack_metric(gcon, alpha, betaup, gammaup)
- pup = matmul(gammaup, pmom)
+ call velocity_from_split(alpha, betaup, matmul(gammaup, pmom), w, pmom, v, lorentz, u0)
+end subroutine velocity_from_momentum
+
+!> The same from the lapse, the shift and p^i = gamma^{ij} p_j (for a caller that has them).
+pure subroutine velocity_from_split(alpha, betaup, pup, w, pmom, v, lorentz, u0)
+ real(dp), intent(in)  :: alpha, betaup(3), pup(3), w, pmom(3)
+ real(dp), intent(out) :: v(3), lorentz, u0
  lorentz = sqrt(1._dp + dot_product(pmom, pup)/(w*w))
  v = alpha*pup/(w*lorentz) - betaup
  u0 = lorentz/alpha
-end subroutine velocity_from_momentum
+end subroutine velocity_from_split
 
 !> p_i = w U^0 g_{i mu} v^mu from the coordinate velocity; ierr_superluminal if v is not timelike.
 pure subroutine momentum_from_velocity(gcov, w, v, pmom, u0, ierr)
@@ -135,13 +141,14 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
  real(dp), intent(out)   :: v(3), dens, u, pr
  integer,  intent(out)   :: ierr
  real(dp), intent(out), optional :: lorentz, u0
- real(dp) :: alpha, betaup(3), gammaup(3,3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, gam, u0w
+ real(dp) :: alpha, betaup(3), gammaup(3,3), pup(3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, gam, u0w
  integer  :: k
  logical  :: converged
 
  ierr = ierr_ok
  call unpack_metric(gcon, alpha, betaup, gammaup)
- p2 = dot_product(pmom, matmul(gammaup, pmom))
+ pup = matmul(gammaup, pmom)
+ p2 = dot_product(pmom, pup)
  pbeta = dot_product(pmom, betaup)
  gfac = gamma/(gamma - 1._dp)
  if (ieos == ieos_dust) then
@@ -187,7 +194,7 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     ierr = ierr_bad_param
  endif
  if (ierr /= ierr_ok) return
- call velocity_from_momentum(gcon, w, pmom, v, gam, u0w)
+ call velocity_from_split(alpha, betaup, pup, w, pmom, v, gam, u0w)
  if (present(lorentz)) lorentz = gam
  if (present(u0)) u0 = u0w
  dens = rhostar/(sqrtg*u0w)

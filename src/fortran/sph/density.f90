@@ -4,10 +4,13 @@
 !!   Omega_a = 1 - (dh_a/drho*_a) drho*_a/dh_a = 1 + h_a/(d rho*_a) (1/phi_a) sum_b m phi_b dW_ab(h_a)/dh_a,
 !!
 !! solved for h_a by Newton-Raphson on f(h) = rho*_sum(h) - m (hfact/h)^d, f'(h) = (d rho*_h/h) Omega,
-!! to |dh|/h < tolh. When Newton fails (a non-positive f', or no convergence in itsmax_h steps)
-!! the root is bracketed by doubling/halving h and bisected, which always converges. The
-!! particles of a tree leaf share one candidate list, fetched with a margin so that h may grow
-!! during the iteration; a particle whose h outgrows it is solved again with a wider list.
+!! to |dh|/h < max(tolh, sqrt(tolh)/10): a step that small leaves an error of about 2 (dh/h)^2 of h
+!! (Newton-Raphson's quadratic term for f ~ rho* - m (hfact/h)^3 at nearly constant rho*), below
+!! tolh/50, and from the last step's h this saves the sum that would confirm it. When Newton fails
+!! (a non-positive f', or no convergence in itsmax_h steps) the root is bracketed by doubling/halving
+!! h and bisected, which always converges. The particles of a tree leaf share one candidate list,
+!! fetched with a margin so that h may grow during the iteration; a particle whose h outgrows it is
+!! solved again with a wider list.
 !!
 !! The weight phi is 1 (the standard sum) or the squared lapse alpha^2 = -1/g^00 of the metric
 !! (density_weight). Where the horizon is a coordinate singularity (Boyer-Lindquist), u^t of
@@ -223,7 +226,7 @@ pure subroutine solve_h(nnb, r2, w, phii, pmass, rcand, sk, h, rhostar, omega, f
     df = drhodh + ndim*rhoh/hi
     if (.not.(df > 0._dp)) exit
     hnew = min(max(hi - f/df, 0.5_dp*hi), 2._dp*hi)
-    if (abs(hnew - hi) < tolh*hi) then
+    if (abs(hnew - hi) < max(tolh, 0.1_dp*sqrt(tolh))*hi) then
        hi = hnew
        converged = .true.
        exit

@@ -226,10 +226,12 @@ subroutine force_neighbours(fl, pj, solve, lnb, reach)
  logical,                 intent(out)   :: reach(:)
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:)
  integer,  allocatable :: cand(:), jnb(:), kept(:)
+ logical,  allocatable :: near(:)
  integer :: ileaf, k, k1, k2, ncand, nnb, nkept, i, kk
  logical :: exact
- reach = solve
- !$omp parallel default(none) shared(fl, pj, solve, lnb, reach, radkern) &
+ allocate(near(tree_size()))     ! the neighbours found, in tree order
+ near = .false.
+ !$omp parallel default(none) shared(fl, pj, solve, lnb, near, radkern) &
  !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, kept, ileaf, ncand, nnb, nkept, k, k1, k2, i, kk, exact)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096), kept(4096))
  !$omp do schedule(dynamic, 2)
@@ -249,7 +251,7 @@ subroutine force_neighbours(fl, pj, solve, lnb, reach)
           call append(kept, nkept, jnb(1:nnb))
           do kk = 1, nnb
              !$omp atomic write
-             reach(tree_particle(jnb(kk))) = .true.
+             near(jnb(kk)) = .true.
           enddo
        endif
        lnb(ileaf)%first(k - k1 + 2) = nkept + 1
@@ -259,6 +261,10 @@ subroutine force_neighbours(fl, pj, solve, lnb, reach)
  !$omp end do
  deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb, kept)
  !$omp end parallel
+ reach = solve
+ do k = 1, tree_size()
+    if (near(k)) reach(tree_particle(k)) = .true.
+ enddo
 end subroutine force_neighbours
 
 !> Add the self-gravity acceleration g to dp_i/dt of every computed (solve), unfixed particle, and
