@@ -1,6 +1,6 @@
 """The Fishbone-Moncrief torus: the exact solution (grsph.analytic.torus) against the reference numbers
 of docs/theory.md and Kerr orbits, the torus scene's set-up, and the SPH torus's equilibrium over
-orbits (two orbits at 1e4 particles here; three at 8e4 in the slow tier)."""
+orbits (two orbits at 1e4 particles, and three at 8e4, which the debug tier leaves out)."""
 
 from __future__ import annotations
 
@@ -222,17 +222,19 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     assert de < 2e-3
 
 
-@pytest.mark.slow(reason="8e4 particles over three orbits at r_max: about 17 minutes on 2 cores")
+@pytest.mark.release_only(
+    reason="8e4 particles over three orbits at r_max (6-7 minutes on 2 cores in release, far longer in debug); the debug tier runs the same torus code in the two-orbit 1e4 torus, the hard-case tori and test_timesteps.py's torus"
+)
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
     """The equilibrium: at every dump over three orbits at r_max (8e4 particles, Wendland C4 kernel,
     reconstructed viscosity at alpha = 6) the density maximum and the equatorial density profile differ by less than
     5 % from the first dump (0.25 orbit, after the rings' meridional settling, which moves the maximum by 2-4 %).
     5 % is above that settling and far below what a spreading torus loses (the standard viscosity at 4e4: -22 %,
-    profile 0.15). Measured with the scene's individual timesteps: worst -1.2 % and 0.044 (end: -1.2 %, 0.036;
-    profile 0.036 -> 0.060 from FM, the start being the smoothing of the steep FM edges; global steps: worst -1.1 %
-    and 0.045, end -1.1 %, 0.036, 0.061); the cubic kernel at 4e4 does not hold (-4.1 %, profile change 0.063 at
-    the end). 21 min alone on the 2 cores with global steps; with individual ones 26 min against 32 min for global
-    steps, both beside another test run (0.8x: most of the torus is within 2-4x of the shortest step)."""
+    profile 0.15). Measured with the scene's individual timesteps: worst -1.0 % and 0.044 (end: -0.9 %, 0.037;
+    profile 0.036 -> 0.060 from FM, the start being the smoothing of the steep FM edges; energy 6.1e-6; global
+    steps: worst -1.1 % and 0.045, end -1.1 %, 0.036, 0.061); the cubic kernel at 4e4 does not hold (-4.1 %,
+    profile change 0.063 at the end). 21 min alone on the 2 cores with global steps when it was written; with the
+    individual ones 370 s alone (2.68e7 particle-updates, bins 3-7), 3.4x faster."""
     dumps, _ = _torus_run(
         tmp_path,
         "eq",
