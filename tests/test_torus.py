@@ -1,6 +1,6 @@
 """The Fishbone-Moncrief torus: the exact solution (grsph.analytic.torus) against the reference numbers
 of docs/theory.md and Kerr orbits, the torus scene's set-up, and the SPH torus's equilibrium over
-orbits (two orbits at 1e4 particles, and three at 8e4, which the debug tier leaves out)."""
+orbits (two orbits at 1e4 particles here; three at 8e4 in the slow tier)."""
 
 from __future__ import annotations
 
@@ -222,8 +222,8 @@ def test_hard_case_tori_stay_physical(tmp_path, metric, spin, rin, rmax):
     assert de < 2e-3
 
 
-@pytest.mark.release_only(
-    reason="8e4 particles over three orbits at r_max (6-7 minutes on 2 cores in release, far longer in debug); the debug tier runs the same torus code in the two-orbit 1e4 torus, the hard-case tori and test_timesteps.py's torus"
+@pytest.mark.slow(
+    reason="8e4 particles over three orbits at r_max: 6-7 min on 2 cores in the release build, several times that in the debug build, which with make test's other 7 min and make debug's would leave the CI too little of its 30 min"
 )
 def test_torus_holds_equilibrium_for_three_orbits(tmp_path):
     """The equilibrium: at every dump over three orbits at r_max (8e4 particles, Wendland C4 kernel,

@@ -72,8 +72,8 @@ module force
  ! the projected slopes, the pressure pairs' weights
  integer, parameter :: w_r = 1, w_qa = 2, w_qb = 3, w_wa = 4, w_dwa = 5, w_wb = 6, w_dwb = 7, w_sa = 8, w_sb = 9
  integer, parameter :: w_ab = 10, w_ba = 11, nw = 11
- !> The force neighbours of the particles of one leaf, found by the gradient pass for the force
- !! pass (tree positions): those of the leaf's k-th particle are nbr(first(k):first(k+1)-1)
+ !> The force neighbours of the particles of one leaf (tree positions), found by force_neighbours
+ !! for both passes of the reconstructed viscosity: the leaf's k-th particle's are nbr(first(k):first(k+1)-1)
  type leaf_neighbours_t
     integer, allocatable :: first(:), nbr(:)
  end type leaf_neighbours_t
