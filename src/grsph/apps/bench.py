@@ -338,9 +338,12 @@ def timestep_problems() -> dict[str, tuple[str, list[str], Callable]]:
             ["npart=100000", "norbits=1", "ndumps=4"],
             torus_errors,
         ),
-        "Michel flow, nfreq = 25 (1.2e5 particles), to 20M": (
+        # dtmax = 0.25M (80 outputs): with longer steps the outer inflow's particles keep their
+        # density for up to dtmax while they fall (L1 v_r 16 % above the global run's at dtmax = 10M,
+        # 7 % at 1M, equal at 0.25M); the global run is the same at any dtmax
+        "Michel flow, nfreq = 25 (1.2e5 particles), to 20M, dtmax = 0.25M": (
             "bondi",
-            ["solution=michel", "nfreq=25", "tmax=20", "ndumps=2"],
+            ["solution=michel", "nfreq=25", "tmax=20", "ndumps=80"],
             michel_errors,
         ),
         "3D blast into cold gas, 40^3, to t = 0.2": (
