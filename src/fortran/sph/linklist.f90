@@ -48,7 +48,7 @@ subroutine build_tree(n, xyz, h, ierr)
 
  ierr = ierr_ok
  nlive = count(h > 0._dp)
- maxnodes = max(1, 2*leaves_below(nlive) - 1)
+ maxnodes = max(1, 2*leaves_below(nlive) - 1)     ! every node but a leaf has two children
  if (allocated(iorder)) deallocate(iorder, leaf_node, node_istart, node_iend, node_left, node_right, &
                                    node_lo, node_hi, node_hmax, xsort, hsort)
  allocate(iorder(max(nlive, 1)), leaf_node(maxnodes), node_istart(maxnodes), node_iend(maxnodes), &
@@ -66,7 +66,7 @@ subroutine build_tree(n, xyz, h, ierr)
  nleaves = 0
  if (nlive == 0) return
  nnodes = maxnodes
- nleaves = leaves_below(nlive)
+ nleaves = (maxnodes + 1)/2
  !$omp parallel default(none) shared(n, xyz, h, nlive)
  !$omp single
  call build_node(n, xyz, h, 1, 1, nlive, 2, 1)
