@@ -69,7 +69,18 @@ module selfgravity
  type sources_t
     real(sp), allocatable :: x(:), y(:), z(:), hr2(:)
     integer,  allocatable :: k(:)
+    integer :: n = 0
  end type sources_t
+
+ !> one thread's scratch of leaf_field, allocated once for every leaf it takes (a leaf then
+ !! allocates nothing): the walk's node lists (grown by push), the sorted leaves, the near_sum
+ !! flags, the softened pairs' tree positions, the node rows of the far field and the sources
+ type leaf_scratch_t
+    integer,  allocatable :: far(:), mid(:), either(:), inside(:), pairk(:,:)
+    real(sp), allocatable :: fnode(:,:)
+    real(dp), allocatable :: enode(:,:)
+    type(sources_t) :: direct, close
+ end type leaf_scratch_t
 
  !> the live particles in tree order (k), as structure of arrays, so that the pair sums over a
  !! leaf's particles vectorise: positions, smoothing lengths and (R h)^2
@@ -148,12 +159,9 @@ subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_c
  call tree_soa(n, h, ts)
  allocate(zeta(n), near(leaf_count()))
  zeta = 0._dp
- !$omp parallel do default(none) schedule(dynamic, 4) &
- !$omp shared(n, h, pmass, rhostar, nm, ts, phi, gxyz, zeta, near, solve) private(ileaf)
- do ileaf = 1, leaf_count()
-    call leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near(ileaf))
- enddo
- !$omp end parallel do
+ !$omp parallel default(none) shared(n, h, pmass, rhostar, nm, ts, phi, gxyz, zeta, near, solve)
+ call field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near)
+ !$omp end parallel
  if (present(gradh_coeff)) then
     where (h <= 0._dp) gradh_coeff = 0._dp
     where (solve) gradh_coeff = 0.5_dp*zeta/omega
@@ -302,6 +310,38 @@ subroutine tree_soa(n, h, ts)
  ts%hr2 = (radkern*ts%h)**2
 end subroutine tree_soa
 
+!> leaf_field for every leaf, the leaves shared among the threads of the enclosing parallel
+!! region, each thread with its own scratch: at the bounds of any leaf (a node list, the leaves,
+!! the tree's particles), of which only the part a leaf uses is ever touched.
+subroutine field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near)
+ integer,              intent(in)    :: n
+ real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
+ type(node_moments_t), intent(in)    :: nm
+ type(tree_soa_t),     intent(in)    :: ts
+ logical,              intent(in)    :: solve(n)
+ real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
+ type(leaf_list_t),    intent(inout) :: near(:)
+ type(leaf_scratch_t) :: ws
+ integer :: ileaf, nt
+ nt = tree_size()
+ allocate(ws%either(leaf_count()), ws%inside(nt), ws%pairk(nt, nleafmax), ws%fnode(node_count(), 10), &
+          ws%enode(node_count(), 10))
+ call reserve_sources(ws%direct, nt)
+ call reserve_sources(ws%close, nt)
+ !$omp do schedule(dynamic, 4)
+ do ileaf = 1, leaf_count()
+    call leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near(ileaf), ws)
+ enddo
+ !$omp end do
+end subroutine field_of_leaves
+
+!> Room for nsrc sources in src.
+pure subroutine reserve_sources(src, nsrc)
+ type(sources_t), intent(inout) :: src
+ integer,         intent(in)    :: nsrc
+ allocate(src%x(nsrc), src%y(nsrc), src%z(nsrc), src%hr2(nsrc), src%k(nsrc))
+end subroutine reserve_sources
+
 !> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
 !! Each mid and near leaf B is first sorted by what every particle of the leaf does with it, from
 !! bounds on a particle's distance to B's centre (d - s_A .. d + s_A): its multipole for all
@@ -309,7 +349,7 @@ end subroutine tree_soa
 !! its particles within kernel reach of all (another, near_sum), or, for the few that straddle a
 !! test, a choice per particle as the module header says. The sources are single-precision
 !! offsets from the leaf's centre c in structure-of-arrays order, so each sum is one vectorised loop.
-subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near)
+subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, ws)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
  type(node_moments_t), intent(in)    :: nm
@@ -317,11 +357,8 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  logical,              intent(in)    :: solve(n)
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near
- integer, allocatable :: far(:), mid(:), either(:), inside(:), pairk(:,:)
- type(sources_t) :: direct, close
- real(sp), allocatable :: fnode(:,:)
- real(dp), allocatable :: enode(:,:)
- integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j
+ type(leaf_scratch_t), intent(inout) :: ws
+ integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j, nnear
  real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3)
  real(dp) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
  real(sp) :: xs(3,nleafmax)
@@ -332,117 +369,114 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  near%n = 0
  on(1:k2-k1+1) = [(solve(tree_particle(ka)), ka = k1, k2)]
  if (.not. any(on(1:k2-k1+1))) return
- call walk(ileaf, nm, far, nfar, mid, nmid, near)
+ call walk(ileaf, nm, ws%far, nfar, ws%mid, nmid, near)
  ! the far field's Taylor series about the leaf's centre of mass (module header)
  c = nm%com(:,na)
  sa = nm%size(na)
- allocate(enode(nfar, 10))
  nexp = 0
  nclose = 0
  do jf = 1, nfar
-    dx = c - nm%com(:,far(jf))
+    nb = ws%far(jf)
+    dx = c - nm%com(:,nb)
     if (sa**2 < s_expand**2*(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))) then
        nexp = nexp + 1
-       enode(nexp, 1:3) = dx
-       enode(nexp, 4) = nm%mass(far(jf))
-       enode(nexp, 5:10) = nm%quad(:,far(jf))
+       ws%enode(nexp, 1:3) = dx
+       ws%enode(nexp, 4) = nm%mass(nb)
+       ws%enode(nexp, 5:10) = nm%quad(:,nb)
     else
        nclose = nclose + 1
-       far(nclose) = far(jf)
+       ws%far(nclose) = nb
     endif
  enddo
- call expansion_sum(nexp, enode(1:nexp,:), g0, p0, tt, dd)
+ call expansion_sum(nexp, size(ws%enode, 1), ws%enode, g0, p0, tt, dd)
  ! the mid and near leaves sorted (routine header): far(1:nclose) the nodes evaluated at each
  ! particle, mid(1:nmidpart) and near%nodes(1:nnear) those summed for all, either the rest
- allocate(either(nmid + near%n))
  neither = 0
  nmidpart = 0
  do jf = 1, nmid
-    nb = mid(jf)
+    nb = ws%mid(jf)
     d = norm2(c - nm%com(:,nb))
     if (a_leaf*nm%size(nb) < tree_accuracy*(d - sa)) then
-       call push(far, nclose, nb)
+       call push(ws%far, nclose, nb)
     elseif (a_leaf*nm%size(nb) >= tree_accuracy*(d + sa)) then
        nmidpart = nmidpart + 1
-       mid(nmidpart) = nb
+       ws%mid(nmidpart) = nb
     else
        neither = neither + 1
-       either(neither) = nb
+       ws%either(neither) = nb
     endif
  enddo
- j = 0
+ nnear = 0
  do jf = 1, near%n
     nb = near%nodes(jf)
     if (norm2(c - nm%com(:,nb)) + sa <= nm%size(nb) + radkern*nm%hmax(nb)) then
-       j = j + 1
-       near%nodes(j) = nb
+       nnear = nnear + 1
+       near%nodes(nnear) = nb
     else
        neither = neither + 1
-       either(neither) = -nb          ! a near leaf: beyond the kernel reach of some particles
+       ws%either(neither) = -nb          ! a near leaf: beyond the kernel reach of some particles
     endif
  enddo
- call gather_sources(ts, c, mid, nmidpart, direct)
- call gather_sources(ts, c, near%nodes, j, close)
- allocate(inside(size(close%x)), pairk(size(close%x) + nleafmax*count(either(1:neither) < 0), nleafmax))
+ call gather_sources(ts, c, ws%mid, nmidpart, ws%direct)
+ call gather_sources(ts, c, near%nodes, nnear, ws%close)
  ! the leaves kept whole for the grad-h pass: every near one again
- near%nodes(j+1:j+count(either(1:neither) < 0)) = pack(-either(1:neither), either(1:neither) < 0)
- near%n = j + count(either(1:neither) < 0)
+ near%n = nnear
+ do js = 1, neither
+    if (ws%either(js) < 0) call push(near%nodes, near%n, -ws%either(js))
+ enddo
  ! the nodes evaluated at each particle, as single-precision offsets from c, for far_sum
- allocate(fnode(nclose, 10))
  do jf = 1, nclose
-    fnode(jf, 1:3) = real(nm%com(:,far(jf)) - c, sp)
-    fnode(jf, 4) = real(nm%mass(far(jf)), sp)
-    fnode(jf, 5:10) = real(nm%quad(:,far(jf)), sp)
+    nb = ws%far(jf)
+    ws%fnode(jf, 1:3) = real(nm%com(:,nb) - c, sp)
+    ws%fnode(jf, 4) = real(nm%mass(nb), sp)
+    ws%fnode(jf, 5:10) = real(nm%quad(:,nb), sp)
  enddo
  call softened(0._dp, fa, pa, ia)     ! a particle's own kernel: potential and dphi/dh
- do ka = k1, k2
-    i = ka - k1 + 1
-    if (.not. on(i)) cycle
-    xa = tree_position(ka)
-    xs(:,i) = real(xa - c, sp)
-    call taylor_field(g0, p0, tt, dd, xa - c, g(:,i), p(i))
-    call far_sum(nclose, fnode, xs(:,i), g(:,i), p(i))
-    p(i) = p(i) + pmass*pa/ts%h(ka)
-    zsum(i) = pmass*ia/ts%h(ka)**2
-    call newtonian_sum(size(direct%x), direct%x, direct%y, direct%z, xs(:,i), pmass, g(:,i), p(i))
-    call near_sum(size(close%x), close%x, close%y, close%z, close%hr2, real(ts%hr2(ka), sp), xs(:,i), &
+ associate(direct => ws%direct, close => ws%close, pairk => ws%pairk, inside => ws%inside)
+    do ka = k1, k2
+       i = ka - k1 + 1
+       if (.not. on(i)) cycle
+       xa = tree_position(ka)
+       xs(:,i) = real(xa - c, sp)
+       call taylor_field(g0, p0, tt, dd, xa - c, g(:,i), p(i))
+       call far_sum(nclose, size(ws%fnode, 1), ws%fnode, xs(:,i), g(:,i), p(i))
+       p(i) = p(i) + pmass*pa/ts%h(ka)
+       zsum(i) = pmass*ia/ts%h(ka)**2
+       call newtonian_sum(direct%n, direct%x, direct%y, direct%z, xs(:,i), pmass, g(:,i), p(i))
+       call near_sum(close%n, close%x, close%y, close%z, close%hr2, real(ts%hr2(ka), sp), xs(:,i), &
                   pmass, g(:,i), p(i), inside)
-    npair(i) = 0                  ! the softened pairs, summed below
-    do j = 1, size(close%x)
-       if (inside(j) == 0 .or. close%k(j) == ka) cycle
-       npair(i) = npair(i) + 1
-       pairk(npair(i), i) = close%k(j)
+       ! the softened pairs, summed below: packed without a branch (every candidate written, the
+       ! count advanced for those inside, other than the particle itself)
+       npair(i) = 0
+       do j = 1, close%n
+          pairk(npair(i) + 1, i) = close%k(j)
+          npair(i) = npair(i) + merge(inside(j), 0, close%k(j) /= ka)
+       enddo
     enddo
- enddo
- do js = 1, neither
-    call leaf_each(abs(either(js)), either(js) < 0, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, pairk)
- enddo
- do ka = k1, k2
-    i = ka - k1 + 1
-    if (.not. on(i)) cycle
-    call softened_sum(npair(i), pairk(:,i), ka, ts, pmass, g(:,i), p(i), zsum(i))
-    a = tree_particle(ka)
-    phi(a) = p(i)
-    gxyz(:,a) = g(:,i)
-    zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum(i)
- enddo
+    do js = 1, neither
+       call leaf_each(abs(ws%either(js)), ws%either(js) < 0, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, pairk)
+    enddo
+    do ka = k1, k2
+       i = ka - k1 + 1
+       if (.not. on(i)) cycle
+       call softened_sum(npair(i), pairk(:,i), ka, ts, pmass, g(:,i), p(i), zsum(i))
+       a = tree_particle(ka)
+       phi(a) = p(i)
+       gxyz(:,a) = g(:,i)
+       zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum(i)
+    enddo
+ end associate
 end subroutine leaf_field
 
 !> The particles of the leaves nodes(1:nnodes) as single-precision offsets from c, with their
-!! (R h)^2 and tree positions (sources_t).
+!! (R h)^2 and tree positions, into src (sources_t; its arrays hold every particle of the tree).
 subroutine gather_sources(ts, c, nodes, nnodes, src)
  type(tree_soa_t),     intent(in)  :: ts
  real(dp),             intent(in)  :: c(3)
  integer, allocatable, intent(in)  :: nodes(:)
  integer,              intent(in)  :: nnodes
- type(sources_t),      intent(out) :: src
- integer :: js, kb, kb1, kb2, j, nsrc
- nsrc = 0
- do js = 1, nnodes
-    call node_range(nodes(js), kb1, kb2)
-    nsrc = nsrc + kb2 - kb1 + 1
- enddo
- allocate(src%x(nsrc), src%y(nsrc), src%z(nsrc), src%hr2(nsrc), src%k(nsrc))
+ type(sources_t),      intent(inout) :: src
+ integer :: js, kb, kb1, kb2, j
  j = 0
  do js = 1, nnodes
     call node_range(nodes(js), kb1, kb2)
@@ -455,6 +489,7 @@ subroutine gather_sources(ts, c, nodes, nnodes, src)
        src%k(j) = kb
     enddo
  enddo
+ src%n = j
 end subroutine gather_sources
 
 !> Leaf nb for each particle k1..k2 (on) of a leaf with its own test (module header): a near
@@ -490,27 +525,26 @@ subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, 
     if (.not. isnear .or. beyond_kernels(nm, nb, xa, ts%h(ka))) then
        dx = xa - nm%com(:,nb)
        if ((a_leaf*nm%size(nb))**2 < tree_accuracy**2*(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))) then
-          call far_sum(1, row, xs(:,i), g(:,i), p(i))
+          call far_sum(1, 1, row, xs(:,i), g(:,i), p(i))
        else
           call newtonian_sum(m, bx, by, bz, xs(:,i), pmass, g(:,i), p(i))
        endif
     else
        call near_sum(m, bx, by, bz, br2, real(ts%hr2(ka), sp), xs(:,i), pmass, g(:,i), p(i), inside)
-       do kb = kb1, kb2
-          if (inside(kb-kb1+1) == 0 .or. kb == ka) cycle
-          npair(i) = npair(i) + 1
-          pairk(npair(i), i) = kb
+       do kb = kb1, kb2          ! packed without a branch (leaf_field)
+          pairk(npair(i) + 1, i) = kb
+          npair(i) = npair(i) + merge(inside(kb-kb1+1), 0, kb /= ka)
        enddo
     endif
  enddo
 end subroutine leaf_each
 
 !> Add the monopole and quadrupole field (module header) at xa of nf nodes, node(j, :) =
-!! (centre of mass, mass, quadrupole xx, xy, xz, yy, yz, zz), positions as single-precision
-!! offsets from one centre (module header).
-subroutine far_sum(nf, node, xa, g, p)
- integer,  intent(in)    :: nf
- real(sp), intent(in)    :: node(nf, 10), xa(3)
+!! (centre of mass, mass, quadrupole xx, xy, xz, yy, yz, zz) for j <= nf (ld >= nf rows held),
+!! positions as single-precision offsets from one centre (module header).
+subroutine far_sum(nf, ld, node, xa, g, p)
+ integer,  intent(in)    :: nf, ld
+ real(sp), intent(in)    :: node(ld, 10), xa(3)
  real(dp), intent(inout) :: g(3), p
  real(sp) :: gx, gy, gz, pp, dx, dy, dz, rinv, rinv2, rinv5, qx, qy, qz, dqd, mr3
  integer  :: j
@@ -677,16 +711,16 @@ pure subroutine pair_at(kb, xa, b, dx, r2)
 end subroutine pair_at
 
 !> The field at c of nf nodes (far_sum's), node(j, :) = (c - centre of mass, mass,
-!! quadrupole xx, xy, xz, yy, yz, zz): g0, p0, its gradient t_ij = d g_i/dx_j (monopole and
+!! quadrupole xx, xy, xz, yy, yz, zz) for j <= nf (ld >= nf rows held): g0, p0, its gradient t_ij = d g_i/dx_j (monopole and
 !! quadrupole; xx, xy, xz, yy, yz, zz) and the monopole's second gradient d_ijk = d^2 g_i/dx_j dx_k
 !! (xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz), x the offset and r = |x|:
 !!   t_ij = (3 m/r^5 + 35/2 xQx/r^9) x_i x_j - (m/r^3 + 5/2 xQx/r^7) delta_ij + Q_ij/r^5
 !!          - 5 ((Qx)_i x_j + (Qx)_j x_i)/r^7,
 !!   d_ijk = 3 m (delta_ij x_k + delta_ik x_j + delta_jk x_i)/r^5 - 15 m x_i x_j x_k/r^7.
 !! One vectorised loop over the nodes (the sums reordered: round-off).
-subroutine expansion_sum(nf, node, g0, p0, t, d)
- integer,  intent(in)  :: nf
- real(dp), intent(in)  :: node(nf, 10)
+subroutine expansion_sum(nf, ld, node, g0, p0, t, d)
+ integer,  intent(in)  :: nf, ld
+ real(dp), intent(in)  :: node(ld, 10)
  real(dp), intent(out) :: g0(3), p0, t(6), d(10)
  real(dp) :: x, y, z, m, qx, qy, qz, xqx, rinv, rinv2, rinv3, rinv5, rinv7, aa, bb, a3, b15
  real(dp) :: gx, gy, gz, pp, t1, t2, t3, t4, t5, t6, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10
