@@ -344,10 +344,12 @@ end subroutine reserve_sources
 
 !> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
 !! Each mid and near leaf B is first sorted by what every particle of the leaf does with it, from
-!! bounds on a particle's distance to B's centre (d - s_A .. d + s_A): its multipole for all
-!! (with the far nodes, far_sum), its particles' pulls for all (one source list, newtonian_sum),
-!! its particles within kernel reach of all (another, near_sum), or, for the few that straddle a
-!! test, a choice per particle as the module header says. The sources are single-precision
+!! bounds on a particle's distance to B's centre (d - s_A .. d + s_A) or, where those do not
+!! decide, from the computed particles' own distances: its multipole for all (with the far nodes,
+!! far_sum), its particles' pulls for all (one source list, newtonian_sum), its particles within
+!! kernel reach of all (another, near_sum), or, for those that straddle a test, a choice per
+!! particle as the module header says. (Sorting by the bounds alone left 125 leaves a particle,
+!! in short loops, to the choice per particle in a 2e4-particle star; these distances leave 86.) The sources are single-precision
 !! offsets from the leaf's centre c in structure-of-arrays order, so each sum is one vectorised loop.
 subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, ws)
  integer,              intent(in)    :: ileaf, n
@@ -358,8 +360,10 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near
  type(leaf_scratch_t), intent(inout) :: ws
- integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j, nnear
- real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3)
+ integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j, nnear, non, nwalk, nin
+ integer  :: imid
+ real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3), b(3), d2min, d2max
+ real(dp) :: ox(nleafmax), oy(nleafmax), oz(nleafmax), oh(nleafmax)
  real(dp) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
  real(sp) :: xs(3,nleafmax)
  integer  :: npair(nleafmax)
@@ -392,38 +396,74 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  ! the mid and near leaves sorted (routine header): far(1:nclose) the nodes evaluated at each
  ! particle, mid(1:nmidpart) and near%nodes(1:nnear) those summed for all, either the rest
  neither = 0
- nmidpart = 0
- do jf = 1, nmid
-    nb = ws%mid(jf)
-    d = norm2(c - nm%com(:,nb))
-    if (a_leaf*nm%size(nb) < tree_accuracy*(d - sa)) then
-       call push(ws%far, nclose, nb)
-    elseif (a_leaf*nm%size(nb) >= tree_accuracy*(d + sa)) then
-       nmidpart = nmidpart + 1
-       ws%mid(nmidpart) = nb
-    else
-       neither = neither + 1
-       ws%either(neither) = nb
-    endif
+ ! where the bounds from d +- s_A do not decide, the offsets from c of the particles computed do
+ non = 0
+ do ka = k1, k2
+    if (.not. on(ka - k1 + 1)) cycle
+    non = non + 1
+    ox(non) = ts%x(ka) - c(1)
+    oy(non) = ts%y(ka) - c(2)
+    oz(non) = ts%z(ka) - c(3)
+    oh(non) = ts%h(ka)
  enddo
+ ! near leaves: within kernel reach of every particle (close), of none (then sorted as a mid
+ ! leaf, appended to mid), or of some
  nnear = 0
+ nwalk = nmid
  do jf = 1, near%n
     nb = near%nodes(jf)
-    if (norm2(c - nm%com(:,nb)) + sa <= nm%size(nb) + radkern*nm%hmax(nb)) then
+    b = nm%com(:,nb) - c
+    if (norm2(b) + sa <= nm%size(nb) + radkern*nm%hmax(nb)) then
+       nin = non
+    else
+       nin = count_within(non, ox, oy, oz, oh, b, nm%size(nb), nm%hmax(nb))
+    endif
+    if (nin == non) then
        nnear = nnear + 1
        near%nodes(nnear) = nb
+    elseif (nin == 0) then
+       call push(ws%mid, nmid, nb)
     else
        neither = neither + 1
        ws%either(neither) = -nb          ! a near leaf: beyond the kernel reach of some particles
     endif
  enddo
- call gather_sources(ts, c, ws%mid, nmidpart, ws%direct)
- call gather_sources(ts, c, near%nodes, nnear, ws%close)
  ! the leaves kept whole for the grad-h pass: every near one again
  near%n = nnear
  do js = 1, neither
-    if (ws%either(js) < 0) call push(near%nodes, near%n, -ws%either(js))
+    call push(near%nodes, near%n, -ws%either(js))
  enddo
+ do jf = nwalk + 1, nmid
+    call push(near%nodes, near%n, ws%mid(jf))
+ enddo
+ nmidpart = 0
+ do jf = 1, nmid
+    nb = ws%mid(jf)
+    b = nm%com(:,nb) - c
+    d = norm2(b)
+    if (a_leaf*nm%size(nb) < tree_accuracy*(d - sa)) then
+       imid = 1
+    elseif (a_leaf*nm%size(nb) >= tree_accuracy*(d + sa)) then
+       imid = 2
+    else
+       call distance_range(non, ox, oy, oz, b, d2min, d2max)
+       imid = 3
+       if ((a_leaf*nm%size(nb))**2 < tree_accuracy**2*d2min) imid = 1
+       if ((a_leaf*nm%size(nb))**2 >= tree_accuracy**2*d2max) imid = 2
+    endif
+    select case(imid)
+    case(1)               ! its multipole for all
+       call push(ws%far, nclose, nb)
+    case(2)               ! its particles' pulls for all
+       nmidpart = nmidpart + 1
+       ws%mid(nmidpart) = nb
+    case default          ! a choice per particle
+       neither = neither + 1
+       ws%either(neither) = nb
+    end select
+ enddo
+ call gather_sources(ts, c, ws%mid, nmidpart, ws%direct)
+ call gather_sources(ts, c, near%nodes, nnear, ws%close)
  ! the nodes evaluated at each particle, as single-precision offsets from c, for far_sum
  do jf = 1, nclose
     nb = ws%far(jf)
@@ -675,6 +715,34 @@ subroutine softened_sum(m, pk, ka, ts, pmass, g, p, zsum)
     zsum = zsum + pmass*ia(j)/ha**2
  enddo
 end subroutine softened_sum
+
+!> The least and largest squared distances of the m points (ox, oy, oz) from b.
+pure subroutine distance_range(m, ox, oy, oz, b, d2min, d2max)
+ integer,  intent(in)  :: m
+ real(dp), intent(in)  :: ox(m), oy(m), oz(m), b(3)
+ real(dp), intent(out) :: d2min, d2max
+ real(dp) :: r2
+ integer  :: i
+ d2min = huge(1._dp)
+ d2max = 0._dp
+ do i = 1, m
+    r2 = (ox(i) - b(1))**2 + (oy(i) - b(2))**2 + (oz(i) - b(3))**2
+    d2min = min(d2min, r2)
+    d2max = max(d2max, r2)
+ enddo
+end subroutine distance_range
+
+!> How many of the m particles at (ox, oy, oz) with smoothing lengths oh are within kernel reach of
+!! a node of size sb and largest smoothing length hmaxb centred at b (beyond_kernels false).
+pure integer function count_within(m, ox, oy, oz, oh, b, sb, hmaxb) result(nin)
+ integer,  intent(in) :: m
+ real(dp), intent(in) :: ox(m), oy(m), oz(m), oh(m), b(3), sb, hmaxb
+ integer :: i
+ nin = 0
+ do i = 1, m
+    if ((ox(i) - b(1))**2 + (oy(i) - b(2))**2 + (oz(i) - b(3))**2 <= (sb + radkern*max(oh(i), hmaxb))**2) nin = nin + 1
+ enddo
+end function count_within
 
 !> True if no particle of node nb is within kernel reach of a particle at xa with smoothing
 !! length ha (R max(ha, hmax of the node)).
