@@ -464,7 +464,8 @@ end subroutine step_block
 !! sum_b m phi_b/2 and pend_a gets the rest, which step_block counts when a's density (and
 !! potential) is next computed; what was pending on the particles gone is dropped, since their
 !! frozen states never saw it. The neighbours are found in the box of the particles gone; the
-!! potentials take every live particle against every one gone (few at a time).
+!! potentials take every live particle against every one gone (few at a time), the softening
+!! evaluated only for the pairs within a kernel (beyond both the pair potential is -1/r).
 subroutine add_removal_work(fl, mc, gone, upd, pend, work, near, rs_with, rs_without)
  type(fluid_t),        intent(in)    :: fl
  type(metric_cache_t), intent(in)    :: mc
@@ -501,10 +502,14 @@ subroutine add_removal_work(fl, mc, gone, upd, pend, work, near, rs_with, rs_wit
     psi_a = 0._dp
     do j = 1, size(bs)
        r2 = sum((fl%xyz(:,a) - fl%xyz(:,bs(j)))**2)
-       r = sqrt(r2)
-       call softened(r/fl%h(a), fa, pa, ia)
-       call softened(r/abs(fl%h(bs(j))), fb, pb, ib)
-       psi_a = psi_a + 0.5_dp*(pa/fl%h(a) + pb/abs(fl%h(bs(j))))
+       if (r2 >= (radkern*max(fl%h(a), abs(fl%h(bs(j)))))**2) then
+          psi_a = psi_a - 1._dp/sqrt(r2)     ! beyond both kernels the softened pair is -1/r (softening.f90)
+       else
+          r = sqrt(r2)
+          call softened(r/fl%h(a), fa, pa, ia)
+          call softened(r/abs(fl%h(bs(j))), fb, pb, ib)
+          psi_a = psi_a + 0.5_dp*(pa/fl%h(a) + pb/abs(fl%h(bs(j))))
+       endif
     enddo
     pend(a) = pend(a) + 0.5_dp*fl%pmass**2*psi_a
  enddo
