@@ -349,8 +349,9 @@ end subroutine reserve_sources
 !! far_sum), its particles' pulls for all (one source list, newtonian_sum), its particles within
 !! kernel reach of all (another, near_sum), or, for those that straddle a test, a choice per
 !! particle as the module header says. (Sorting by the bounds alone left 125 leaves a particle,
-!! in short loops, to the choice per particle in a 2e4-particle star; these distances leave 86.) The sources are single-precision
-!! offsets from the leaf's centre c in structure-of-arrays order, so each sum is one vectorised loop.
+!! in short loops, to the choice per particle in a 2e4-particle star; these distances leave 86.)
+!! The sources are single-precision offsets from the leaf's centre c in structure-of-arrays
+!! order, so each sum is one vectorised loop.
 subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, ws)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
@@ -363,7 +364,7 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j, nnear, non, nwalk, nin
  integer  :: imid
  real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3), b(3), d2min, d2max
- real(dp) :: ox(nleafmax), oy(nleafmax), oz(nleafmax), oh(nleafmax)
+ real(dp) :: ox(nleafmax), oy(nleafmax), oz(nleafmax)
  real(dp) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
  real(sp) :: xs(3,nleafmax)
  integer  :: npair(nleafmax)
@@ -396,7 +397,7 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  ! the mid and near leaves sorted (routine header): far(1:nclose) the nodes evaluated at each
  ! particle, mid(1:nmidpart) and near%nodes(1:nnear) those summed for all, either the rest
  neither = 0
- ! where the bounds from d +- s_A do not decide, the offsets from c of the particles computed do
+ ! the offsets from c of the particles computed: they sort the mid leaves the bounds from d +- s_A do not
  non = 0
  do ka = k1, k2
     if (.not. on(ka - k1 + 1)) cycle
@@ -404,7 +405,6 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
     ox(non) = ts%x(ka) - c(1)
     oy(non) = ts%y(ka) - c(2)
     oz(non) = ts%z(ka) - c(3)
-    oh(non) = ts%h(ka)
  enddo
  ! near leaves: within kernel reach of every particle (close), of none (then sorted as a mid
  ! leaf, appended to mid), or of some
@@ -416,7 +416,8 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
     if (norm2(b) + sa <= nm%size(nb) + radkern*nm%hmax(nb)) then
        nin = non
     else
-       nin = count_within(non, ox, oy, oz, oh, b, nm%size(nb), nm%hmax(nb))
+       ! leaf_each's own test, so that a leaf within reach of all is so for each particle there
+       nin = count([(on(ka - k1 + 1) .and. .not. beyond_kernels(nm, nb, tree_position(ka), ts%h(ka)), ka = k1, k2)])
     endif
     if (nin == non) then
        nnear = nnear + 1
@@ -731,18 +732,6 @@ pure subroutine distance_range(m, ox, oy, oz, b, d2min, d2max)
     d2max = max(d2max, r2)
  enddo
 end subroutine distance_range
-
-!> How many of the m particles at (ox, oy, oz) with smoothing lengths oh are within kernel reach of
-!! a node of size sb and largest smoothing length hmaxb centred at b (beyond_kernels false).
-pure integer function count_within(m, ox, oy, oz, oh, b, sb, hmaxb) result(nin)
- integer,  intent(in) :: m
- real(dp), intent(in) :: ox(m), oy(m), oz(m), oh(m), b(3), sb, hmaxb
- integer :: i
- nin = 0
- do i = 1, m
-    if ((ox(i) - b(1))**2 + (oy(i) - b(2))**2 + (oz(i) - b(3))**2 <= (sb + radkern*max(oh(i), hmaxb))**2) nin = nin + 1
- enddo
-end function count_within
 
 !> True if no particle of node nb is within kernel reach of a particle at xa with smoothing
 !! length ha (R max(ha, hmax of the node)).
