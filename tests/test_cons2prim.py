@@ -128,3 +128,22 @@ def test_unphysical_state_names_the_particle():
     with pytest.raises(GrsphError, match=r"did not converge at particle 1 \(.*energy=") as info:
         core.cons2prim(xyz, rs, p, en, "energy", w, v2, d2, u2, pr)
     assert info.value.particle == 1
+
+
+@pytest.mark.parametrize("gamma", [4.0 / 3.0, 5.0 / 3.0, 2.0, 3.0])
+def test_power_near_matches_pow(gamma):
+    """rho^gamma from a nearby density (the sub-steps' cons2prim) equals the pow to a few rounding
+    units within 2 % of it (the series' first term left out is < 1e-18), and is the pow beyond."""
+    core.set_eos(2, gamma)
+    rng = np.random.default_rng(3)
+    rho0 = 10.0 ** rng.uniform(-12, 6, 4000)
+    d = np.concatenate(
+        [rng.uniform(-0.02, 0.02, 3000), [0.0, 1e-14, -1e-14], rng.uniform(0.021, 0.5, 997)]
+    )
+    rho = rho0 * (1 + d)
+    exact = rho**gamma
+    pw = core.power_near(rho, rho0)
+    # the series' terms and the product with rho0^gamma round independently: <= 8 units of rounding
+    assert np.abs(pw[:3003] / exact[:3003] - 1).max() < 8 * EPS
+    # beyond, the pow (numpy's own differs from libm's by up to a unit; the series would be ~1e-5 off)
+    assert np.abs(pw[3003:] / exact[3003:] - 1).max() < 2 * EPS

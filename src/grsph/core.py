@@ -319,6 +319,14 @@ def set_eos(ieos: int, gamma: float) -> None:
     _record("eos", ieos=ieos, gamma=gamma)
 
 
+def power_near(rho: np.ndarray, rho0: np.ndarray) -> np.ndarray:
+    """rho^gamma as the metric sub-steps' cons2prim takes it, from a nearby density rho0 (eos.f90)."""
+    rho, rho0 = np.broadcast_arrays(
+        np.asarray(rho, dtype=np.float64), np.asarray(rho0, dtype=np.float64)
+    )
+    return api.api_power_near(np.ascontiguousarray(rho), np.ascontiguousarray(rho0))
+
+
 def prim2cons(xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en) -> None:
     """Fill rho*, p_i and the entropy or energy variable in place from v, rho and u."""
     with fortran_call():

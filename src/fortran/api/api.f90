@@ -245,6 +245,18 @@ subroutine api_set_eos(ieos, gamma, ierr)
  call set_eos(ieos, gamma, ierr)
 end subroutine api_set_eos
 
+!> rho^gamma by eos:power_near from the reference densities rho0 (whose power is taken here).
+subroutine api_power_near(n, rho, rho0, pw)
+ use eos, only: gamma, power_near
+ integer,  intent(in)  :: n
+ real(dp), intent(in)  :: rho(n), rho0(n)
+ real(dp), intent(out) :: pw(n)
+ integer :: i
+ do i = 1, n
+    pw(i) = power_near(rho(i), rho0(i), rho0(i)**gamma)
+ enddo
+end subroutine api_power_near
+
 !> Conserved variables (rho*, p_i, entropy or energy) of fluid particles, in place.
 subroutine api_prim2cons(n, xyz, vxyz, dens, u, ien_type, rhostar, pxyz, en, ierr, ibad)
  use cons2prim, only: prim2cons_fluid

@@ -12,6 +12,18 @@
 !! f(x^n, p^{n+1/2}) ~ f(x^n, p^n) + (dt/dt_prev) [f(x^n, p^n) - f(x^n, p^{n-1/2})] and
 !! v(x^{n+1}) - v(x^n) ~ (dt/dt_prev) times that change over the step before (the fixed points are
 !! the same; in the torus's metric sub-steps the iterations fell from 3.9 + 3.0 to 3.5 + 2.7 a step).
+!! For a fluid an iteration stops when its estimated error, theta |change|, is below the
+!! tolerance, theta being the contraction of the map: (dt/2) |d f/d p| for step 1, (dt/2) |d v/d x|
+!! for step 2, the same norm, since d f_i/d p_j = -d^2 H/d x^i d p_j = -d v^j/d x^i. Both are
+!! measured on the way, as difference quotients along the first kick and the first drift
+!! (theta_of; no extra evaluation), and the larger, times a safety factor of 10 for the directions
+!! not sampled, is used. In the 2e4-particle disruption theta = 2e-5 - 1e-4, so the iterate after
+!! the one the plain test |change| < tol needs was already converged, and that confirming
+!! evaluation (a cons2prim and a metric or a force) is saved: 3.1 + 2.4 -> 2.5 + 1.6 iterations a
+!! sub-step, the energy error unchanged. A fluid's fixed point is defined to tol_fluid alone; test
+!! particles, iterated to near round-off, keep the plain test: stopping earlier leaves them a bias
+!! of ~1e-15 a step, which over 100 orbits becomes a drift of the energy of 1e-10, visible against
+!! the bounded error of the symplectic scheme.
 !! Because the step is symmetric, Yoshida's (1990, Phys. Lett. A 150, 262) triple jump
 !! dt -> (w1, w0, w1) dt, w1 = 1/(2 - 2^(1/3)), w0 = 1 - 2 w1, is fourth order.
 !!
@@ -29,7 +41,8 @@ module step_leapfrog
  use grsph_kinds, only: dp
  use errors,      only: ierr_ok, ierr_bad_param, ierr_implicit_noconv, ierr_nonfinite
  use metric,      only: get_metric, get_metric_derivs, has_gravity
- use cons2prim,   only: velocity_from_momentum, conservative_to_primitive
+ use cons2prim,   only: velocity_from_momentum, conservative_to_primitive, ien_entropy
+ use eos,         only: gamma
  use extern_gr,   only: get_grforce
  implicit none
  private
@@ -37,15 +50,18 @@ module step_leapfrog
  !> State of one particle: position, momentum, and what is cached at that position. For a
  !! fluid particle (fluid = .true.) also its fixed rho* and energy variable en (of kind ien)
  !! and the primitives recovered with them; dust has w = 1 and P = 0. The init routines set
- !! every component. fprev = f(x^n, p^{n-1/2}) and dvprev, the drift's velocity change, are the
- !! step before's (of length dtprev; 0 for none), for the guesses of the implicit steps.
+ !! every component. For the entropy form, dens_ref and densg_ref = dens_ref^gamma are the density
+!! of the first solve and its power, from which the later solves take rho^gamma (eos:power_near;
+!! dens_ref = 0: none). fprev = f(x^n, p^{n-1/2}) and dvprev, the drift's velocity change, are the
+ !! step before's (of length dtprev; 0 for none), for the guesses of the implicit steps. fnow is the
+ !! metric force at (x, p), which the next step's kick and its caller's sub-step length read.
  type, public :: geo_state
     real(dp) :: x(3), p(3), v(3), u0, lorentz, sqrtg
     real(dp) :: gcov(0:3,0:3), gcon(0:3,0:3), dgcov(0:3,0:3,3)
     logical  :: fluid
     integer  :: ien
-    real(dp) :: rhostar, en, w, dens, u, pr
-    real(dp) :: fprev(3), dvprev(3), dtprev
+    real(dp) :: rhostar, en, w, dens, u, pr, dens_ref, densg_ref
+    real(dp) :: fnow(3), fprev(3), dvprev(3), dtprev
  end type geo_state
 
  real(dp), public, protected :: ptol = 1.e-13_dp  !< relative tolerance of the implicit p iteration
@@ -55,6 +71,8 @@ module step_leapfrog
  !> floor of both tolerances for a fluid: cons2prim recovers w to tol_c2p = 1e-12, so v(p),
  !! and with it the fixed point, is not defined more finely than that
  real(dp), parameter :: tol_fluid = 1.e-10_dp
+ !> factor on the measured contraction of the implicit steps, for the directions it does not sample
+ real(dp), parameter :: theta_safety = 10._dp
 
  public :: set_leapfrog_params, init_geo_state, init_fluid_state, step_geodesic, leapfrog_substep
 
@@ -90,6 +108,8 @@ pure subroutine init_geo_state(x, p, s, ierr)
  s%dens = 1._dp
  s%u = 0._dp
  s%pr = 0._dp
+ s%dens_ref = 0._dp
+ s%densg_ref = 0._dp
  s%fprev = 0._dp
  s%dvprev = 0._dp
  s%dtprev = 0._dp
@@ -122,7 +142,15 @@ pure subroutine init_fluid_state(x, p, rhostar, en, ien_type, w, gcov, gcon, sqr
  s%gcon = gcon
  s%sqrtg = sqrtg
  s%dgcov = dgcov
+ s%dens_ref = 0._dp
+ s%densg_ref = 0._dp
  call state_velocity(s, p, s%v, s%lorentz, s%u0, ierr)
+ if (ierr /= ierr_ok) return
+ if (ien_type == ien_entropy) then
+    s%dens_ref = s%dens
+    s%densg_ref = s%dens**gamma
+ endif
+ call set_force(s)
 end subroutine init_fluid_state
 
 !> Metric, derivatives and velocity of s at x, p.
@@ -137,7 +165,15 @@ pure subroutine set_position(x, p, s, ierr)
  call get_metric_derivs(x, s%dgcov, ierr)
  if (ierr /= ierr_ok) return
  call state_velocity(s, p, s%v, s%lorentz, s%u0, ierr)
+ call set_force(s)
 end subroutine set_position
+
+!> s%fnow, the metric force at the state's x and p (zero in flat spacetime).
+pure subroutine set_force(s)
+ type(geo_state), intent(inout) :: s
+ s%fnow = 0._dp
+ if (has_gravity()) call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, s%fnow)
+end subroutine set_force
 
 !> v, Gamma and U^0 at momentum p with the metric held in s; for a fluid, cons2prim first
 !! (which updates s%w, s%dens, s%u, s%pr).
@@ -147,7 +183,10 @@ pure subroutine state_velocity(s, p, v, lorentz, u0, ierr)
  real(dp), intent(out)          :: v(3), lorentz, u0
  integer, intent(out)           :: ierr
  ierr = ierr_ok
- if (s%fluid) then
+ if (s%fluid .and. s%dens_ref > 0._dp) then
+    call conservative_to_primitive(s%gcon, s%sqrtg, s%rhostar, p, s%en, s%ien, s%w, v, s%dens, s%u, s%pr, ierr, &
+                                   lorentz, u0, s%dens_ref, s%densg_ref)
+ elseif (s%fluid) then
     call conservative_to_primitive(s%gcon, s%sqrtg, s%rhostar, p, s%en, s%ien, s%w, v, s%dens, s%u, s%pr, ierr, &
                                    lorentz, u0)
  else
@@ -175,7 +214,7 @@ pure subroutine leapfrog_substep(dt, s, ierr)
  real(dp), intent(in)           :: dt
  type(geo_state), intent(inout) :: s
  integer, intent(out)           :: ierr
- real(dp) :: fgr(3), phalf(3), pnew(3), vhalf0(3), vhalf(3), xnew(3), xprev(3), lorentz, u0, tolp, tolx
+ real(dp) :: fgr(3), phalf(3), pnew(3), vhalf0(3), vhalf(3), xnew(3), xprev(3), lorentz, u0, tolp, tolx, theta
  logical  :: gravity
  integer  :: its
 
@@ -187,18 +226,24 @@ pure subroutine leapfrog_substep(dt, s, ierr)
     tolp = max(ptol, tol_fluid)
     tolx = max(xtol, tol_fluid)
  endif
- ! 1. implicit half kick at fixed x^n
+ theta = 0._dp
+ ! 1. implicit half kick at fixed x^n, from f(x^n, p^n) (s%fnow) or its extrapolation
  phalf = s%p
  vhalf0 = s%v
  u0 = s%u0
  if (gravity) then
+    fgr = s%fnow
+    if (s%dtprev > 0._dp) fgr = fgr + (dt/s%dtprev)*(fgr - s%fprev)
     do its = 1, itsmax
-       call get_grforce(s%gcon, s%dgcov, vhalf0, u0, s%w, s%pr/s%dens, fgr)
-       if (its == 1 .and. s%dtprev > 0._dp) fgr = fgr + (dt/s%dtprev)*(fgr - s%fprev)
+       if (its > 1) then
+          call get_grforce(s%gcon, s%dgcov, vhalf0, u0, s%w, s%pr/s%dens, fgr)
+          if (its == 2) theta = theta_of(dt, fgr - s%fnow, phalf - s%p)
+       endif
        pnew = s%p + 0.5_dp*dt*fgr
        call state_velocity(s, pnew, vhalf0, lorentz, u0, ierr)
        if (ierr /= ierr_ok) return
-       if (maxval(abs(pnew - phalf)) <= tolp*maxval(abs(pnew))) exit
+       ! the first change is the kick itself, not an error: the plain test
+       if (settled(pnew - phalf, pnew, tolp, s%fluid .and. its > 1, theta)) exit
        phalf = pnew
     enddo
     if (its > itsmax) then
@@ -217,8 +262,9 @@ pure subroutine leapfrog_substep(dt, s, ierr)
     if (ierr /= ierr_ok) return
     call state_velocity(s, phalf, vhalf, lorentz, u0, ierr)
     if (ierr /= ierr_ok) return
+    if (its == 1) theta = max(theta, theta_of(dt, vhalf - vhalf0, xprev - s%x))
     xnew = s%x + 0.5_dp*dt*(vhalf0 + vhalf)
-    if (maxval(abs(xnew - xprev)) <= tolx*maxval(abs(xnew))) exit
+    if (settled(xnew - xprev, xnew, tolx, s%fluid, theta)) exit
     xprev = xnew
  enddo
  if (its > itsmax) then
@@ -245,7 +291,28 @@ pure subroutine leapfrog_substep(dt, s, ierr)
  endif
  call state_velocity(s, s%p, s%v, s%lorentz, s%u0, ierr)
  if (ierr /= ierr_ok) return
+ call set_force(s)
  if (.not. (all(abs(s%x) <= huge(1._dp)) .and. all(abs(s%p) <= huge(1._dp)))) ierr = ierr_nonfinite
 end subroutine leapfrog_substep
+
+!> The contraction (|dt|/2) |dF|/|dy| of an implicit step's map (dt < 0 in the triple jump), from the change dF of its right-hand
+!! side (force or velocity) over the change dy of its argument (momentum or position; max norms).
+pure real(dp) function theta_of(dt, dfun, darg) result(theta)
+ real(dp), intent(in) :: dt, dfun(3), darg(3)
+ theta = 0._dp
+ if (maxval(abs(darg)) > 0._dp) theta = 0.5_dp*abs(dt)*maxval(abs(dfun))/maxval(abs(darg))
+end function theta_of
+
+!> Whether an implicit iteration is converged: the last change dy below tol relative to y, or, where
+!! the contraction theta is known, its estimated error theta_safety theta |dy| (the plain change
+!! where that is larger: theta above 0.1).
+pure logical function settled(dy, y, tol, known, theta)
+ real(dp), intent(in) :: dy(3), y(3), tol, theta
+ logical,  intent(in) :: known
+ real(dp) :: factor
+ factor = 1._dp
+ if (known) factor = min(1._dp, theta_safety*theta)
+ settled = factor*maxval(abs(dy)) <= tol*maxval(abs(y))
+end function settled
 
 end module step_leapfrog

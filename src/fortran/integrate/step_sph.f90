@@ -56,7 +56,6 @@ module step_sph
  use fluid_state,  only: fluid_t
  use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
  use timestep,     only: dt_metric_substep, c_cour, c_force, tolv
- use extern_gr,    only: get_grforce
  use selfgravity,  only: use_selfgravity, gravity_on_tree
  use softening,    only: softened
  implicit none
@@ -623,7 +622,7 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
  logical,  intent(inout) :: cached(:)
  integer,  intent(out)   :: nsub, ierrs(:)
  type(geo_state) :: s, sprev
- real(dp) :: dtext, ds, remaining, fgr(3), xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
+ real(dp) :: dtext, ds, remaining, xnew(3), gcov(0:3,0:3), gcon(0:3,0:3), sqrtg, dgcov(0:3,0:3,3)
  integer  :: i, k, nsubi, ierr
  real(dp) :: rnow, rprev
  logical  :: rotating, singular_horizon, curved
@@ -631,7 +630,7 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
  call metric_properties(imetric, rotating, singular_horizon, curved, ierr)
  !$omp parallel do default(none) schedule(dynamic, 64) &
  !$omp shared(fl, mc, st, dtstep, accradius, begin, restart, ends_now, cached, ierrs, singular_horizon) &
- !$omp private(i, k, s, sprev, fgr, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov, rnow, rprev) &
+ !$omp private(i, k, s, sprev, dtext, nsubi, ds, remaining, xnew, gcov, gcon, sqrtg, dgcov, rnow, rprev) &
  !$omp reduction(+:nsub)
  do i = 1, fl%n
     ierrs(i) = ierr_ok
@@ -649,13 +648,12 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
     call init_fluid_state(st%x0(:,i), st%pm(:,i), fl%rhostar(i), st%enhalf(i), fl%ien_type, fl%w(i), gcov, gcon, &
                           sqrtg, dgcov, s, ierrs(i))
     if (ierrs(i) /= ierr_ok) cycle
-    call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
     if (st%paths) then
        st%v0(:,i) = s%v
-       st%g0(:,i) = fgr
+       st%g0(:,i) = s%fnow
     endif
     rnow = metric_radius(s%x)
-    dtext = dt_metric_substep(rnow, fl%h(i), norm2(fgr))
+    dtext = dt_metric_substep(rnow, fl%h(i), norm2(s%fnow))
     nsubi = 1
     if (dtext < dtstep(i)) nsubi = ceiling(dtstep(i)/dtext)
     ds = dtstep(i)/nsubi
@@ -691,8 +689,7 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
        if (nsubi == 0 .or. (rnow < accradius .and. singular_horizon)) exit
        ! a particle falling into a stronger field (a plunge inside one long step of its own) gets
        ! more, shorter sub-steps for the rest of the step; never fewer
-       call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, fgr)
-       dtext = dt_metric_substep(rnow, fl%h(i), norm2(fgr))
+       dtext = dt_metric_substep(rnow, fl%h(i), norm2(s%fnow))
        if (remaining > nsubi*dtext) then
           nsubi = ceiling(remaining/dtext)
           ds = remaining/nsubi
@@ -707,7 +704,7 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
     if (st%paths) then
        st%dx(:,i) = s%x - st%x0(:,i)
        st%v1(:,i) = s%v
-       call get_grforce(s%gcon, s%dgcov, s%v, s%u0, s%w, s%pr/s%dens, st%g1(:,i))
+       st%g1(:,i) = s%fnow
     endif
     fl%w(i) = s%w
     ! the sub-steps' last evaluation is the metric at xend (unless wrapped into the box): its

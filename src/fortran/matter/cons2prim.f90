@@ -24,7 +24,7 @@ module cons2prim
  use metric,       only: get_metric
  use metric_tools, only: unpack_metric, get_u0
  use eos,          only: gamma, ieos, ieos_dust, equation_of_state, enthalpy, pressure_from_entropy, &
-                         entropy_from_pressure
+                         entropy_from_pressure, power_near
  use metric_cache, only: metric_cache_t, slot
  implicit none
  private
@@ -132,15 +132,18 @@ end subroutine primitive_to_conservative
 
 !> Primitive variables from (rho*, p_i, K or e); w is the starting guess on entry and the
 !! solution on exit, with the Lorentz factor and U^0 that v came with if asked for.
-!! ierr_c2p_noconv if no physical state matches the conserved variables.
+!! ierr_c2p_noconv if no physical state matches the conserved variables. With dens_ref and
+!! densg_ref = dens_ref^gamma (a nearby density and its power), the entropy form's rho^gamma is
+!! taken from them (eos:power_near).
 pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_type, w, v, dens, u, pr, ierr, &
-                                          lorentz, u0)
+                                          lorentz, u0, dens_ref, densg_ref)
  real(dp), intent(in)    :: gcon(0:3,0:3), sqrtg, rhostar, pmom(3), en
  integer,  intent(in)    :: ien_type
  real(dp), intent(inout) :: w
  real(dp), intent(out)   :: v(3), dens, u, pr
  integer,  intent(out)   :: ierr
  real(dp), intent(out), optional :: lorentz, u0
+ real(dp), intent(in),  optional :: dens_ref, densg_ref
  real(dp) :: alpha, betaup(3), gammaup(3,3), pup(3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, gam, u0w
  integer  :: k
  logical  :: converged
@@ -321,7 +324,11 @@ pure subroutine residual(wtry, fw, dfw, fnoise)
  gam = sqrt(1._dp + p2/(wtry*wtry))
  rho = rhostar*alpha/(sqrtg*gam)
  if (ien_type == ien_entropy) then
-    p = pressure_from_entropy(en, rho)
+    if (present(dens_ref)) then
+       p = en*power_near(rho, dens_ref, densg_ref)
+    else
+       p = pressure_from_entropy(en, rho)
+    endif
     dfw = -1._dp + gamma*p*p2/(rho*gam*gam*wtry**3)
     fnoise = epsilon(1._dp)*wtry
  else

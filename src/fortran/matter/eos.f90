@@ -14,8 +14,14 @@ module eos
  integer, parameter, public :: eos_ids(2) = [ieos_adiabatic, ieos_dust]
  integer,  public, protected :: ieos = ieos_adiabatic
  real(dp), public, protected :: gamma = 5._dp/3._dp   !< adiabatic index
+ !> power_near: the binomial coefficients C(gamma, k), k = 0..nbin, of (1 + d)^gamma (set with
+ !! gamma by set_eos; zero until then, when power_near takes the pow), used for |d| <= dnear,
+ !! where the first term left out, C(gamma, 9) d^9, is below 1e-18 relative for gamma <= 3
+ integer,  parameter :: nbin = 8
+ real(dp), parameter :: dnear = 0.02_dp
+ real(dp) :: binom(0:nbin) = 0._dp
  public :: set_eos, equation_of_state, sound_speed, enthalpy, pressure_from_entropy, entropy_from_pressure
- public :: entropy_factor
+ public :: entropy_factor, power_near
 
 contains
 
@@ -24,6 +30,7 @@ subroutine set_eos(ieos_in, gamma_in, ierr)
  integer,  intent(in)  :: ieos_in
  real(dp), intent(in)  :: gamma_in
  integer,  intent(out) :: ierr
+ integer :: k
  ierr = ierr_ok
  if (.not. any(eos_ids == ieos_in) .or. .not.(gamma_in > 1._dp .and. gamma_in <= 3._dp)) then
     ierr = ierr_bad_param
@@ -31,6 +38,10 @@ subroutine set_eos(ieos_in, gamma_in, ierr)
  endif
  ieos = ieos_in
  gamma = gamma_in
+ binom(0) = 1._dp
+ do k = 1, nbin
+    binom(k) = binom(k-1)*(gamma - (k - 1))/k
+ enddo
 end subroutine set_eos
 
 !> Pressure, specific enthalpy and sound speed from rho and u.
@@ -66,6 +77,27 @@ pure real(dp) function pressure_from_entropy(k, rho)
  real(dp), intent(in) :: k, rho
  pressure_from_entropy = k*rho**gamma
 end function pressure_from_entropy
+
+!> rho^gamma from a nearby density rho0 whose power rho0g = rho0^gamma is known: rho0g times the
+!! binomial series of (1 + d)^gamma, d = rho/rho0 - 1, where |d| <= dnear (to a few units of
+!! rounding, as the pow itself), else the pow. For the cons2prim solves of a particle's metric
+!! sub-steps, whose density stays within a per cent of the step's first: a pow costs as much as
+!! the rest of such a solve.
+pure real(dp) function power_near(rho, rho0, rho0g) result(pw)
+ real(dp), intent(in) :: rho, rho0, rho0g
+ real(dp) :: d, series
+ integer  :: k
+ d = rho/rho0 - 1._dp
+ if (abs(d) <= dnear .and. binom(0) > 0._dp) then
+    series = binom(nbin)
+    do k = nbin - 1, 0, -1
+       series = series*d + binom(k)
+    enddo
+    pw = rho0g*series
+ else
+    pw = rho**gamma
+ endif
+end function power_near
 
 !> K = P/rho^gamma: the entropy variable of pressure P at density rho.
 pure real(dp) function entropy_from_pressure(pr, rho)

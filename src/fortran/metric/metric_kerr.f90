@@ -32,24 +32,34 @@ module metric_kerr
 contains
 
 !> Covariant and contravariant metric and sqrt(-g) at x (mass M, spin parameter a, |a| <= M).
+!! The reciprocals of r, s, rho^2 and Delta are taken once (each component a product of them):
+!! this runs a few times per particle and metric sub-step, and a division costs several products.
 pure subroutine get_metric_kerr(mass, spin, x, gcov, gcon, sqrtg, ierr)
  real(dp), intent(in)  :: mass, spin, x(3)
  real(dp), intent(out) :: gcov(0:3,0:3), gcon(0:3,0:3), sqrtg
  integer,  intent(out) :: ierr
- real(dp) :: r, a, s, rho2, delta, q(3), m(3), sin2th, bigA, c_qq, c_mm, c_tm
+ real(dp) :: r, a, s, rho2, delta, q(3), m(3), sin2th, bigA, c_qq, c_mm, c_tm, c_xx
+ real(dp) :: r1, s1, sqs, rho21, delta1, zr, twomr
  integer  :: i, j
  gcov = 0._dp
  gcon = 0._dp
  sqrtg = 1._dp
  call bl_scalars(mass, spin, x, a, r, delta, s, rho2, ierr)
  if (ierr /= ierr_ok) return
- q = [r*x(1)/sqrt(s), r*x(2)/sqrt(s), sqrt(s)*x(3)/r]
+ r1 = 1._dp/r
+ s1 = 1._dp/s
+ rho21 = 1._dp/rho2
+ delta1 = 1._dp/delta
+ sqs = sqrt(s)
+ zr = x(3)*r1
+ twomr = 2._dp*mass*r
+ q = [r*x(1)/sqs, r*x(2)/sqs, sqs*zr]
  m = [x(2), -x(1), 0._dp]
 
- c_tm = 2._dp*mass*a*r/(rho2*s)
- c_qq = 2._dp*mass*r/(delta*rho2)
- c_mm = 2._dp*mass*r*a*a/(rho2*s*s)
- gcov(0,0) = -1._dp + 2._dp*mass*r/rho2
+ c_tm = twomr*a*rho21*s1
+ c_qq = twomr*delta1*rho21
+ c_mm = twomr*a*a*rho21*s1*s1
+ gcov(0,0) = -1._dp + twomr*rho21
  do j = 1, 3
     gcov(0,j) = c_tm*m(j)
     gcov(j,0) = gcov(0,j)
@@ -59,23 +69,25 @@ pure subroutine get_metric_kerr(mass, spin, x, gcov, gcon, sqrtg, ierr)
     gcov(j,j) = gcov(j,j) + 1._dp
  enddo
 
- sin2th = 1._dp - (x(3)/r)**2
+ sin2th = 1._dp - zr*zr
  bigA = s*s - delta*a*a*sin2th
- gcon(0,0) = -bigA/(rho2*delta)
+ gcon(0,0) = -bigA*rho21*delta1
  do j = 1, 3
-    gcon(0,j) = 2._dp*mass*a*r*m(j)/(rho2*delta)
+    gcon(0,j) = twomr*a*m(j)*rho21*delta1
     gcon(j,0) = gcon(0,j)
  enddo
+ ! the spatial block, with its common factor 1/rho^2 taken at the end
+ c_xx = delta*r*r*s1*s1 - 1._dp
  do j = 1, 2
     do i = 1, 2
-       gcon(i,j) = (delta*r*r/(s*s) - 1._dp)*x(i)*x(j) - a*a/delta*m(i)*m(j)
+       gcon(i,j) = c_xx*x(i)*x(j) - a*a*delta1*m(i)*m(j)
     enddo
     gcon(j,j) = gcon(j,j) + s
-    gcon(j,3) = -2._dp*mass*r*x(j)*x(3)/s
+    gcon(j,3) = -twomr*x(j)*x(3)*s1
     gcon(3,j) = gcon(j,3)
  enddo
- gcon(3,3) = delta*(x(3)/r)**2 + r*r - x(3)**2
- gcon(1:3,1:3) = gcon(1:3,1:3)/rho2
+ gcon(3,3) = delta*zr*zr + r*r - x(3)**2
+ gcon(1:3,1:3) = gcon(1:3,1:3)*rho21
 end subroutine get_metric_kerr
 
 !> dgcov(mu,nu,k) = d g_{mu nu} / d x^k at x (analytic, chain rule through r(x)).

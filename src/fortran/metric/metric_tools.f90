@@ -13,15 +13,19 @@ module metric_tools
 contains
 
 !> Lapse alpha, shift beta^i and inverse spatial metric gamma^ij from g^{mu nu}.
+!! (beta^i = alpha^2 g^ti, gamma^ij = g^ij + beta^i g^tj: one division, as cons2prim calls this
+!! for every solve)
 pure subroutine unpack_metric(gcon, alpha, betaup, gammaup)
  real(dp), intent(in)  :: gcon(0:3,0:3)
  real(dp), intent(out) :: alpha, betaup(3), gammaup(3,3)
+ real(dp) :: alpha2
  integer :: i, j
- alpha = 1._dp/sqrt(-gcon(0,0))
- betaup = -gcon(1:3,0)/gcon(0,0)
+ alpha2 = -1._dp/gcon(0,0)
+ alpha = sqrt(alpha2)
+ betaup = alpha2*gcon(1:3,0)
  do j = 1, 3
     do i = 1, 3
-       gammaup(i,j) = gcon(i,j) - gcon(i,0)*gcon(j,0)/gcon(0,0)
+       gammaup(i,j) = gcon(i,j) + betaup(i)*gcon(j,0)
     enddo
  enddo
 end subroutine unpack_metric
