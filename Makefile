@@ -4,7 +4,7 @@
 #   make debug   build with -fcheck=all and FP traps in .venv-debug and run the tests there
 #                (all of make test's but the release_only ones, whose code runs there in shorter tests)
 #   make bench   speed against error, written to docs/benchmarks.md
-#   make bench-phantom PHANTOM_DIR=...   the same-machine comparisons with PHANTOM (sections 18-20)
+#   make bench-phantom PHANTOM_DIR=...   the same-machine comparisons with PHANTOM (sections 18-21)
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -56,10 +56,10 @@ debug: gfortran $(DEBUG_VENV)/.deps-ok
 bench: install
 	PATH=$(abspath $(VENV))/bin:$$PATH grsph-bench -o docs/benchmarks.md
 
-# the side-by-side comparisons alone (sections 18, 19): PHANTOM_DIR=/path/to/phantom/checkout
+# the side-by-side comparisons alone (sections 18-21): PHANTOM_DIR=/path/to/phantom/checkout
 bench-phantom: install
 	@test -n "$(PHANTOM_DIR)" || { echo "make bench-phantom: set PHANTOM_DIR to a PHANTOM source checkout" >&2; exit 1; }
-	PATH=$(abspath $(VENV))/bin:$$PATH PHANTOM_DIR=$(abspath $(PHANTOM_DIR)) grsph-bench -o docs/benchmarks.md --only phantom,phantom_michel,phantom_disc
+	PATH=$(abspath $(VENV))/bin:$$PATH PHANTOM_DIR=$(abspath $(PHANTOM_DIR)) grsph-bench -o docs/benchmarks.md --only phantom,phantom_michel,phantom_disc,phantom_tde
 
 # Python: ruff; Fortran: fortitude (rules in fortitude.toml) and findent's layout (docs/building.md)
 lint: $(VENV)/.deps-ok

@@ -110,6 +110,7 @@ def test_phantom_comparison_needs_a_phantom_checkout(tmp_path, monkeypatch):
         phantom_bench.srshock_section,
         phantom_bench.michel_section,
         phantom_bench.disc_section,
+        phantom_bench.tde_side_by_side,
     )
     for section in sections:
         assert section().startswith("Not measured")
@@ -119,6 +120,31 @@ def test_phantom_comparison_needs_a_phantom_checkout(tmp_path, monkeypatch):
             SystemExit, match=f"PHANTOM_DIR={tmp_path}: not a PHANTOM source checkout"
         ):
             section()
+
+
+def test_phantom_tde_log_is_read_for_steps_and_energy(tmp_path, monkeypatch):
+    """PHANTOM's grtde log gives its particle-steps (the step lines' 'moved N') and its energy change
+    with the accreted energy added (Etot + Eacc at each dump)."""
+    from grsph.apps import phantom_bench
+
+    log = (
+        " npart =        20000\n Etot=-1.066E-08, Ekin=-1.066E-08\n Eacc= 0.000E+00\n"
+        "> step 1 / 32 t = 3.17 dt = 3.2 moved 20000 in 0.64 cpu-s < | np = 20000 |\n"
+        "> step 2 / 32 t = 6.35 dt = 3.2 moved 8436 in 0.32 cpu-s <\n"
+        " Etot=-1.040E-08, Ekin=-1.040E-08\n Eacc=-2.500E-10\n"
+    )
+    # the largest change of Etot + Eacc: -1.040e-8 - 2.5e-10 + 1.066e-8 = 1e-11
+    assert phantom_bench.phantom_energy_error(log, 1e-11) == pytest.approx(1.0, rel=1e-9)
+    with pytest.raises(SystemExit, match="Etot and Eacc"):
+        phantom_bench.phantom_energy_error(" Etot=-1.0E-08\n", 1.0)
+    setupdir, bindir = tmp_path / "setup", tmp_path / "bin"
+    setupdir.mkdir()
+    (setupdir / "grtde.in").write_text("")
+    (setupdir / "grtde_00000.tmp").write_text("")
+    monkeypatch.setattr(phantom_bench, "_timed", lambda cmd, cwd, threads, stdin="": (2.0, log))
+    run = phantom_bench.phantom_tde(setupdir, tmp_path / "run", bindir, 1e-11, 2)
+    assert (run.particles, run.steps, run.wall) == (20000, 1, 2.0)  # 28436 particle-steps: 1.4 each
+    assert (tmp_path / "run" / "grtde_00000.tmp").exists()
 
 
 def test_phantom_input_keys_are_set_in_place(tmp_path):

@@ -46,7 +46,7 @@ from grsph import core, params
 from grsph.analytic import coordinates, kerr
 from grsph.analytic import schwarzschild as sw
 from grsph.analytic.polytrope import lane_emden
-from grsph.apps.phantom_bench import disc_section, michel_section, srshock_section
+from grsph.apps.phantom_bench import disc_section, michel_section, srshock_section, tde_side_by_side
 from grsph.variants import KERNELS
 
 
@@ -731,11 +731,11 @@ def lp19_section() -> str:
     return blast + "\n\n" + disc
 
 
-def tde_row(npart: int, spin: float, inclination: float, star_dir: Path) -> list[str]:
+def tde_run(npart: int, spin: float, inclination: float, star_dir: Path, threads: int = 0) -> dict:
     """One tidal disruption (beta = 5, e = 0.8, from apocentre) through the first pericentre and
-    on to 1.2 times its time: wall time, particle-updates per second, the step-bin range, the total
-    energy error in Delta-epsilon and the bound fraction. Its files go to star_dir, where the
-    relaxed star is kept for the next row."""
+    on to 1.2 times its time, its files in star_dir (where the relaxed star is kept for the next):
+    the run's result, its particle-steps, the largest total-energy error in M_* Delta-epsilon, the
+    step bins and the bound fraction. threads > 0 sets the OpenMP threads of the run."""
     from grsph import run as runmod
     from grsph.dump import read_dump
     from grsph.evfile import read_ev
@@ -746,14 +746,28 @@ def tde_row(npart: int, spin: float, inclination: float, star_dir: Path) -> list
     first = read_dump(setup("tde", settings, star_dir, prefix).dumpfile)  # relaxes the star once
     tmax = 1.2 * float(first.header["tde_tperi"])
     files = setup("tde", [*settings, f"tmax={tmax!r}", "ndumps=12"], star_dir, prefix)
+    if threads > 0:
+        core.set_num_threads(threads)
     result = runmod.run(files.infile, progress=False)
     ev = read_ev(star_dir / f"{prefix}.ev")
     scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
-    de = np.abs(ev["etot"] - ev["etot"][0]).max() / scale
+    return {
+        "result": result,
+        "particles": first.particles.n,
+        "de": float(np.abs(ev["etot"] - ev["etot"][0]).max() / scale),
+        "bins": f"{int(ev['ibinmin'][-1])}-{int(ev['ibinmax'].max())}",
+        "bound": float(ev["mbound"][-1] / ev["mass"][-1]),
+    }
+
+
+def tde_row(npart: int, spin: float, inclination: float, star_dir: Path) -> list[str]:
+    """A row of section 16: tde_run's wall time, particle-updates per second, step bins, energy
+    error in Delta-epsilon and bound fraction."""
+    done = tde_run(npart, spin, inclination, star_dir)
+    result = done["result"]
     return [f"{npart}", f"{spin:g}", f"{inclination:g}", f"{result.walltime:.0f}",
-            f"{result.steps_this_run / result.integration_time:.3g}",
-            f"{int(ev['ibinmin'][-1])}-{int(ev['ibinmax'].max())}", f"{de:.2e}",
-            f"{ev['mbound'][-1] / ev['mass'][-1]:.3f}"]  # fmt: skip
+            f"{result.steps_this_run / result.integration_time:.3g}", done["bins"], f"{done['de']:.2e}",
+            f"{done['bound']:.3f}"]  # fmt: skip
 
 
 def tde_section() -> str:
@@ -1296,6 +1310,7 @@ SECTIONS: dict[str, Callable[[], str]] = {
     "phantom": srshock_section,
     "phantom_michel": michel_section,
     "phantom_disc": disc_section,
+    "phantom_tde": tde_side_by_side,
 }
 
 

@@ -308,6 +308,7 @@ def comparison_table(intro: str, runs: dict[str, list[Run]]) -> str:
     ph = best["PHANTOM"]
     names = list(ph.errors)
     label = {"rho": "L1(rho)", "v": "L1(v_r)", "u": "L1(u)", "tilt": "largest tilt change [deg]"}
+    label["dE"] = "|dE|/(M Delta-eps)"
     head = ["code", "particles", "steps", "wall [s]", "particle-steps/s", "rate / PHANTOM's"]
     head += ["time to solution / PHANTOM's", *(label.get(n, n) for n in names)]
     lines = [intro, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -543,5 +544,92 @@ def disc_section(
         f"alternated {repeats} times (best wall time, every run's in brackets). Particles: the mean of the first "
         "and last dumps' live gas; the last column is the largest change of the rings' tilt in degrees "
         "(20 shells, setups/disc.py: ring_axes), by grsph's measure for both."
+    )
+    return comparison_table(intro, runs)
+
+
+def phantom_tde_setup(bindir: Path, rundir: Path, npart: int, spin: float) -> Path:
+    """PHANTOM's grtde set up in a fresh rundir: its defaults (an n = 1.5 polytrope of 1 M_sun and
+    1 R_sun, relaxed, on its beta = 5, e = 0.8 orbit from apocentre, a 1e6 M_sun hole) with npart
+    particles, to 0.6 of its Newtonian orbital period (1.2 times its time to pericentre) in 12
+    dumps, for spin a, each step's line in the log (iverbose = 1: its particle count); the initial
+    dump's path."""
+    _fresh(rundir)
+    setup = [str(bindir / "phantomsetup"), "grtde"]
+    _timed(setup, rundir, 1)  # writes grtde.setup with the defaults and stops
+    _set_keys(rundir / "grtde.setup", {"np1": str(npart), "norbits": "0.6", "dumpsperorbit": "20"})
+    _timed(setup, rundir, 2)  # relaxes the star, writes grtde.in and the initial dump
+    _set_keys(rundir / "grtde.in", {"a": f"{spin}", "iverbose": "1"})
+    return _initial_dump(rundir, "grtde")
+
+
+def phantom_energy_error(out: str, scale: float) -> float:
+    """The largest change of PHANTOM's total energy over a run, the energy it reports accreted
+    added (its log's Etot and Eacc at each dump, four digits), in units of scale."""
+    etot = [float(x) for x in re.findall(r"Etot=\s*([-+0-9.Ee]+)", out)]
+    eacc = [float(x) for x in re.findall(r"Eacc=\s*([-+0-9.Ee]+)", out)]
+    if not etot or len(etot) != len(eacc):
+        raise SystemExit("PHANTOM's log does not give Etot and Eacc at every dump")
+    total = [e + a for e, a in zip(etot, eacc, strict=True)]
+    return max(abs(t - total[0]) for t in total) / scale
+
+
+def phantom_tde(setupdir: Path, rundir: Path, bindir: Path, scale: float, threads: int) -> Run:
+    """PHANTOM's grtde run from the set-up in setupdir (copied to a fresh rundir): its particle-
+    steps summed from the log's step lines ('moved N'), its energy error in units of scale."""
+    _fresh(rundir)
+    for f in [setupdir / "grtde.in", *setupdir.glob("grtde_00000*")]:
+        shutil.copy2(f, rundir / f.name)
+    wall, out = _timed([str(bindir / "phantom"), "grtde.in"], rundir, threads)
+    moved = sum(int(n) for n in re.findall(r"moved\s+(\d+)\s+in", out))
+    npart = int(re.search(r"npart\s*=\s*(\d+)", out).group(1))
+    return Run(
+        "PHANTOM", npart, round(moved / npart), wall, {"dE": phantom_energy_error(out, scale)}
+    )
+
+
+def grsph_tde(npart: int, spin: float, star_dir: Path, threads: int) -> Run:
+    """grsph's tde scene, the same set-up (bench.tde_run): the whole run's wall time and
+    particle-steps, its energy error in M_* Delta-epsilon."""
+    from grsph.apps.bench import tde_run
+
+    done = tde_run(npart, spin, 0.0, star_dir, threads)
+    result = done["result"]
+    n = done["particles"]
+    return Run("grsph", n, round(result.steps_this_run / n), result.walltime, {"dE": done["de"]})
+
+
+def tde_side_by_side(
+    npart: int = 20_000, spin: float = 0.0, repeats: int = 2, threads: int = 2
+) -> str:
+    """Section 21: PHANTOM's grtde (GR, self-gravity, individual steps) and grsph's tde scene,
+    alternately, repeats times each; each code's star relaxed once, by its own set-up."""
+    src = phantom_dir()
+    if src is None:
+        return "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
+    from grsph.dump import read_dump
+    from grsph.scene import setup
+
+    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
+        work = Path(tmp)
+        bindir = build_phantom(src, "grtde", work / "grtde")
+        phantom_tde_setup(bindir, work / "setup", npart, spin)
+        stars = work / "grsph"
+        stars.mkdir()
+        first = read_dump(setup("tde", [f"npart={npart}", f"spin={spin}"], stars, "scale").dumpfile)
+        scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
+        runs = alternate(
+            repeats,
+            lambda: phantom_tde(work / "setup", work / "run", bindir, scale, threads),
+            lambda: grsph_tde(npart, spin, stars, threads),
+        )
+    intro = (
+        f"A tidal disruption with self-gravity and individual steps, {npart} particles, a = {spin:g}: PHANTOM's "
+        "grtde with its defaults (beta = 5, e = 0.8 from apocentre, its relaxed n = 1.5 star) to 0.6 of its "
+        "orbital period, and grsph's tde scene with the same star and elements to 1.2 times its time to "
+        f"pericentre, {threads} threads each, the two alternated {repeats} times (best wall time, every run's "
+        "in brackets). Steps are particle-steps per particle (PHANTOM's summed from its log's step lines). "
+        "The last column is the largest change of the total energy over the run, the accreted energy "
+        "included, in M_* Delta-epsilon (PHANTOM's from its log's Etot + Eacc at the dumps, to four digits)."
     )
     return comparison_table(intro, runs)
