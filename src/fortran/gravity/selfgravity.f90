@@ -372,7 +372,9 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  na = leaf_node_of(ileaf)
  call node_range(na, k1, k2)
  near%n = 0
- on(1:k2-k1+1) = [(solve(tree_particle(ka)), ka = k1, k2)]
+ do ka = k1, k2      ! loops, not array constructors, here and below: those allocate at each call
+    on(ka - k1 + 1) = solve(tree_particle(ka))
+ enddo
  if (.not. any(on(1:k2-k1+1))) return
  call walk(ileaf, nm, ws%far, nfar, ws%mid, nmid, near)
  ! the far field's Taylor series about the leaf's centre of mass (module header)
@@ -417,7 +419,11 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
        nin = non
     else
        ! leaf_each's own test, so that a leaf within reach of all is so for each particle there
-       nin = count([(on(ka - k1 + 1) .and. .not. beyond_kernels(nm, nb, tree_position(ka), ts%h(ka)), ka = k1, k2)])
+       nin = 0
+       do ka = k1, k2
+          if (.not. on(ka - k1 + 1)) cycle
+          if (.not. beyond_kernels(nm, nb, tree_position(ka), ts%h(ka))) nin = nin + 1
+       enddo
     endif
     if (nin == non) then
        nnear = nnear + 1
@@ -687,33 +693,38 @@ end subroutine near_sum
 
 !> Add the softened pairs (module header) of the particle at tree position ka with the particles
 !! at tree positions pk(1:m), in double precision: the kernel-softened pull and potential to g
-!! and p, dphi/dh to zsum; the softening functions of the m pairs at once (softened_many).
+!! and p, dphi/dh to zsum; the softening functions of up to nchunk pairs at once (softened_many),
+!! in fixed-size local arrays (arrays sized by m would be allocated on the heap at every call).
 subroutine softened_sum(m, pk, ka, ts, pmass, g, p, zsum)
  integer,          intent(in)    :: m, pk(:), ka
  type(tree_soa_t), intent(in)    :: ts
  real(dp),         intent(in)    :: pmass
  real(dp),         intent(inout) :: g(3), p, zsum
- real(dp) :: dx(m), dy(m), dz(m), r(m), qa(m), qb(m), hb(m), fa(m), pa(m), ia(m), fb(m), pb(m), ib(m)
+ integer, parameter :: nchunk = 64
+ real(dp) :: dx(nchunk), dy(nchunk), dz(nchunk), r(nchunk), qa(nchunk), qb(nchunk), hb(nchunk)
+ real(dp) :: fa(nchunk), pa(nchunk), ia(nchunk), fb(nchunk), pb(nchunk), ib(nchunk)
  real(dp) :: ha, f
- integer  :: j
- if (m == 0) return
+ integer  :: j, j0, mc
  ha = ts%h(ka)
- do j = 1, m
-    dx(j) = ts%x(ka) - ts%x(pk(j))
-    dy(j) = ts%y(ka) - ts%y(pk(j))
-    dz(j) = ts%z(ka) - ts%z(pk(j))
-    hb(j) = ts%h(pk(j))
- enddo
- r = sqrt(dx*dx + dy*dy + dz*dz)
- qa = r/ha
- qb = r/hb
- call softened_many(m, qa, fa, pa, ia)
- call softened_many(m, qb, fb, pb, ib)
- do j = 1, m
-    f = 0.5_dp*pmass*(fa(j)/ha**2 + fb(j)/hb(j)**2)/r(j)
-    g = g - f*[dx(j), dy(j), dz(j)]
-    p = p + 0.5_dp*pmass*(pa(j)/ha + pb(j)/hb(j))
-    zsum = zsum + pmass*ia(j)/ha**2
+ do j0 = 0, m - 1, nchunk
+    mc = min(nchunk, m - j0)
+    do j = 1, mc
+       dx(j) = ts%x(ka) - ts%x(pk(j0 + j))
+       dy(j) = ts%y(ka) - ts%y(pk(j0 + j))
+       dz(j) = ts%z(ka) - ts%z(pk(j0 + j))
+       hb(j) = ts%h(pk(j0 + j))
+    enddo
+    r(1:mc) = sqrt(dx(1:mc)*dx(1:mc) + dy(1:mc)*dy(1:mc) + dz(1:mc)*dz(1:mc))
+    qa(1:mc) = r(1:mc)/ha
+    qb(1:mc) = r(1:mc)/hb(1:mc)
+    call softened_many(mc, qa, fa, pa, ia)
+    call softened_many(mc, qb, fb, pb, ib)
+    do j = 1, mc
+       f = 0.5_dp*pmass*(fa(j)/ha**2 + fb(j)/hb(j)**2)/r(j)
+       g = g - f*[dx(j), dy(j), dz(j)]
+       p = p + 0.5_dp*pmass*(pa(j)/ha + pb(j)/hb(j))
+       zsum = zsum + pmass*ia(j)/ha**2
+    enddo
  enddo
 end subroutine softened_sum
 

@@ -47,7 +47,7 @@ module force
  use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, projected_slopes, reconstruct_to_midpoint, &
                          conduction_speed, velocity_gradient
  use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, listed_separations, leaf_count, &
-                         leaf_range, leaf_hmax, tree_particle, tree_size
+                         leaf_range, leaf_hmax, tree_particle, tree_size, any_in_range
  implicit none
  private
  ! What the pair sums need of each particle, packed in one column per particle so that a
@@ -237,7 +237,7 @@ subroutine force_neighbours(fl, pj, solve, lnb, reach)
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
     call leaf_range(ileaf, k1, k2)
-    if (.not. any([(solve(tree_particle(k)), k = k1, k2)])) cycle
+    if (.not. any_in_range(solve, k1, k2)) cycle
     call fetch_candidates(ileaf, radkern*leaf_hmax(ileaf), .true., cand, xcand, ncand, exact, jnb, dxnb, r2nb, rad2cand)
     rad2cand(1:ncand) = (radkern/pj(jh1,cand(1:ncand)))**2
     allocate(lnb(ileaf)%first(k2 - k1 + 2))
@@ -323,13 +323,13 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
     call leaf_range(ileaf, k1, k2)
-    if (.not. any([(solve(tree_particle(k)), k = k1, k2)])) cycle
+    if (.not. any_in_range(solve, k1, k2)) cycle
     reading = .false.
     if (size(lnb) > 0) reading = allocated(lnb(ileaf)%first)
     ! candidates for the particles not listed, in buffers that hold the lists too
     fetching = .not. reading
     if (reading) then
-       fetching = any([(solve(tree_particle(k)) .and. .not. listed(tree_particle(k)), k = k1, k2)])
+       fetching = any_in_range(solve, k1, k2, unless=listed)
        m0 = maxval(lnb(ileaf)%first(2:) - lnb(ileaf)%first(:k2-k1+1))
        if (m0 > size(jnb)) then
           deallocate(jnb, dxnb, r2nb, rad2cand)

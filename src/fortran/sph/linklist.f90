@@ -29,7 +29,7 @@ module linklist
  integer,  allocatable :: node_left(:), node_right(:)
  real(dp), allocatable :: node_lo(:,:), node_hi(:,:), node_hmax(:), xsort(:,:), hsort(:)
  public :: build_tree, update_hmax, leaf_candidates, leaf_hmax
- public :: leaf_count, leaf_range, tree_particle, tree_size
+ public :: leaf_count, leaf_range, tree_particle, tree_size, any_in_range
  public :: node_count, node_range, node_children, node_hmax_of, leaf_node_of, tree_position
 
 contains
@@ -202,6 +202,26 @@ pure integer function tree_particle(k)
  integer, intent(in) :: k
  tree_particle = iorder(k)
 end function tree_particle
+
+!> Whether mask is set, and unless (if given) is not, for any particle at tree positions k1..k2
+!! (a loop: the one-line array constructor over a run-time range allocates a temporary on the
+!! heap at every call, and this is asked once per leaf of every pass).
+pure logical function any_in_range(mask, k1, k2, unless)
+ logical, intent(in) :: mask(:)
+ integer, intent(in) :: k1, k2
+ logical, intent(in), optional :: unless(:)
+ integer :: k, i
+ any_in_range = .false.
+ do k = k1, k2
+    i = iorder(k)
+    if (.not. mask(i)) cycle
+    if (present(unless)) then
+       if (unless(i)) cycle
+    endif
+    any_in_range = .true.
+    return
+ enddo
+end function any_in_range
 
 !> Its position (as of the last build_tree).
 pure function tree_position(k) result(x)

@@ -13,10 +13,10 @@ module neighbours
  use kernel,      only: ndim, radkern
  use boundary,    only: min_image, periodic
  use linklist,    only: build_tree, update_hmax, leaf_candidates, leaf_hmax, leaf_count, leaf_range, &
-                        tree_particle, tree_size, tree_position
+                        tree_particle, tree_size, tree_position, any_in_range
  implicit none
  private
- public :: build_tree, update_hmax, leaf_hmax, leaf_count, leaf_range, tree_particle, tree_size
+ public :: build_tree, update_hmax, leaf_hmax, leaf_count, leaf_range, tree_particle, tree_size, any_in_range
  public :: fetch_candidates, select_neighbours, listed_separations, neighbour_distances, count_neighbours
 
 contains
