@@ -748,7 +748,7 @@ def tde_run(npart: int, spin: float, inclination: float, star_dir: Path, threads
     files = setup("tde", [*settings, f"tmax={tmax!r}", "ndumps=12"], star_dir, prefix)
     if threads > 0:
         core.set_num_threads(threads)
-    result = runmod.run(files.infile, progress=False)
+    result = runmod.run(files.infile, progress=False, overwrite=True)  # a repeat replaces the last
     ev = read_ev(star_dir / f"{prefix}.ev")
     scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
     return {
