@@ -785,7 +785,7 @@ def tde_section() -> str:
             "wall [s]",
             "updates/s",
             "bins",
-            "|dE|/(M Delta-eps)",
+            "max dE/(M Delta-eps)",
             "bound",
         ],
         rows,

@@ -308,7 +308,7 @@ def comparison_table(intro: str, runs: dict[str, list[Run]]) -> str:
     ph = best["PHANTOM"]
     names = list(ph.errors)
     label = {"rho": "L1(rho)", "v": "L1(v_r)", "u": "L1(u)", "tilt": "largest tilt change [deg]"}
-    label["dE"] = "|dE|/(M Delta-eps)"
+    label["dE"] = "max dE/(M Delta-eps)"
     head = ["code", "particles", "steps", "wall [s]", "particle-steps/s", "rate / PHANTOM's"]
     head += ["time to solution / PHANTOM's", *(label.get(n, n) for n in names)]
     lines = [intro, "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
