@@ -51,8 +51,8 @@ module step_leapfrog
  !! fluid particle (fluid = .true.) also its fixed rho* and energy variable en (of kind ien)
  !! and the primitives recovered with them; dust has w = 1 and P = 0. The init routines set
  !! every component. For the entropy form, dens_ref and densg_ref = dens_ref^gamma are the density
-!! of the first solve and its power, from which the later solves take rho^gamma (eos:power_near;
-!! dens_ref = 0: none). fprev = f(x^n, p^{n-1/2}) and dvprev, the drift's velocity change, are the
+ !! of the first solve and its power, from which the later solves take rho^gamma (eos:power_near;
+ !! dens_ref = 0: none). fprev = f(x^n, p^{n-1/2}) and dvprev, the drift's velocity change, are the
  !! step before's (of length dtprev; 0 for none), for the guesses of the implicit steps. fnow is the
  !! metric force at (x, p), which the next step's kick and its caller's sub-step length read.
  type, public :: geo_state

@@ -10,6 +10,7 @@ Absolute rates do not carry from one machine to another; the ratios measured her
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -17,7 +18,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,6 +88,24 @@ def build_phantom(src: Path, setup: str, dest: Path, extra: list[str] | None = N
     for exe in ("phantom", "phantomsetup"):
         shutil.copy2(src / "bin" / exe, dest / exe)
     return dest
+
+
+#: what a side-by-side section says without PHANTOM_DIR
+NOT_MEASURED = (
+    "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
+)
+
+
+@contextlib.contextmanager
+def phantom_workspace(setup: str, extra: list[str] | None = None) -> Iterator[tuple[Path, Path]]:
+    """A temporary working directory with PHANTOM (from PHANTOM_DIR) built in it for SETUP=setup:
+    (work, bindir). The caller has checked that PHANTOM_DIR is set."""
+    src = phantom_dir()
+    if src is None:
+        raise SystemExit("PHANTOM_DIR is not set")
+    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
+        work = Path(tmp)
+        yield work, build_phantom(src, setup, work / setup, extra)
 
 
 def _set_keys(path: Path, values: dict[str, str]) -> None:
@@ -231,12 +250,9 @@ def matching_nyz(nx: int, npart: int, directory: Path) -> int:
 def srshock_section(nx: int = 128, tmax: float = 0.2, repeats: int = 2, threads: int = 2) -> str:
     """Section 18: PHANTOM's srshock and grsph's MM1 slab alternately, repeats times each, then
     grsph at its own slab hfact once."""
-    src = phantom_dir()
-    if src is None:
-        return "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
-    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
-        work = Path(tmp)
-        bindir = build_phantom(src, "srshock", work / "srshock")
+    if phantom_dir() is None:
+        return NOT_MEASURED
+    with phantom_workspace("srshock") as (work, bindir):
         pf = read_phantom(phantom_setup(bindir, work / "run", nx, tmax))
         nyz = matching_nyz(nx, len(pf.arrays["x"][1]), work / "probe")
         runs = alternate(
@@ -414,16 +430,11 @@ def grsph_michel(nfreq: int, tmax: float, threads: int) -> Run:
 def michel_section(nfreq: int = 25, tmax: float = 20.0, repeats: int = 2, threads: int = 2) -> str:
     """Section 19: PHANTOM's Bondi injection and grsph's michel scene at the same shell resolution,
     alternately, repeats times each."""
-    src = phantom_dir()
-    if src is None:
-        return "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
+    if phantom_dir() is None:
+        return NOT_MEASURED
     npsphere = 10 * nfreq**2 + 2
-    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
-        work = Path(tmp)
-        # PHANTOM's set-up table names setup_bondiinject.F90; its source is .f90
-        bindir = build_phantom(
-            src, "grbondi-inject", work / "grbondi", ["SETUPFILE=setup_bondiinject.f90"]
-        )
+    # PHANTOM's set-up table names setup_bondiinject.F90; its source is .f90
+    with phantom_workspace("grbondi-inject", ["SETUPFILE=setup_bondiinject.f90"]) as (work, bindir):
         runs = alternate(
             repeats,
             lambda: phantom_michel(bindir, work / "run", npsphere, tmax, threads),
@@ -524,14 +535,13 @@ def disc_section(
 ) -> str:
     """Section 20: PHANTOM's grdisc (GR build, Kerr metric, global steps) and grsph's disc scene,
     alternately, repeats times each."""
-    src = phantom_dir()
-    if src is None:
-        return "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
-    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
-        work = Path(tmp)
-        # grdisc's default build is Newtonian with a precession term and individual steps
-        extra = ["GR=yes", "METRIC=kerr", "IND_TIMESTEPS=no"]
-        bindir = build_phantom(src, "grdisc", work / "grdisc", extra)
+    if phantom_dir() is None:
+        return NOT_MEASURED
+    # grdisc's default build is Newtonian with a precession term and individual steps
+    with phantom_workspace("grdisc", ["GR=yes", "METRIC=kerr", "IND_TIMESTEPS=no"]) as (
+        work,
+        bindir,
+    ):
         runs = alternate(
             repeats,
             lambda: phantom_disc(bindir, work / "run", npart, tmax, threads),
@@ -604,15 +614,12 @@ def tde_side_by_side(
 ) -> str:
     """Section 21: PHANTOM's grtde (GR, self-gravity, individual steps) and grsph's tde scene,
     alternately, repeats times each; each code's star relaxed once, by its own set-up."""
-    src = phantom_dir()
-    if src is None:
-        return "Not measured in this run: set PHANTOM_DIR to a PHANTOM source checkout (`make bench-phantom`)."
+    if phantom_dir() is None:
+        return NOT_MEASURED
     from grsph.dump import read_dump
     from grsph.scene import setup
 
-    with tempfile.TemporaryDirectory(prefix="grsph-phantom-") as tmp:
-        work = Path(tmp)
-        bindir = build_phantom(src, "grtde", work / "grtde")
+    with phantom_workspace("grtde") as (work, bindir):
         phantom_tde_setup(bindir, work / "setup", npart, spin)
         stars = work / "grsph"
         stars.mkdir()
