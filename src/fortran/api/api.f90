@@ -253,7 +253,7 @@ subroutine api_power_near(n, rho, rho0, pw)
  real(dp), intent(out) :: pw(n)
  integer :: i
  do i = 1, n
-    pw(i) = power_near(rho(i), rho0(i), rho0(i)**gamma)
+    pw(i) = power_near(rho(i), 1._dp/rho0(i), rho0(i)**gamma)
  enddo
 end subroutine api_power_near
 

@@ -16,20 +16,26 @@ module extern_gr
 
 contains
 
-!> f_i from the velocity v, U^0, enthalpy w and P/rho, with gcon and dgcov at the particle.
+!> f_i from the velocity v, U^0, enthalpy w and P/rho, with gcon and dgcov at the particle:
+!! the ten independent terms of the symmetric contraction (off-diagonal ones twice).
 pure subroutine get_grforce(gcon, dgcov, v, u0, w, pondens, fgr)
  real(dp), intent(in)  :: gcon(0:3,0:3), dgcov(0:3,0:3,3), v(3), u0, w, pondens
  real(dp), intent(out) :: fgr(3)
- real(dp) :: v4(0:3), tmunu(0:3,0:3)
+ real(dp) :: v4(0:3), tmunu(0:3,0:3), wu0, pu0
  integer  :: mu, nu, i
  v4 = [1._dp, v]
+ wu0 = w*u0
+ pu0 = pondens/u0
  do nu = 0, 3
-    do mu = 0, 3
-       tmunu(mu,nu) = w*u0*v4(mu)*v4(nu) + pondens*gcon(mu,nu)/u0
+    do mu = 0, nu
+       tmunu(mu,nu) = wu0*v4(mu)*v4(nu) + pu0*gcon(mu,nu)
     enddo
  enddo
  do i = 1, 3
-    fgr(i) = 0.5_dp*sum(tmunu*dgcov(:,:,i))
+    fgr(i) = 0.5_dp*(tmunu(0,0)*dgcov(0,0,i) + tmunu(1,1)*dgcov(1,1,i) + tmunu(2,2)*dgcov(2,2,i) &
+                     + tmunu(3,3)*dgcov(3,3,i)) &
+             + tmunu(0,1)*dgcov(0,1,i) + tmunu(0,2)*dgcov(0,2,i) + tmunu(0,3)*dgcov(0,3,i) &
+             + tmunu(1,2)*dgcov(1,2,i) + tmunu(1,3)*dgcov(1,3,i) + tmunu(2,3)*dgcov(2,3,i)
  enddo
 end subroutine get_grforce
 

@@ -85,7 +85,7 @@ module selfgravity
  !> the live particles in tree order (k), as structure of arrays, so that the pair sums over a
  !! leaf's particles vectorise: positions, smoothing lengths and (R h)^2
  type tree_soa_t
-    real(dp), allocatable :: x(:), y(:), z(:), h(:), hr2(:)
+    real(dp), allocatable :: x(:), y(:), z(:), h(:), h1(:), hr2(:)
  end type tree_soa_t
 
  !> the leaves within kernel reach of one leaf: found by the field pass, reused by the grad-h pass
@@ -176,45 +176,52 @@ subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_c
 end subroutine gravity_on_tree
 
 !> Mass, centre of mass, quadrupole (xx, xy, xz, yy, yz, zz), size and hmax of every node,
-!! leaves from their particles, parents from their children (shifted to the parent's centre).
+!! leaves from their particles (in parallel: the particle sums are the cost), parents from their
+!! children (shifted to the parent's centre; in order, children being created after their parents).
 subroutine node_moments(pmass, nm)
  real(dp),             intent(in)  :: pmass
  type(node_moments_t), intent(out) :: nm
- integer  :: node, nnode, left, right, k1, k2, k, c, children(2)
+ integer  :: node, nnode, left, right, k1, k2, k, c, children(2), ileaf
  real(dp) :: d(3)
  nnode = node_count()
  allocate(nm%mass(nnode), nm%com(3,nnode), nm%quad(6,nnode), nm%size(nnode), nm%hmax(nnode))
- do node = nnode, 1, -1          ! children are created after their parents
-    children = node_children(node)
-    left = children(1)
-    right = children(2)
+ !$omp parallel do default(none) shared(nm, pmass) private(ileaf, node, k1, k2, k, d)
+ do ileaf = 1, leaf_count()
+    node = leaf_node_of(ileaf)
     nm%hmax(node) = node_hmax_of(node)
     nm%quad(:,node) = 0._dp
     nm%size(node) = 0._dp
-    if (left == 0) then
-       call node_range(node, k1, k2)
-       nm%mass(node) = pmass*(k2 - k1 + 1)
-       nm%com(:,node) = 0._dp
-       do k = k1, k2
-          nm%com(:,node) = nm%com(:,node) + tree_position(k)
-       enddo
-       nm%com(:,node) = nm%com(:,node)/(k2 - k1 + 1)
-       do k = k1, k2
-          d = tree_position(k) - nm%com(:,node)
-          call add_quadrupole(nm%quad(:,node), pmass, d)
-          nm%size(node) = max(nm%size(node), norm2(d))
-       enddo
-    else
-       nm%mass(node) = nm%mass(left) + nm%mass(right)
-       nm%com(:,node) = (nm%mass(left)*nm%com(:,left) + nm%mass(right)*nm%com(:,right))/nm%mass(node)
-       do c = 1, 2
-          k = merge(left, right, c == 1)
-          d = nm%com(:,k) - nm%com(:,node)
-          nm%quad(:,node) = nm%quad(:,node) + nm%quad(:,k)
-          call add_quadrupole(nm%quad(:,node), nm%mass(k), d)
-          nm%size(node) = max(nm%size(node), norm2(d) + nm%size(k))
-       enddo
-    endif
+    call node_range(node, k1, k2)
+    nm%mass(node) = pmass*(k2 - k1 + 1)
+    nm%com(:,node) = 0._dp
+    do k = k1, k2
+       nm%com(:,node) = nm%com(:,node) + tree_position(k)
+    enddo
+    nm%com(:,node) = nm%com(:,node)/(k2 - k1 + 1)
+    do k = k1, k2
+       d = tree_position(k) - nm%com(:,node)
+       call add_quadrupole(nm%quad(:,node), pmass, d)
+       nm%size(node) = max(nm%size(node), norm2(d))
+    enddo
+ enddo
+ !$omp end parallel do
+ do node = nnode, 1, -1
+    children = node_children(node)
+    left = children(1)
+    right = children(2)
+    if (left == 0) cycle
+    nm%hmax(node) = node_hmax_of(node)
+    nm%quad(:,node) = 0._dp
+    nm%size(node) = 0._dp
+    nm%mass(node) = nm%mass(left) + nm%mass(right)
+    nm%com(:,node) = (nm%mass(left)*nm%com(:,left) + nm%mass(right)*nm%com(:,right))/nm%mass(node)
+    do c = 1, 2
+       k = merge(left, right, c == 1)
+       d = nm%com(:,k) - nm%com(:,node)
+       nm%quad(:,node) = nm%quad(:,node) + nm%quad(:,k)
+       call add_quadrupole(nm%quad(:,node), nm%mass(k), d)
+       nm%size(node) = max(nm%size(node), norm2(d) + nm%size(k))
+    enddo
  enddo
 end subroutine node_moments
 
@@ -292,22 +299,26 @@ pure subroutine push(list, nlist, v)
  list(nlist) = v
 end subroutine push
 
-!> The live particles' positions, h and (R h)^2 in tree order (tree_soa_t).
+!> The live particles' positions, h, 1/h and (R h)^2 in tree order (tree_soa_t).
 subroutine tree_soa(n, h, ts)
  integer,          intent(in)  :: n
  real(dp),         intent(in)  :: h(n)
  type(tree_soa_t), intent(out) :: ts
  integer  :: k
  real(dp) :: x(3)
- allocate(ts%x(tree_size()), ts%y(tree_size()), ts%z(tree_size()), ts%h(tree_size()), ts%hr2(tree_size()))
+ allocate(ts%x(tree_size()), ts%y(tree_size()), ts%z(tree_size()), ts%h(tree_size()), ts%h1(tree_size()), &
+          ts%hr2(tree_size()))
+ !$omp parallel do default(none) shared(h, ts, radkern) private(k, x)
  do k = 1, tree_size()
     x = tree_position(k)
     ts%x(k) = x(1)
     ts%y(k) = x(2)
     ts%z(k) = x(3)
     ts%h(k) = h(tree_particle(k))
+    ts%h1(k) = 1._dp/ts%h(k)
+    ts%hr2(k) = (radkern*ts%h(k))**2
  enddo
- ts%hr2 = (radkern*ts%h)**2
+ !$omp end parallel do
 end subroutine tree_soa
 
 !> leaf_field for every leaf, the leaves shared among the threads of the enclosing parallel
@@ -695,37 +706,55 @@ end subroutine near_sum
 !! at tree positions pk(1:m), in double precision: the kernel-softened pull and potential to g
 !! and p, dphi/dh to zsum; the softening functions of up to nchunk pairs at once (softened_many),
 !! in fixed-size local arrays (arrays sized by m would be allocated on the heap at every call).
+!! The 1/h of the tree (ts%h1) and one 1/r a pair leave a single division a pair here: with a
+!! division for each quotient, these pairs cost what twenty Newtonian pulls did.
 subroutine softened_sum(m, pk, ka, ts, pmass, g, p, zsum)
  integer,          intent(in)    :: m, pk(:), ka
  type(tree_soa_t), intent(in)    :: ts
  real(dp),         intent(in)    :: pmass
  real(dp),         intent(inout) :: g(3), p, zsum
  integer, parameter :: nchunk = 64
- real(dp) :: dx(nchunk), dy(nchunk), dz(nchunk), r(nchunk), qa(nchunk), qb(nchunk), hb(nchunk)
+ real(dp) :: dx(nchunk), dy(nchunk), dz(nchunk), rinv(nchunk), qa(nchunk), qb(nchunk), hb1(nchunk)
  real(dp) :: fa(nchunk), pa(nchunk), ia(nchunk), fb(nchunk), pb(nchunk), ib(nchunk)
- real(dp) :: ha, f
- integer  :: j, j0, mc
- ha = ts%h(ka)
+ real(dp) :: ha1, r, f, gx, gy, gz, pp, zz
+ integer  :: j, j0, mc, kb
+ ha1 = ts%h1(ka)
+ gx = 0._dp
+ gy = 0._dp
+ gz = 0._dp
+ pp = 0._dp
+ zz = 0._dp
  do j0 = 0, m - 1, nchunk
     mc = min(nchunk, m - j0)
     do j = 1, mc
-       dx(j) = ts%x(ka) - ts%x(pk(j0 + j))
-       dy(j) = ts%y(ka) - ts%y(pk(j0 + j))
-       dz(j) = ts%z(ka) - ts%z(pk(j0 + j))
-       hb(j) = ts%h(pk(j0 + j))
+       kb = pk(j0 + j)
+       dx(j) = ts%x(ka) - ts%x(kb)
+       dy(j) = ts%y(ka) - ts%y(kb)
+       dz(j) = ts%z(ka) - ts%z(kb)
+       hb1(j) = ts%h1(kb)
     enddo
-    r(1:mc) = sqrt(dx(1:mc)*dx(1:mc) + dy(1:mc)*dy(1:mc) + dz(1:mc)*dz(1:mc))
-    qa(1:mc) = r(1:mc)/ha
-    qb(1:mc) = r(1:mc)/hb(1:mc)
+    !$omp simd private(r)
+    do j = 1, mc
+       rinv(j) = 1._dp/sqrt(dx(j)*dx(j) + dy(j)*dy(j) + dz(j)*dz(j))
+       r = (dx(j)*dx(j) + dy(j)*dy(j) + dz(j)*dz(j))*rinv(j)
+       qa(j) = r*ha1
+       qb(j) = r*hb1(j)
+    enddo
     call softened_many(mc, qa, fa, pa, ia)
     call softened_many(mc, qb, fb, pb, ib)
+    !$omp simd private(f) reduction(+:gx, gy, gz, pp, zz)
     do j = 1, mc
-       f = 0.5_dp*pmass*(fa(j)/ha**2 + fb(j)/hb(j)**2)/r(j)
-       g = g - f*[dx(j), dy(j), dz(j)]
-       p = p + 0.5_dp*pmass*(pa(j)/ha + pb(j)/hb(j))
-       zsum = zsum + pmass*ia(j)/ha**2
+       f = (fa(j)*ha1*ha1 + fb(j)*hb1(j)*hb1(j))*rinv(j)
+       gx = gx + f*dx(j)
+       gy = gy + f*dy(j)
+       gz = gz + f*dz(j)
+       pp = pp + pa(j)*ha1 + pb(j)*hb1(j)
+       zz = zz + ia(j)
     enddo
  enddo
+ g = g - 0.5_dp*pmass*[gx, gy, gz]
+ p = p + 0.5_dp*pmass*pp
+ zsum = zsum + pmass*ha1*ha1*zz
 end subroutine softened_sum
 
 !> The least and largest squared distances of the m points (ox, oy, oz) from b.

@@ -22,7 +22,10 @@ module softening
  integer, parameter :: nq = 3072           !< intervals on [0, R]: a multiple of 2 and 3
  integer  :: table_kernel = 0              !< the kernel the tables hold (0: none yet)
  real(dp) :: dq = 0._dp
- real(dp) :: mtab(0:nq), dmtab(0:nq), itab(0:nq), ditab(0:nq)  !< M/q^3, I and their derivatives
+ !> M/q^3, its derivative, I and its derivative at each grid point, side by side (tab(:,j)), so
+ !! that an evaluation reads one or two cache lines, not eight scattered values
+ real(dp) :: tab(4,0:nq)
+ integer, parameter :: jm = 1, jdm = 2, ji = 3, jdi = 4
  public :: build_softening, softened, softened_many
 
 contains
@@ -44,7 +47,7 @@ subroutine build_softening(ierr)
  if (table_kernel == ikernel) return
  c4 = 4._dp*pi*cnormk
  dq = radkern/nq
- mtab(0) = 0._dp
+ tab(jm,0) = 0._dp
  do j = 1, nq
     sm = 0._dp
     do k = 1, 5
@@ -52,9 +55,9 @@ subroutine build_softening(ierr)
        call get_kernel(q, f, df)
        sm = sm + wg(k)*f*q*q
     enddo
-    mtab(j) = mtab(j-1) + 0.5_dp*dq*c4*sm
+    tab(jm,j) = tab(jm,j-1) + 0.5_dp*dq*c4*sm
  enddo
- itab(nq) = 0._dp
+ tab(ji,nq) = 0._dp
  do j = nq - 1, 0, -1
     si = 0._dp
     do k = 1, 5
@@ -62,18 +65,18 @@ subroutine build_softening(ierr)
        call get_kernel(q, f, df)
        si = si + wg(k)*f*q
     enddo
-    itab(j) = itab(j+1) + 0.5_dp*dq*c4*si
+    tab(ji,j) = tab(ji,j+1) + 0.5_dp*dq*c4*si
  enddo
  call get_kernel(0._dp, f, df)
- mtab(0) = c4*f/3._dp        ! M/q^3 at q = 0; its slope is 0 there (f'(0) = 0 for every kernel)
- dmtab(0) = 0._dp
- ditab(0) = 0._dp
+ tab(jm,0) = c4*f/3._dp        ! M/q^3 at q = 0; its slope is 0 there (f'(0) = 0 for every kernel)
+ tab(jdm,0) = 0._dp
+ tab(jdi,0) = 0._dp
  do j = 1, nq
     q = j*dq
     call get_kernel(q, f, df)
-    dmtab(j) = (c4*f*q*q - 3._dp*mtab(j)/q)/q**3   ! d(M/q^3)/dq = (M' - 3M/q)/q^3
-    mtab(j) = mtab(j)/q**3
-    ditab(j) = -c4*f*q
+    tab(jdm,j) = (c4*f*q*q - 3._dp*tab(jm,j)/q)/q**3   ! d(M/q^3)/dq = (M' - 3M/q)/q^3
+    tab(jm,j) = tab(jm,j)/q**3
+    tab(jdi,j) = -c4*f*q
  enddo
  table_kernel = ikernel
 end subroutine build_softening
@@ -90,15 +93,16 @@ pure subroutine softened(q, fsoft, psoft, dpdh)
  dpdh = d(1)
 end subroutine softened
 
-!> softened at m values of q at once, in one vectorised loop (q >= R by a weight, not a branch).
+!> softened at m values of q at once, in one vectorised loop (q >= R by a weight, not a branch;
+!! one division, 1/q beyond R).
 pure subroutine softened_many(m, q, fsoft, psoft, dpdh)
  integer,  intent(in)  :: m
  real(dp), intent(in)  :: q(m)
  real(dp), intent(out) :: fsoft(m), psoft(m), dpdh(m)
- real(dp) :: s, t, h00, h10, h01, h11, mq3, di, qin, rdq, w
+ real(dp) :: s, t, h00, h10, h01, h11, mq3, di, qin, rdq, w, qinv
  integer  :: i, j
  rdq = 1._dp/dq
- !$omp simd private(s, t, h00, h10, h01, h11, mq3, di, qin, j, w)
+ !$omp simd private(s, t, h00, h10, h01, h11, mq3, di, qin, j, w, qinv)
  do i = 1, m
     qin = min(q(i), radkern)
     s = qin*rdq
@@ -108,11 +112,12 @@ pure subroutine softened_many(m, q, fsoft, psoft, dpdh)
     h10 = t*(1._dp - t)**2
     h01 = t*t*(3._dp - 2._dp*t)
     h11 = t*t*(t - 1._dp)
-    mq3 = h00*mtab(j) + dq*h10*dmtab(j) + h01*mtab(j+1) + dq*h11*dmtab(j+1)
-    di = h00*itab(j) + dq*h10*ditab(j) + h01*itab(j+1) + dq*h11*ditab(j+1)
+    mq3 = h00*tab(jm,j) + dq*h10*tab(jdm,j) + h01*tab(jm,j+1) + dq*h11*tab(jdm,j+1)
+    di = h00*tab(ji,j) + dq*h10*tab(jdi,j) + h01*tab(ji,j+1) + dq*h11*tab(jdi,j+1)
     w = 0.5_dp + sign(0.5_dp, q(i) - radkern)       ! 1 beyond the kernel, else 0: no branch
-    fsoft(i) = w/(q(i)*q(i) + (1._dp - w)) + (1._dp - w)*mq3*q(i)     ! (no 0/0 at q = 0)
-    psoft(i) = -w/(q(i) + (1._dp - w)) - (1._dp - w)*(mq3*q(i)*q(i) + di)
+    qinv = w/(q(i) + (1._dp - w))                    ! 1/q beyond it, else 0 (no 0/0 at q = 0)
+    fsoft(i) = qinv*qinv + (1._dp - w)*mq3*q(i)
+    psoft(i) = -qinv - (1._dp - w)*(mq3*q(i)*q(i) + di)
     dpdh(i) = (1._dp - w)*di
  enddo
 end subroutine softened_many

@@ -23,7 +23,7 @@ module cons2prim
  use errors,       only: ierr_ok, ierr_c2p_noconv, ierr_bad_param
  use metric,       only: get_metric
  use metric_tools, only: unpack_metric, get_u0
- use eos,          only: gamma, ieos, ieos_dust, equation_of_state, enthalpy, pressure_from_entropy, &
+ use eos,          only: gamma, ieos, ieos_dust, equation_of_state, pressure_from_entropy, &
                          entropy_from_pressure, power_near
  use metric_cache, only: metric_cache_t, slot
  implicit none
@@ -145,6 +145,7 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
  real(dp), intent(out), optional :: lorentz, u0
  real(dp), intent(in),  optional :: dens_ref, densg_ref
  real(dp) :: alpha, betaup(3), gammaup(3,3), pup(3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, gam, u0w
+ real(dp) :: rho_g, rho_g1, rho0inv, winv, ginv, gm
  integer  :: k
  logical  :: converged
 
@@ -154,6 +155,13 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
  p2 = dot_product(pmom, pup)
  pbeta = dot_product(pmom, betaup)
  gfac = gamma/(gamma - 1._dp)
+ ! rho = rho_g/Gamma and 1/rho = rho_g1 Gamma, and 1/dens_ref: the reciprocals the residual needs,
+ ! taken once, so that its chain of dependent operations (which each solve waits on) holds two
+ ! divisions and a square root instead of five divisions and a square root
+ rho_g = rhostar*alpha/sqrtg
+ rho_g1 = 1._dp/rho_g
+ rho0inv = 0._dp
+ if (present(dens_ref)) rho0inv = 1._dp/dens_ref
  if (ieos == ieos_dust) then
     w = 1._dp
  elseif (ien_type == ien_entropy) then
@@ -166,13 +174,14 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
        ! guess), and is the solver's first iterate. f(1) = gfac K rho^(gamma-1) >= 0 and f(hi) < 0
        ! by construction: neither is evaluated.
        w = max(w, lo)
-       call residual(w, fhi, df, fnoise)
-       gam = sqrt(1._dp + p2/(w*w))
-       hi = (1._dp + max(fhi + w - 1._dp, 0._dp)*gam**ceiling(gamma - 1._dp))*(1._dp + 1.e-10_dp)
+       call residual(w, fhi, df, fnoise, gam)
+       gm = gam                        ! Gamma^m, m = ceiling(gamma - 1) (1 or 2)
+       if (gamma > 2._dp) gm = gam*gam
+       hi = (1._dp + max(fhi + w - 1._dp, 0._dp)*gm)*(1._dp + 1.e-10_dp)
        call safe_newton(lo, hi, w, converged, known_signs=.true., fw0=fhi, dfw0=df, fnoise0=fnoise)
     else   ! cold gas, K = 0 to rounding (as the dissipation can leave it, a little either side of
        ! 0): w = 1 if f(1) = gamma u is within f's rounding noise (u below ~1e-16 of the rest mass)
-       call residual(lo, fhi, df, fnoise)
+       call residual(lo, fhi, df, fnoise, gam)
        converged = (abs(fhi) <= 2._dp*fnoise)
        w = lo
     endif
@@ -186,7 +195,7 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
        hi = 1._dp
        do k = 1, 1000
           hi = 1.05_dp*hi
-          call residual(hi, fhi, df, fnoise)
+          call residual(hi, fhi, df, fnoise, gam)
           if (fhi >= 0._dp) exit
           lo = hi
        enddo
@@ -197,16 +206,21 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     ierr = ierr_bad_param
  endif
  if (ierr /= ierr_ok) return
- call velocity_from_split(alpha, betaup, pup, w, pmom, v, gam, u0w)
+ ! v^i = alpha gamma^ij p_j/(w Gamma) - beta^i, U^0 = Gamma/alpha, rho = rho*/(sqrt(-g) U^0)
+ winv = 1._dp/w
+ gam = sqrt(1._dp + p2*winv*winv)
+ ginv = 1._dp/gam
+ v = (alpha*winv*ginv)*pup - betaup
+ u0w = gam/alpha
  if (present(lorentz)) lorentz = gam
  if (present(u0)) u0 = u0w
- dens = rhostar/(sqrtg*u0w)
+ dens = rho_g*ginv
  if (ieos == ieos_dust) then
     pr = 0._dp
     u = 0._dp
  else
-    pr = (w - 1._dp)*dens/gfac
-    u = pr/((gamma - 1._dp)*dens)
+    u = (w - 1._dp)/gamma          ! w = 1 + gamma u for the ideal gas
+    pr = (gamma - 1._dp)*dens*u
  endif
  if (.not.(pr >= 0._dp) .or. .not.(dens > 0._dp)) ierr = ierr_c2p_noconv
 
@@ -218,12 +232,12 @@ contains
 pure subroutine plain_newton(w, ok)
  real(dp), intent(inout) :: w
  logical,  intent(out)   :: ok
- real(dp) :: wnew, fw, dfw, fnoise
+ real(dp) :: wnew, fw, dfw, fnoise, gam
  integer  :: its
  ok = .false.
  w = max(w, 1._dp)
  do its = 1, itsmax_c2p
-    call residual(w, fw, dfw, fnoise)
+    call residual(w, fw, dfw, fnoise, gam)
     if (.not.(dfw > 0._dp)) return       ! off the physical branch: the bracketed solver decides
     wnew = max(w - fw/dfw, 0.5_dp*(1._dp + w))
     if (abs(wnew - w) < tol_c2p*wnew .or. abs(fw) <= 2._dp*fnoise) then
@@ -244,7 +258,7 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
  logical,  intent(out)   :: ok
  logical,  intent(in)    :: known_signs
  real(dp), intent(in), optional :: fw0, dfw0, fnoise0
- real(dp) :: wl, wh, fl, fh, fw, dfw, wnew, fnoise
+ real(dp) :: wl, wh, fl, fh, fw, dfw, wnew, fnoise, gam
  integer  :: its
  logical  :: have_first, newton
  ok = .false.
@@ -253,8 +267,8 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
  if (known_signs) then
     fl = 1._dp
  else
-    call residual(wl, fl, dfw, fnoise)
-    call residual(wh, fh, dfw, fnoise)
+    call residual(wl, fl, dfw, fnoise, gam)
+    call residual(wh, fh, dfw, fnoise, gam)
     if (fl == 0._dp .or. fh == 0._dp) then
        w = merge(wl, wh, fl == 0._dp)
        ok = .true.
@@ -272,7 +286,7 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
        fnoise = fnoise0
        have_first = .false.
     else
-       call residual(w, fw, dfw, fnoise)
+       call residual(w, fw, dfw, fnoise, gam)
     endif
     if (fw == 0._dp) then
        ok = .true.
@@ -288,7 +302,7 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
     newton = (wnew > wl .and. wnew < wh)
     if (.not. newton) wnew = 0.5_dp*(wl + wh)   ! Newton left the bracket
     if (abs(wnew - w) < tol_c2p*wnew .or. (wh - wl) < tol_c2p*wl .or. abs(fw) <= 2._dp*fnoise &
-        .or. (newton .and. quadratic_error(w, wnew, dfw) < 0.1_dp*tol_c2p)) then
+        .or. (newton .and. quadratic_converged(w, wnew, dfw))) then
        w = wnew
        ok = .true.
        return
@@ -297,46 +311,52 @@ pure subroutine safe_newton(a, b, w, ok, known_signs, fw0, dfw0, fnoise0)
  enddo
 end subroutine safe_newton
 
- !> The error of the Newton iterate wnew from w, where f'(w) = dfw, relative to wnew - 1 (that of
- !! u and P), for the entropy form (huge for the energy form): F w ((wnew - w)/w)^2/(wnew - 1),
- !! F = |f''| w/(2|f'|) <= 1.5 (1 + f')/(-f'). (With g = gfac K rho^(gamma-1), f = 1 + g - w:
- !! f'' = g' [(gamma + 1) v^2 - 3]/w and g' = 1 + f' >= 0, and |(gamma + 1) v^2 - 3| <= 3 for
- !! gamma <= 5; docs/theory.md.) An iterate it puts below the tolerance ends the solve without the
- !! residual that would confirm it: in the metric sub-steps, where each guess is the last
- !! solve's w, one pow instead of two a solve.
-pure real(dp) function quadratic_error(w, wnew, dfw) result(err)
+ !> Whether the error of the Newton iterate wnew from w, where f'(w) = dfw, relative to wnew - 1
+ !! (that of u and P), is below tol_c2p/10, for the entropy form (never for the energy form): the
+ !! error is F w ((wnew - w)/w)^2/(wnew - 1), F = |f''| w/(2|f'|) <= 1.5 (1 + f')/(-f'). (With
+ !! g = gfac K rho^(gamma-1), f = 1 + g - w: f'' = g' [(gamma + 1) v^2 - 3]/w and g' = 1 + f' >= 0,
+ !! and |(gamma + 1) v^2 - 3| <= 3 for gamma <= 5; docs/theory.md.) Such an iterate ends the solve
+ !! without the residual that would confirm it: in the metric sub-steps, where each guess is the
+ !! last solve's w, one pow instead of two a solve. (The test multiplied out: no division.)
+pure logical function quadratic_converged(w, wnew, dfw) result(ok)
  real(dp), intent(in) :: w, wnew, dfw
- err = huge(1._dp)
+ ok = .false.
  if (ien_type == ien_entropy .and. dfw < 0._dp .and. wnew > 1._dp) then
-    err = 1.5_dp*(1._dp + dfw)/(-dfw)*(wnew - w)**2/(w*(wnew - 1._dp))
+    ok = 1.5_dp*(1._dp + dfw)*(wnew - w)**2 < 0.1_dp*tol_c2p*(-dfw)*w*(wnew - 1._dp)
  endif
-end function quadratic_error
+end function quadratic_converged
 
  !> f(w) and f'(w) of the module header for the current conserved state, and fnoise, the
  !! rounding error of f: eps w for the entropy form; for the energy form the pressure is the
  !! small difference of w Gamma alpha, e and p_i beta^i, so f carries eps gamma/(gamma-1)
  !! (w Gamma alpha + |e| + |p_i beta^i|) Gamma/alpha, which at high Gamma (or a large shift, as
  !! near a Kerr-Schild horizon) exceeds tol_c2p w and would keep Newton-Raphson stepping in noise.
-pure subroutine residual(wtry, fw, dfw, fnoise)
+ !! gam: Gamma at wtry. (Written with the reciprocals of the enclosing routine: see there.)
+pure subroutine residual(wtry, fw, dfw, fnoise, gam)
  real(dp), intent(in)  :: wtry
- real(dp), intent(out) :: fw, dfw, fnoise
- real(dp) :: gam, rho, p
- gam = sqrt(1._dp + p2/(wtry*wtry))
- rho = rhostar*alpha/(sqrtg*gam)
+ real(dp), intent(out) :: fw, dfw, fnoise, gam
+ real(dp) :: rho, p, winv, ginv, ponrho, pw2
+ winv = 1._dp/wtry
+ pw2 = p2*winv*winv
+ gam = sqrt(1._dp + pw2)
+ ginv = 1._dp/gam
+ rho = rho_g*ginv
  if (ien_type == ien_entropy) then
     if (present(dens_ref)) then
-       p = en*power_near(rho, dens_ref, densg_ref)
+       p = en*power_near(rho, rho0inv, densg_ref)
     else
        p = pressure_from_entropy(en, rho)
     endif
-    dfw = -1._dp + gamma*p*p2/(rho*gam*gam*wtry**3)
+    ponrho = p*gam*rho_g1
+    dfw = -1._dp + gamma*ponrho*pw2*winv*ginv*ginv
     fnoise = epsilon(1._dp)*wtry
  else
     p = rhostar/sqrtg*(wtry*gam*alpha - en - pbeta)
-    dfw = -1._dp + gfac*(1._dp - p2*p/(wtry**3*gam*gam*rho))
+    ponrho = p*gam*rho_g1
+    dfw = -1._dp + gfac*(1._dp - ponrho*pw2*winv*ginv*ginv)
     fnoise = epsilon(1._dp)*(wtry + gfac*(wtry*gam*alpha + abs(en) + abs(pbeta))*gam/alpha)
  endif
- fw = enthalpy(p, rho) - wtry
+ fw = 1._dp + gfac*ponrho - wtry     ! the ideal gas's enthalpy (eos:enthalpy) less w
 end subroutine residual
 
 end subroutine conservative_to_primitive

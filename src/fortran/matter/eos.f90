@@ -17,7 +17,7 @@ module eos
  !> power_near: the binomial coefficients C(gamma, k), k = 0..nbin, of (1 + d)^gamma (set with
  !! gamma by set_eos; zero until then, when power_near takes the pow), used for |d| <= dnear,
  !! where the first term left out, C(gamma, 9) d^9, is below 1e-18 relative for gamma <= 3
- integer,  parameter :: nbin = 8
+ integer,  parameter :: nbin = 8      ! (power_near's scheme is written out for this degree)
  real(dp), parameter :: dnear = 0.02_dp
  real(dp) :: binom(0:nbin) = 0._dp
  public :: set_eos, equation_of_state, sound_speed, enthalpy, pressure_from_entropy, entropy_from_pressure
@@ -78,22 +78,22 @@ pure real(dp) function pressure_from_entropy(k, rho)
  pressure_from_entropy = k*rho**gamma
 end function pressure_from_entropy
 
-!> rho^gamma from a nearby density rho0 whose power rho0g = rho0^gamma is known: rho0g times the
-!! binomial series of (1 + d)^gamma, d = rho/rho0 - 1, where |d| <= dnear (to a few units of
-!! rounding, as the pow itself), else the pow. For the cons2prim solves of a particle's metric
-!! sub-steps, whose density stays within a per cent of the step's first: a pow costs as much as
-!! the rest of such a solve.
-pure real(dp) function power_near(rho, rho0, rho0g) result(pw)
- real(dp), intent(in) :: rho, rho0, rho0g
- real(dp) :: d, series
- integer  :: k
- d = rho/rho0 - 1._dp
+!> rho^gamma from a nearby density rho0 whose power rho0g = rho0^gamma is known (and its
+!! reciprocal rho0inv = 1/rho0): rho0g times the binomial series of (1 + d)^gamma,
+!! d = rho/rho0 - 1, where |d| <= dnear (to a few units of rounding, as the pow itself), else the
+!! pow. For the cons2prim solves of a particle's metric sub-steps, whose density stays within a
+!! per cent of the step's first: a pow costs as much as the rest of such a solve.
+pure real(dp) function power_near(rho, rho0inv, rho0g) result(pw)
+ real(dp), intent(in) :: rho, rho0inv, rho0g
+ real(dp) :: d, d2, d4
+ d = rho*rho0inv - 1._dp
  if (abs(d) <= dnear .and. binom(0) > 0._dp) then
-    series = binom(nbin)
-    do k = nbin - 1, 0, -1
-       series = series*d + binom(k)
-    enddo
-    pw = rho0g*series
+    ! the degree-8 series by Estrin's scheme: pairs, then pairs of pairs, so that the chain of
+    ! dependent operations is four deep instead of Horner's eight (the solve waits on it)
+    d2 = d*d
+    d4 = d2*d2
+    pw = rho0g*(((binom(0) + binom(1)*d) + d2*(binom(2) + binom(3)*d)) &
+                + d4*((binom(4) + binom(5)*d) + d2*(binom(6) + binom(7)*d)) + d4*d4*binom(8))
  else
     pw = rho**gamma
  endif
