@@ -3,6 +3,8 @@ test of each kind of row, no speed asserted."""
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -262,3 +264,27 @@ def test_phantom_disc_tilt_is_measured_as_grsph_measures_its_own(tmp_path):
     )
     want = largest_tilt_change(first, last)
     assert want > 0 and got == pytest.approx(want, rel=1e-9)
+
+
+def test_time_sliced_shares_one_core_and_counts_each_childs_cpu(tmp_path):
+    """time_sliced runs the second command over and over while the first runs, both pinned to one
+    core, and returns each child's own CPU seconds (the first has ten times the work of each
+    second: more CPU than any of them); a child that fails is an error naming its command."""
+    from grsph.apps import phantom_bench
+
+    def loop(n: int) -> list[str]:
+        return [sys.executable, "-c", f"s = 0\nfor i in range({n}): s += i"]
+
+    first, seconds = phantom_bench.time_sliced(
+        lambda: phantom_bench.start_pinned(loop(10_000_000), tmp_path, 0, tmp_path / "a.log"),
+        lambda: phantom_bench.start_pinned(loop(1_000_000), tmp_path, 0, tmp_path / "b.log"),
+    )
+    assert len(seconds) >= 2 and all(s > 0 for s in seconds)
+    assert first > max(seconds)
+    with pytest.raises(SystemExit, match="exit status 3"):
+        phantom_bench.time_sliced(
+            lambda: phantom_bench.start_pinned(loop(10), tmp_path, 0, tmp_path / "a.log"),
+            lambda: phantom_bench.start_pinned(
+                [sys.executable, "-c", "raise SystemExit(3)"], tmp_path, 0, tmp_path / "b.log"
+            ),
+        )

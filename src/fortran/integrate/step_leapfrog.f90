@@ -209,13 +209,19 @@ pure subroutine step_geodesic(dt, s, ierr)
  endif
 end subroutine step_geodesic
 
-!> One generalised Stoermer-Verlet step (steps 1-3 of the module header).
-pure subroutine leapfrog_substep(dt, s, ierr)
+!> One generalised Stoermer-Verlet step (steps 1-3 of the module header). With last set, the
+!! last sub-step of a fluid particle's metric part (step_sph.f90), whose end state is read only
+!! for its path between the ends of its step: v there comes from the explicit 3+1 formula with
+!! the enthalpy of the half step's solve (no cons2prim) and fnow is the closing kick's force,
+!! f(x^{n+1}, p^{n+1/2}); both differ from the exact ones by the change of the closing half kick,
+!! ~1e-4 of themselves, and save a cons2prim and a force evaluation a particle-step.
+pure subroutine leapfrog_substep(dt, s, ierr, last)
  real(dp), intent(in)           :: dt
  type(geo_state), intent(inout) :: s
  integer, intent(out)           :: ierr
+ logical, intent(in), optional  :: last
  real(dp) :: fgr(3), phalf(3), pnew(3), vhalf0(3), vhalf(3), xnew(3), xprev(3), lorentz, u0, tolp, tolx, theta
- logical  :: gravity
+ logical  :: gravity, estimate
  integer  :: its
 
  ierr = ierr_ok
@@ -288,10 +294,18 @@ pure subroutine leapfrog_substep(dt, s, ierr)
     s%dtprev = dt
  else
     s%p = phalf
+    fgr = 0._dp
  endif
- call state_velocity(s, s%p, s%v, s%lorentz, s%u0, ierr)
- if (ierr /= ierr_ok) return
- call set_force(s)
+ estimate = .false.
+ if (present(last)) estimate = last .and. s%fluid
+ if (estimate) then
+    call velocity_from_momentum(s%gcon, s%w, s%p, s%v, s%lorentz, s%u0)
+    s%fnow = fgr
+ else
+    call state_velocity(s, s%p, s%v, s%lorentz, s%u0, ierr)
+    if (ierr /= ierr_ok) return
+    call set_force(s)
+ endif
  if (.not. (all(abs(s%x) <= huge(1._dp)) .and. all(abs(s%p) <= huge(1._dp)))) ierr = ierr_nonfinite
 end subroutine leapfrog_substep
 

@@ -662,7 +662,7 @@ subroutine metric_substeps(fl, mc, st, dtstep, accradius, begin, restart, ends_n
     do while (nsubi > 0)
        sprev = s
        rprev = rnow      ! the metric radius of each state, evaluated once
-       call leapfrog_substep(ds, s, ierrs(i))
+       call leapfrog_substep(ds, s, ierrs(i), last=(nsubi == 1))    ! (its end read for the path only)
        if (ierrs(i) == ierr_ok) rnow = metric_radius(s%x)
        if (rprev < accradius .and. .not. singular_horizon) then
           if (ierrs(i) /= ierr_ok .or. rnow < 0.5_dp*accradius) then

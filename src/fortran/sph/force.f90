@@ -524,7 +524,8 @@ pure subroutine pair_sums(nnb, pmass, pa, n, pj, jnb, dx, r, dfa, dfb, sa, sb, w
  logical,  intent(in)  :: gravitating
  real(dp), intent(out) :: fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond, vsigmax
  real(dp) :: rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vsigb, vir, vjr, dvr, vra, vrb, vvis
- real(dp) :: gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu, qfaca, qfacb, grav
+ real(dp) :: gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu, qfaca, qfacb, vsva, vsvb
+ logical  :: recon
  integer  :: kk, j
  fx = 0._dp
  fy = 0._dp
@@ -538,9 +539,9 @@ pure subroutine pair_sums(nnb, pmass, pa, n, pj, jnb, dx, r, dfa, dfb, sa, sb, w
  vsigmax = 0._dp
  qfaca = -0.5_dp*alpha_av*pa(jwor)     ! q_a/(Omega_a rho*_a^2) = qfaca vsig_a dmom
  qfacb = -0.5_dp*alpha_av
- grav = merge(1._dp, 0._dp, gravitating)
+ recon = reconstructing()
  !$omp simd private(j, rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vsigb, vir, vjr, dvr, vra, vrb, vvis) &
- !$omp private(gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu) &
+ !$omp private(gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu, vsva, vsvb) &
  !$omp reduction(+:fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond) reduction(max:vsigmax)
  do kk = 1, nnb
     j = jnb(kk)
@@ -563,13 +564,22 @@ pure subroutine pair_sums(nnb, pmass, pa, n, pj, jnb, dx, r, dfa, dfb, sa, sb, w
     ! signal speeds), of a pair that approaches in the normal frame too: with a varying shift the
     ! two frames can disagree, and viscosity there would cool (a negative entropy in cold gas). The
     ! test is the same seen from b, so the pair force stays antisymmetric; in Minkowski it is dvr < 0.
-    call reconstruct_to_midpoint(vstara, vstarb, r(kk), sa(kk), sb(kk), vra, vrb, vvis)
+    if (recon) then
+       call reconstruct_to_midpoint(vstara, vstarb, r(kk), sa(kk), sb(kk), vra, vrb, vvis)
+       vsva = signal_speed(vvis, pa(jcs))
+       vsvb = signal_speed(vvis, pj(jcs,j))
+    else                ! the pair's own speeds (what the reconstruction gives with zero slopes)
+       vra = vstara
+       vrb = vstarb
+       vsva = vsiga
+       vsvb = signal_speed(vab, pj(jcs,j))
+    endif
     gsa = 1._dp/sqrt(max(1._dp - vra*vra, tiny(1._dp)))
     gsb = 1._dp/sqrt(max(1._dp - vrb*vrb, tiny(1._dp)))
     dmom = gsa*vra - gsb*vrb
     vis = merge(1._dp, 0._dp, dvr < 0._dp)*merge(1._dp, 0._dp, dmom < 0._dp)
-    qa = qfaca*signal_speed(vvis, pa(jcs))*dmom*vis
-    qb = qfacb*pj(jwor,j)*signal_speed(vvis, pj(jcs,j))*dmom*vis
+    qa = qfaca*vsva*dmom*vis
+    qb = qfacb*pj(jwor,j)*vsvb*dmom*vis
     lvisc = lvisc + pmass*qa*dvr*fa
     aterm = pa(jptil)*wab(kk) + qa
     bterm = pj(jptil,j)*wba(kk) + qb
@@ -580,7 +590,11 @@ pure subroutine pair_sums(nnb, pmass, pa, n, pj, jnb, dx, r, dfa, dfb, sa, sb, w
     ghy = ghy - pmass*(pa(jgh)*fa + pj(jgh,j)*fb)*ey
     ghz = ghz - pmass*(pa(jgh)*fa + pj(jgh,j)*fb)*ez
     de = de - pmass*(aterm*vjr*fa + bterm*vir*fb)
-    vsigu = conduction_speed(grav, vab, pa(jpr), pj(jpr,j), pa(jwrho), pj(jwrho,j))
+    if (gravitating) then
+       vsigu = vab
+    else
+       vsigu = conduction_speed(pa(jpr), pj(jpr,j), pa(jwrho), pj(jwrho,j))
+    endif
     lcond = lcond + alphau*vsigu*(pa(jetil) - pj(jetil,j))*0.5_dp*pmass*(fa*pa(jorho) + fb*pj(jorho,j))
  enddo
 end subroutine pair_sums

@@ -107,16 +107,14 @@ elemental subroutine reconstruct_to_midpoint(vstara, vstarb, r, sa, sb, vra, vrb
  vvis = abs(vra - vrb)/max(1._dp - vra*vrb, tiny(1._dp))
 end subroutine reconstruct_to_midpoint
 
-!> Signal speed of the conductivity: LP19 eq. 60 without gravity (pra, prb: pressures, wrhoa,
-!! wrhob: w rho), eq. 61 (the relative speed vab) in a gravitational field, curved spacetime or
-!! self-gravity: there a pressure jump is the hydrostatic gradient, and eq. 60 would conduct heat
-!! out of a star in equilibrium (its core contracts, its envelope swells; Price et al. 2018,
-!! PASA 35, e031, Sec. 2.2.9, after Wadsley et al. 2008). grav is 1 in a gravitational field, 0
-!! otherwise: a weight, not a logical, so that a pair loop has no branch (gfortran turns a merge on
-!! a logical into one, and the loop no longer vectorises).
-elemental real(dp) function conduction_speed(grav, vab, pra, prb, wrhoa, wrhob)
- real(dp), intent(in) :: grav, vab, pra, prb, wrhoa, wrhob
- conduction_speed = grav*vab + (1._dp - grav)*min(1._dp, sqrt(2._dp*abs(pra - prb)/(wrhoa + wrhob)))
+!> Signal speed of the conductivity without gravity, LP19 eq. 60 (pra, prb: pressures, wrhoa,
+!! wrhob: w rho). In a gravitational field (curved spacetime or self-gravity) the pair loop takes
+!! eq. 61, the relative speed vab, instead (force.f90): there a pressure jump is the hydrostatic
+!! gradient, and eq. 60 would conduct heat out of a star in equilibrium (its core contracts, its
+!! envelope swells; Price et al. 2018, PASA 35, e031, Sec. 2.2.9, after Wadsley et al. 2008).
+elemental real(dp) function conduction_speed(pra, prb, wrhoa, wrhob)
+ real(dp), intent(in) :: pra, prb, wrhoa, wrhob
+ conduction_speed = min(1._dp, sqrt(2._dp*abs(pra - prb)/(wrhoa + wrhob)))
 end function conduction_speed
 
 !> Linear-exact gradient d(i,k) = dV^i/dx^k of the normal-frame velocity at tree position i,

@@ -39,6 +39,7 @@ import re
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -48,6 +49,9 @@ from grsph.analytic import schwarzschild as sw
 from grsph.analytic.polytrope import lane_emden
 from grsph.apps.phantom_bench import disc_section, michel_section, srshock_section, tde_side_by_side
 from grsph.variants import KERNELS
+
+if TYPE_CHECKING:
+    from grsph.dump import Dump
 
 
 def _phantom_orbit():
@@ -731,14 +735,11 @@ def lp19_section() -> str:
     return blast + "\n\n" + disc
 
 
-def tde_run(npart: int, spin: float, inclination: float, star_dir: Path, threads: int = 0) -> dict:
-    """One tidal disruption (beta = 5, e = 0.8, from apocentre) through the first pericentre and
-    on to 1.2 times its time, its files in star_dir (where the relaxed star is kept for the next):
-    the run's result, its particle-steps, the largest total-energy error in M_* Delta-epsilon, the
-    step bins and the bound fraction. threads > 0 sets the OpenMP threads of the run."""
-    from grsph import run as runmod
+def tde_infile(npart: int, spin: float, inclination: float, star_dir: Path) -> tuple[Path, Dump]:
+    """The tidal disruption of tde_run (beta = 5, e = 0.8, from apocentre, to 1.2 times its time
+    to pericentre in 12 dumps) set up in star_dir, where the relaxed star is kept for the next:
+    its input file and its initial dump."""
     from grsph.dump import read_dump
-    from grsph.evfile import read_ev
     from grsph.scene import setup
 
     settings = [f"npart={npart}", f"spin={spin}", f"inclination={inclination}"]
@@ -746,15 +747,36 @@ def tde_run(npart: int, spin: float, inclination: float, star_dir: Path, threads
     first = read_dump(setup("tde", settings, star_dir, prefix).dumpfile)  # relaxes the star once
     tmax = 1.2 * float(first.header["tde_tperi"])
     files = setup("tde", [*settings, f"tmax={tmax!r}", "ndumps=12"], star_dir, prefix)
+    return files.infile, first
+
+
+def tde_energy_error(evfile: Path, first: Dump) -> float:
+    """The largest change of a tidal disruption's total energy (its .ev's etot, the accreted
+    energy included) in units of M_* Delta-epsilon, the scales read from its initial dump."""
+    from grsph.evfile import read_ev
+
+    etot = read_ev(evfile)["etot"]
+    scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
+    return float(np.abs(etot - etot[0]).max() / scale)
+
+
+def tde_run(npart: int, spin: float, inclination: float, star_dir: Path, threads: int = 0) -> dict:
+    """One tidal disruption (tde_infile) run here: the run's result, its particle-steps, the
+    largest total-energy error in M_* Delta-epsilon, the step bins and the bound fraction.
+    threads > 0 sets the OpenMP threads of the run."""
+    from grsph import run as runmod
+    from grsph.evfile import read_ev
+
+    infile, first = tde_infile(npart, spin, inclination, star_dir)
     if threads > 0:
         core.set_num_threads(threads)
-    result = runmod.run(files.infile, progress=False, overwrite=True)  # a repeat replaces the last
-    ev = read_ev(star_dir / f"{prefix}.ev")
-    scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
+    result = runmod.run(infile, progress=False, overwrite=True)  # a repeat replaces the last
+    evfile = infile.with_suffix(".ev")
+    ev = read_ev(evfile)
     return {
         "result": result,
         "particles": first.particles.n,
-        "de": float(np.abs(ev["etot"] - ev["etot"][0]).max() / scale),
+        "de": tde_energy_error(evfile, first),
         "bins": f"{int(ev['ibinmin'][-1])}-{int(ev['ibinmax'].max())}",
         "bound": float(ev["mbound"][-1] / ev["mass"][-1]),
     }

@@ -609,11 +609,112 @@ def grsph_tde(npart: int, spin: float, star_dir: Path, threads: int) -> Run:
     return Run("grsph", n, round(result.steps_this_run / n), result.walltime, {"dE": done["de"]})
 
 
+def start_pinned(cmd: list[str], cwd: Path, cpu: int, log: Path) -> subprocess.Popen:
+    """cmd started on one OpenMP thread, pinned to core cpu (Linux), its output into log."""
+    if not hasattr(os, "sched_setaffinity"):
+        raise SystemExit("the time-sliced comparison pins processes to a core: Linux only")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    with log.open("w") as out:
+        return subprocess.Popen(
+            cmd,
+            cwd=cwd,
+            env=env,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            preexec_fn=lambda: os.sched_setaffinity(0, {cpu}),
+        )
+
+
+def _reaped(pid: int, status: int, usage, args: list[str]) -> float:
+    """The CPU seconds (user + system) of a finished child, which must have succeeded."""
+    code = os.waitstatus_to_exitcode(status)
+    if code != 0:
+        raise SystemExit(f"{' '.join(args)} failed (exit status {code})")
+    return usage.ru_utime + usage.ru_stime
+
+
+def time_sliced(
+    first: Callable[[], subprocess.Popen], second: Callable[[], subprocess.Popen]
+) -> tuple[float, list[float]]:
+    """first once and second over and over while it runs, both pinned to one core, so that the
+    kernel shares the core between them and each sees the same machine: on this shared host the
+    speed drifts by up to 2x within an hour, and the same run started on the two cores at once
+    differed by up to 8 %, while two copies of one run sharing a core agree to 0.5 %. Returns
+    first's CPU seconds and those of each of second's runs (os.wait4: each child's own; the last
+    run may outlast first, and then runs alone for a while)."""
+    a = first()
+    seconds: list[float] = []
+    while True:
+        b = second()
+        seconds.append(_reaped(*os.wait4(b.pid, 0), b.args))
+        pid, status, usage = os.wait4(a.pid, os.WNOHANG)
+        if pid != 0:
+            return _reaped(pid, status, usage, a.args), seconds
+
+
+def tde_time_sliced(
+    bindir: Path, setupdir: Path, rundir: Path, stars: Path, npart: int, spin: float, cpu: int = 0
+) -> str:
+    """Section 21 on one core: PHANTOM's grtde (its set-up in setupdir, run in rundir) and
+    grsph's tde scene (its star in stars) sharing core cpu (time_sliced), grsph run as often as
+    PHANTOM's one run lasts: each code's CPU time per particle-step, and their ratio."""
+    from grsph.apps.bench import tde_energy_error, tde_infile
+    from grsph.evfile import read_ev
+
+    _fresh(rundir)
+    for f in [setupdir / "grtde.in", *setupdir.glob("grtde_00000*")]:
+        shutil.copy2(f, rundir / f.name)
+    infile, first = tde_infile(npart, spin, 0.0, stars)
+    grsph_run = Path(sys.executable).with_name("grsph-run")
+    phantom_cpu, grsph_cpu = time_sliced(
+        lambda: start_pinned([str(bindir / "phantom"), "grtde.in"], rundir, cpu, rundir / "log"),
+        lambda: start_pinned(
+            [str(grsph_run), infile.name, "--overwrite"], infile.parent, cpu, stars / "log"
+        ),
+    )
+    out = (rundir / "log").read_text()
+    scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
+    phantom_steps = sum(int(n) for n in re.findall(r"moved\s+(\d+)\s+in", out))
+    nsteps = read_ev(infile.with_suffix(".ev"))["nsteps"]
+    rows = [
+        ("PHANTOM", phantom_steps, [phantom_cpu], phantom_energy_error(out, scale)),
+        (
+            "grsph",
+            int(nsteps[-1] - nsteps[0]),
+            grsph_cpu,
+            tde_energy_error(infile.with_suffix(".ev"), first),
+        ),
+    ]
+    # grsph's last run outlasts PHANTOM's, alone on the core for a while: the others are compared
+    shared = {code: cpus[:-1] if len(cpus) > 1 else cpus for code, _, cpus, _ in rows}
+    cpu_of = {code: sum(c) / len(c) for code, c in shared.items()}
+    per_step = {code: 1e6 * cpu_of[code] / steps for code, steps, _, _ in rows}
+    lines = [
+        f"The same two runs ({npart} particles, a = {spin:g}) sharing one core (both pinned to it, one "
+        "thread each, so that both see the same machine): PHANTOM's once, grsph's over and over while "
+        "PHANTOM's lasts. CPU seconds are each process's own (user + system, start-up and dumps "
+        "included): grsph's the mean of its runs that shared the core throughout (every run's in "
+        "brackets; the last one ran on after PHANTOM's had ended).",
+        "",
+        "| code | particle-steps | CPU [s] | CPU per particle-step [us] | rate / PHANTOM's | "
+        "max dE/(M Delta-eps) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for code, steps, cpus, de in rows:
+        each = ", ".join(f"{c:.1f}" for c in cpus)
+        lines.append(
+            f"| {code} | {steps} | {cpu_of[code]:.1f} ({each}) | {per_step[code]:.2f} | "
+            f"{per_step['PHANTOM'] / per_step[code]:.2f} | {de:.3e} |"
+        )
+    return "\n".join(lines)
+
+
 def tde_side_by_side(
     npart: int = 20_000, spin: float = 0.0, repeats: int = 2, threads: int = 2
 ) -> str:
     """Section 21: PHANTOM's grtde (GR, self-gravity, individual steps) and grsph's tde scene,
-    alternately, repeats times each; each code's star relaxed once, by its own set-up."""
+    alternately, repeats times each, then both sharing one core (tde_time_sliced); each code's
+    star relaxed once, by its own set-up."""
     if phantom_dir() is None:
         return NOT_MEASURED
     from grsph.dump import read_dump
@@ -630,6 +731,7 @@ def tde_side_by_side(
             lambda: phantom_tde(work / "setup", work / "run", bindir, scale, threads),
             lambda: grsph_tde(npart, spin, stars, threads),
         )
+        one_core = tde_time_sliced(bindir, work / "setup", work / "sliced", stars, npart, spin)
     intro = (
         f"A tidal disruption with self-gravity and individual steps, {npart} particles, a = {spin:g}: PHANTOM's "
         "grtde with its defaults (beta = 5, e = 0.8 from apocentre, its relaxed n = 1.5 star) to 0.6 of its "
@@ -639,4 +741,4 @@ def tde_side_by_side(
         "The last column is the largest change of the total energy over the run, the accreted energy "
         "included, in M_* Delta-epsilon (PHANTOM's from its log's Etot + Eacc at the dumps, to four digits)."
     )
-    return comparison_table(intro, runs)
+    return comparison_table(intro, runs) + "\n\n" + one_core
