@@ -23,7 +23,7 @@ module cons2prim
  use errors,       only: ierr_ok, ierr_c2p_noconv, ierr_bad_param
  use metric,       only: get_metric
  use metric_tools, only: unpack_metric, get_u0
- use eos,          only: gamma, ieos, ieos_dust, equation_of_state, pressure_from_entropy, &
+ use eos,          only: gamma, gfac, ieos, ieos_dust, equation_of_state, enthalpy, pressure_from_entropy, &
                          entropy_from_pressure, power_near
  use metric_cache, only: metric_cache_t, slot
  implicit none
@@ -52,8 +52,10 @@ end subroutine velocity_from_momentum
 pure subroutine velocity_from_split(alpha, betaup, pup, w, pmom, v, lorentz, u0)
  real(dp), intent(in)  :: alpha, betaup(3), pup(3), w, pmom(3)
  real(dp), intent(out) :: v(3), lorentz, u0
- lorentz = sqrt(1._dp + dot_product(pmom, pup)/(w*w))
- v = alpha*pup/(w*lorentz) - betaup
+ real(dp) :: winv
+ winv = 1._dp/w
+ lorentz = sqrt(1._dp + dot_product(pmom, pup)*winv*winv)
+ v = (alpha*winv/lorentz)*pup - betaup
  u0 = lorentz/alpha
 end subroutine velocity_from_split
 
@@ -144,8 +146,8 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
  integer,  intent(out)   :: ierr
  real(dp), intent(out), optional :: lorentz, u0
  real(dp), intent(in),  optional :: dens_ref, densg_ref
- real(dp) :: alpha, betaup(3), gammaup(3,3), pup(3), p2, pbeta, gfac, lo, hi, fhi, df, fnoise, gam, u0w
- real(dp) :: rho_g, rho_g1, rho0inv, winv, ginv, gm
+ real(dp) :: alpha, betaup(3), gammaup(3,3), pup(3), p2, pbeta, lo, hi, fhi, df, fnoise, gam, u0w
+ real(dp) :: rho_g, rho_g1, rho0inv, gm
  integer  :: k
  logical  :: converged
 
@@ -154,7 +156,6 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
  pup = matmul(gammaup, pmom)
  p2 = dot_product(pmom, pup)
  pbeta = dot_product(pmom, betaup)
- gfac = gamma/(gamma - 1._dp)
  ! rho = rho_g/Gamma and 1/rho = rho_g1 Gamma, and 1/dens_ref: the reciprocals the residual needs,
  ! taken once, so that its chain of dependent operations (which each solve waits on) holds two
  ! divisions and a square root instead of five divisions and a square root
@@ -206,15 +207,10 @@ pure subroutine conservative_to_primitive(gcon, sqrtg, rhostar, pmom, en, ien_ty
     ierr = ierr_bad_param
  endif
  if (ierr /= ierr_ok) return
- ! v^i = alpha gamma^ij p_j/(w Gamma) - beta^i, U^0 = Gamma/alpha, rho = rho*/(sqrt(-g) U^0)
- winv = 1._dp/w
- gam = sqrt(1._dp + p2*winv*winv)
- ginv = 1._dp/gam
- v = (alpha*winv*ginv)*pup - betaup
- u0w = gam/alpha
+ call velocity_from_split(alpha, betaup, pup, w, pmom, v, gam, u0w)
  if (present(lorentz)) lorentz = gam
  if (present(u0)) u0 = u0w
- dens = rho_g*ginv
+ dens = rho_g/gam           ! rho*/(sqrt(-g) U^0)
  if (ieos == ieos_dust) then
     pr = 0._dp
     u = 0._dp
@@ -356,7 +352,7 @@ pure subroutine residual(wtry, fw, dfw, fnoise, gam)
     dfw = -1._dp + gfac*(1._dp - ponrho*pw2*winv*ginv*ginv)
     fnoise = epsilon(1._dp)*(wtry + gfac*(wtry*gam*alpha + abs(en) + abs(pbeta))*gam/alpha)
  endif
- fw = 1._dp + gfac*ponrho - wtry     ! the ideal gas's enthalpy (eos:enthalpy) less w
+ fw = enthalpy(ponrho) - wtry
 end subroutine residual
 
 end subroutine conservative_to_primitive

@@ -14,6 +14,7 @@ module eos
  integer, parameter, public :: eos_ids(2) = [ieos_adiabatic, ieos_dust]
  integer,  public, protected :: ieos = ieos_adiabatic
  real(dp), public, protected :: gamma = 5._dp/3._dp   !< adiabatic index
+ real(dp), public, protected :: gfac = 2.5_dp          !< gamma/(gamma - 1), set with gamma
  !> power_near: the binomial coefficients C(gamma, k), k = 0..nbin, of (1 + d)^gamma (set with
  !! gamma by set_eos; zero until then, when power_near takes the pow), used for |d| <= dnear,
  !! where the first term left out, C(gamma, 9) d^9, is below 1e-18 relative for gamma <= 3
@@ -38,6 +39,7 @@ subroutine set_eos(ieos_in, gamma_in, ierr)
  endif
  ieos = ieos_in
  gamma = gamma_in
+ gfac = gamma/(gamma - 1._dp)
  binom(0) = 1._dp
  do k = 1, nbin
     binom(k) = binom(k-1)*(gamma - (k - 1))/k
@@ -66,10 +68,10 @@ pure real(dp) function sound_speed(pr, rho, w)
  sound_speed = sqrt(gamma*pr/(rho*w))
 end function sound_speed
 
-!> Specific enthalpy w = 1 + gamma/(gamma - 1) P/rho of the ideal gas.
-pure real(dp) function enthalpy(pr, rho)
- real(dp), intent(in) :: pr, rho
- enthalpy = 1._dp + gamma/(gamma - 1._dp)*pr/rho
+!> Specific enthalpy w = 1 + gamma/(gamma - 1) P/rho of the ideal gas, from ponrho = P/rho.
+pure real(dp) function enthalpy(ponrho)
+ real(dp), intent(in) :: ponrho
+ enthalpy = 1._dp + gfac*ponrho
 end function enthalpy
 
 !> P = K rho^gamma: the pressure of entropy variable K at density rho.

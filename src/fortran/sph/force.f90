@@ -523,7 +523,7 @@ pure subroutine pair_sums(nnb, pmass, pa, n, pj, jnb, dx, r, dfa, dfb, sa, sb, w
  real(dp), intent(in)  :: wab(nnb), wba(nnb)
  logical,  intent(in)  :: gravitating
  real(dp), intent(out) :: fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond, vsigmax
- real(dp) :: rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vsigb, vir, vjr, dvr, vra, vrb, vvis
+ real(dp) :: rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vir, vjr, dvr, vra, vrb, vvis
  real(dp) :: gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu, qfaca, qfacb, vsva, vsvb
  logical  :: recon
  integer  :: kk, j
@@ -540,7 +540,7 @@ pure subroutine pair_sums(nnb, pmass, pa, n, pj, jnb, dx, r, dfa, dfb, sa, sb, w
  qfaca = -0.5_dp*alpha_av*pa(jwor)     ! q_a/(Omega_a rho*_a^2) = qfaca vsig_a dmom
  qfacb = -0.5_dp*alpha_av
  recon = reconstructing()
- !$omp simd private(j, rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vsigb, vir, vjr, dvr, vra, vrb, vvis) &
+ !$omp simd private(j, rinv, ex, ey, ez, fa, fb, vstara, vstarb, vab, vsiga, vir, vjr, dvr, vra, vrb, vvis) &
  !$omp private(gsa, gsb, dmom, vis, qa, qb, aterm, bterm, vsigu, vsva, vsvb) &
  !$omp reduction(+:fx, fy, fz, ghx, ghy, ghz, de, lvisc, lcond) reduction(max:vsigmax)
  do kk = 1, nnb

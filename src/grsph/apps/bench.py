@@ -750,14 +750,19 @@ def tde_infile(npart: int, spin: float, inclination: float, star_dir: Path) -> t
     return files.infile, first
 
 
+def tde_energy_scale(first: Dump) -> float:
+    """M_* Delta-epsilon of a tidal disruption, from its initial dump's header: the unit of its
+    energy errors."""
+    return float(first.header["star_mass"]) * float(first.header["tde_deps"])
+
+
 def tde_energy_error(evfile: Path, first: Dump) -> float:
     """The largest change of a tidal disruption's total energy (its .ev's etot, the accreted
-    energy included) in units of M_* Delta-epsilon, the scales read from its initial dump."""
+    energy included) in units of M_* Delta-epsilon (tde_energy_scale)."""
     from grsph.evfile import read_ev
 
     etot = read_ev(evfile)["etot"]
-    scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
-    return float(np.abs(etot - etot[0]).max() / scale)
+    return float(np.abs(etot - etot[0]).max() / tde_energy_scale(first))
 
 
 def tde_run(npart: int, spin: float, inclination: float, star_dir: Path, threads: int = 0) -> dict:

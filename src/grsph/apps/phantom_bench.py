@@ -584,14 +584,24 @@ def phantom_energy_error(out: str, scale: float) -> float:
     return max(abs(t - total[0]) for t in total) / scale
 
 
-def phantom_tde(setupdir: Path, rundir: Path, bindir: Path, scale: float, threads: int) -> Run:
-    """PHANTOM's grtde run from the set-up in setupdir (copied to a fresh rundir): its particle-
-    steps summed from the log's step lines ('moved N'), its energy error in units of scale."""
+def _phantom_tde_rundir(setupdir: Path, rundir: Path) -> None:
+    """A fresh rundir holding the grtde set-up of setupdir: its input file and initial dump."""
     _fresh(rundir)
     for f in [setupdir / "grtde.in", *setupdir.glob("grtde_00000*")]:
         shutil.copy2(f, rundir / f.name)
+
+
+def _phantom_moved(out: str) -> int:
+    """PHANTOM's particle-steps: the sum of its log's step lines' 'moved N'."""
+    return sum(int(n) for n in re.findall(r"moved\s+(\d+)\s+in", out))
+
+
+def phantom_tde(setupdir: Path, rundir: Path, bindir: Path, scale: float, threads: int) -> Run:
+    """PHANTOM's grtde run from the set-up in setupdir (copied to a fresh rundir): its particle-
+    steps summed from the log's step lines ('moved N'), its energy error in units of scale."""
+    _phantom_tde_rundir(setupdir, rundir)
     wall, out = _timed([str(bindir / "phantom"), "grtde.in"], rundir, threads)
-    moved = sum(int(n) for n in re.findall(r"moved\s+(\d+)\s+in", out))
+    moved = _phantom_moved(out)
     npart = int(re.search(r"npart\s*=\s*(\d+)", out).group(1))
     return Run(
         "PHANTOM", npart, round(moved / npart), wall, {"dE": phantom_energy_error(out, scale)}
@@ -658,12 +668,10 @@ def tde_time_sliced(
     """Section 21 on one core: PHANTOM's grtde (its set-up in setupdir, run in rundir) and
     grsph's tde scene (its star in stars) sharing core cpu (time_sliced), grsph run as often as
     PHANTOM's one run lasts: each code's CPU time per particle-step, and their ratio."""
-    from grsph.apps.bench import tde_energy_error, tde_infile
+    from grsph.apps.bench import tde_energy_error, tde_energy_scale, tde_infile
     from grsph.evfile import read_ev
 
-    _fresh(rundir)
-    for f in [setupdir / "grtde.in", *setupdir.glob("grtde_00000*")]:
-        shutil.copy2(f, rundir / f.name)
+    _phantom_tde_rundir(setupdir, rundir)
     infile, first = tde_infile(npart, spin, 0.0, stars)
     grsph_run = Path(sys.executable).with_name("grsph-run")
     phantom_cpu, grsph_cpu = time_sliced(
@@ -673,11 +681,15 @@ def tde_time_sliced(
         ),
     )
     out = (rundir / "log").read_text()
-    scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
-    phantom_steps = sum(int(n) for n in re.findall(r"moved\s+(\d+)\s+in", out))
+    phantom_steps = _phantom_moved(out)
     nsteps = read_ev(infile.with_suffix(".ev"))["nsteps"]
     rows = [
-        ("PHANTOM", phantom_steps, [phantom_cpu], phantom_energy_error(out, scale)),
+        (
+            "PHANTOM",
+            phantom_steps,
+            [phantom_cpu],
+            phantom_energy_error(out, tde_energy_scale(first)),
+        ),
         (
             "grsph",
             int(nsteps[-1] - nsteps[0]),
@@ -717,15 +729,13 @@ def tde_side_by_side(
     star relaxed once, by its own set-up."""
     if phantom_dir() is None:
         return NOT_MEASURED
-    from grsph.dump import read_dump
-    from grsph.scene import setup
+    from grsph.apps.bench import tde_energy_scale, tde_infile
 
     with phantom_workspace("grtde") as (work, bindir):
         phantom_tde_setup(bindir, work / "setup", npart, spin)
         stars = work / "grsph"
         stars.mkdir()
-        first = read_dump(setup("tde", [f"npart={npart}", f"spin={spin}"], stars, "scale").dumpfile)
-        scale = float(first.header["star_mass"]) * float(first.header["tde_deps"])
+        scale = tde_energy_scale(tde_infile(npart, spin, 0.0, stars)[1])  # relaxes the star
         runs = alternate(
             repeats,
             lambda: phantom_tde(work / "setup", work / "run", bindir, scale, threads),
