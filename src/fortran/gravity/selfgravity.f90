@@ -45,6 +45,7 @@ module selfgravity
  use errors,      only: ierr_ok, ierr_bad_param
  use kernel,      only: radkern, get_kernel, cnormk
  use softening,   only: build_softening, softened, softened_many
+ use neighbours,  only: leaf_neighbours_t
  use linklist,    only: nleafmax, build_tree, update_hmax, leaf_count, leaf_node_of, node_count, node_range, &
                         node_children, node_hmax_of, tree_particle, tree_position, tree_size
  implicit none
@@ -133,16 +134,23 @@ end subroutine get_gravity
 !! pass, which visits the same pairs with the same kernel gradients, adds them as
 !! -sum_b m [c_a dW/dr(h_a) + c_b dW/dr(h_b)] rhat_ab (force.f90), saving a neighbour pass.
 !! With active present (individual timesteps), only the active particles' phi, gxyz and
-!! gradh_coeff are computed (from the whole tree); the others keep theirs.
-subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_coeff, active)
+!! gradh_coeff are computed (from the whole tree); the others keep theirs. With pairs present, it
+!! gets each leaf's softened pairs as neighbour lists (leaf_neighbours_t, one per leaf): the pairs
+!! within either kernel, of which the force pass would otherwise search the tree again (its
+!! neighbours are the same pairs: force.f90). The test that sorts them is single precision (its
+!! offsets from the leaf's centre): a pair it misjudges lies within 1e-7 of the kernels' edge,
+!! where the cubic spline's gradient is ~ (2 - q)^2, 1e-14 of its largest.
+subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_coeff, active, pairs)
  integer,  intent(in)    :: n
  real(dp), intent(in)    :: h(n), pmass, rhostar(n), omega(n)
  real(dp), intent(inout) :: phi(n), gxyz(3,n)
  integer,  intent(out)   :: ierr
  real(dp), intent(inout), optional :: gradh_coeff(n)
  logical,  intent(in),    optional :: active(n)
+ type(leaf_neighbours_t), allocatable, intent(out), optional :: pairs(:)
  type(node_moments_t) :: nm
  type(leaf_list_t), allocatable :: near(:)
+ type(leaf_neighbours_t), allocatable :: lists(:)
  type(tree_soa_t) :: ts
  real(dp), allocatable :: zeta(:)
  logical, allocatable :: solve(:)
@@ -157,11 +165,12 @@ subroutine gravity_on_tree(n, h, pmass, rhostar, omega, phi, gxyz, ierr, gradh_c
  call update_hmax(n, h)
  call node_moments(pmass, nm)
  call tree_soa(n, h, ts)
- allocate(zeta(n), near(leaf_count()))
+ allocate(zeta(n), near(leaf_count()), lists(merge(leaf_count(), 0, present(pairs))))
  zeta = 0._dp
- !$omp parallel default(none) shared(n, h, pmass, rhostar, nm, ts, phi, gxyz, zeta, near, solve)
- call field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near)
+ !$omp parallel default(none) shared(n, h, pmass, rhostar, nm, ts, phi, gxyz, zeta, near, solve, lists)
+ call field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, lists)
  !$omp end parallel
+ if (present(pairs)) call move_alloc(lists, pairs)
  if (present(gradh_coeff)) then
     where (h <= 0._dp) gradh_coeff = 0._dp
     where (solve) gradh_coeff = 0.5_dp*zeta/omega
@@ -323,8 +332,9 @@ end subroutine tree_soa
 
 !> leaf_field for every leaf, the leaves shared among the threads of the enclosing parallel
 !! region, each thread with its own scratch: at the bounds of any leaf (a node list, the leaves,
-!! the tree's particles), of which only the part a leaf uses is ever touched.
-subroutine field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near)
+!! the tree's particles), of which only the part a leaf uses is ever touched. lists, if of one
+!! per leaf (else of size 0), gets the leaves' softened pairs (gravity_on_tree).
+subroutine field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, lists)
  integer,              intent(in)    :: n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
  type(node_moments_t), intent(in)    :: nm
@@ -332,6 +342,7 @@ subroutine field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta,
  logical,              intent(in)    :: solve(n)
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near(:)
+ type(leaf_neighbours_t), intent(inout) :: lists(:)
  type(leaf_scratch_t) :: ws
  integer :: ileaf, nt
  nt = tree_size()
@@ -341,7 +352,11 @@ subroutine field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta,
  call reserve_sources(ws%close, nt)
  !$omp do schedule(dynamic, 4)
  do ileaf = 1, leaf_count()
-    call leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near(ileaf), ws)
+    if (size(lists) > 0) then
+       call leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near(ileaf), ws, lists(ileaf))
+    else
+       call leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near(ileaf), ws)
+    endif
  enddo
  !$omp end do
 end subroutine field_of_leaves
@@ -362,8 +377,9 @@ end subroutine reserve_sources
 !! particle as the module header says. (Sorting by the bounds alone left 125 leaves a particle,
 !! in short loops, to the choice per particle in a 2e4-particle star; these distances leave 86.)
 !! The sources are single-precision offsets from the leaf's centre c in structure-of-arrays
-!! order, so each sum is one vectorised loop.
-subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, ws)
+!! order, so each sum is one vectorised loop. pairs, if present, gets the softened pairs as the
+!! leaf's neighbour lists (keep_pairs).
+subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, ws, pairs)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
  type(node_moments_t), intent(in)    :: nm
@@ -372,6 +388,7 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  real(dp),             intent(inout) :: phi(n), gxyz(3,n), zeta(n)
  type(leaf_list_t),    intent(inout) :: near
  type(leaf_scratch_t), intent(inout) :: ws
+ type(leaf_neighbours_t), intent(inout), optional :: pairs
  integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j, nnear, non, nwalk, nin
  integer  :: imid
  real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3), b(3), d2min, d2max
@@ -524,7 +541,27 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
        zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum(i)
     enddo
  end associate
+ if (present(pairs)) call keep_pairs(k2 - k1 + 1, on, npair, ws%pairk, pairs)
 end subroutine leaf_field
+
+!> The softened pairs of a leaf's m particles, npair(i) tree positions in pairk(:,i) for those
+!! computed (on), as its neighbour lists (leaf_neighbours_t; the others' lists are empty).
+pure subroutine keep_pairs(m, on, npair, pairk, pairs)
+ integer,                 intent(in)    :: m, npair(nleafmax), pairk(:,:)
+ logical,                 intent(in)    :: on(nleafmax)
+ type(leaf_neighbours_t), intent(inout) :: pairs
+ integer :: i
+ allocate(pairs%first(m + 1))
+ pairs%first(1) = 1
+ do i = 1, m
+    pairs%first(i + 1) = pairs%first(i)
+    if (on(i)) pairs%first(i + 1) = pairs%first(i) + npair(i)
+ enddo
+ allocate(pairs%nbr(pairs%first(m + 1) - 1))
+ do i = 1, m
+    if (on(i)) pairs%nbr(pairs%first(i):pairs%first(i+1)-1) = pairk(1:npair(i), i)
+ enddo
+end subroutine keep_pairs
 
 !> The particles of the leaves nodes(1:nnodes) as single-precision offsets from c, with their
 !! (R h)^2 and tree positions, into src (sources_t; its arrays hold every particle of the tree).

@@ -53,6 +53,7 @@ module step_sph
  use eos,          only: entropy_from_pressure
  use density,      only: get_density, weighted_density, weight_of
  use force,        only: get_force
+ use neighbours,   only: leaf_neighbours_t
  use fluid_state,  only: fluid_t
  use step_leapfrog, only: geo_state, init_fluid_state, leapfrog_substep
  use timestep,     only: dt_metric_substep, c_cour, c_force, tolv
@@ -74,9 +75,12 @@ module step_sph
  !! each particle will lose when its density is next computed, for neighbours accreted since
  !! (add_removal_work). What a run does not read is not allocated (size 0): the path with global
  !! steps, gself and gradh without self-gravity (15 and 4 reals a particle), pend without accretion.
+!! pairs: the self-gravity's softened pairs of the last density's tree, the force's neighbours
+!! (unallocated without self-gravity).
  type, public :: step_state_t
     real(dp), allocatable :: x0(:,:), p0(:,:), en0(:), ent0(:), pm(:,:), enhalf(:), xend(:,:), dx(:,:)
     real(dp), allocatable :: v0(:,:), v1(:,:), g0(:,:), g1(:,:), gself(:,:), gradh(:), pend(:)
+    type(leaf_neighbours_t), allocatable :: pairs(:)
     logical :: paths = .false.
  end type step_state_t
 
@@ -134,33 +138,37 @@ subroutine derivs_hydro(fl, mc, dtcourant, ierr, ibad, dtpart)
  real(dp), intent(out), optional     :: dtpart(:)
  integer, allocatable :: ierrs(:)
  real(dp), allocatable :: gself(:,:), gradh(:)
+ type(leaf_neighbours_t), allocatable :: pairs(:)
  allocate(gself(3,merge(fl%n, 0, use_selfgravity)), gradh(merge(fl%n, 0, use_selfgravity)))
  gself = 0._dp
  gradh = 0._dp
- call density_and_gravity(fl, mc, gself, gradh, ierr, ibad)
+ call density_and_gravity(fl, mc, gself, gradh, pairs, ierr, ibad)
  if (ierr /= ierr_ok) return
  allocate(ierrs(fl%n))
  call cons2prim_fluid(fl%n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                       fl%pr, ierrs)
  call first_error(ierrs, ierr, ibad)
  if (ierr /= ierr_ok) return
- call get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad, dtpart=dtpart)
+ call get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad, dtpart=dtpart, pairs=pairs)
 end subroutine derivs_hydro
 
 !> Density at the current positions (which builds the tree the pair loops use) of the particles
 !! with active set (all, if absent) and, with self-gravity on, their potential fl%phi,
 !! acceleration gself on that tree and the coefficients gradh of its grad-h terms, which the
-!! force pass adds (the others keep theirs; zero without gravity). The density's weights, if
-!! any, are the lapse of the metric cache mc (valid at the current positions).
-subroutine density_and_gravity(fl, mc, gself, gradh, ierr, ibad, active)
+!! force pass adds (the others keep theirs; zero without gravity), and pairs, the softened pairs,
+!! which are the force's neighbours (unallocated without gravity: an unallocated actual argument
+!! is an absent optional one, so get_force(..., pairs=pairs) then searches the tree itself).
+!! The density's weights, if any, are the lapse of the metric cache mc (valid at the current positions).
+subroutine density_and_gravity(fl, mc, gself, gradh, pairs, ierr, ibad, active)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(in)    :: mc
  real(dp),             intent(inout) :: gself(:,:), gradh(:)
+ type(leaf_neighbours_t), allocatable, intent(out) :: pairs(:)
  integer,              intent(out)   :: ierr, ibad
  logical,              intent(in), optional :: active(:)
  call density_of(fl, mc, fl%h, fl%rhostar, fl%omega, ierr, ibad, active)
  if (ierr /= ierr_ok .or. .not. use_selfgravity) return
- call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh, active)
+ call gravity_on_tree(fl%n, fl%h, fl%pmass, fl%rhostar, fl%omega, fl%phi, gself, ierr, gradh, active, pairs)
 end subroutine density_and_gravity
 
 !> The density (rho*, Omega, h) of fl's particles with active set, or of all, into the arrays
@@ -373,7 +381,7 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
     endif
  enddo
  !$omp end parallel do
- call density_and_gravity(fl, mc, st%gself, st%gradh, ierr, ibad, upd)
+ call density_and_gravity(fl, mc, st%gself, st%gradh, st%pairs, ierr, ibad, upd)
  if (ierr /= ierr_ok) return
  call cons2prim_fluid(n, mc, fl%h, fl%rhostar, fl%pxyz, fl%en, fl%ien_type, fl%w, fl%vxyz, fl%dens, fl%u, &
                       fl%pr, ierrs, live, st%ent0)
@@ -392,9 +400,9 @@ subroutine step_block(fl, mc, st, starting, ending, dtstep, tau, accradius, dtpa
  do its = 1, itsmax_corr
     if (present(lim)) then
        call get_force(fl, mc, st%gself, st%gradh, c_cour, c_force, dtcourant, ierr, ibad, upd, dtpart, lim%ibin, &
-                      lim%ibin_neigh, lim%ibin_wake)
+                      lim%ibin_neigh, lim%ibin_wake, pairs=st%pairs)
     else
-       call get_force(fl, mc, st%gself, st%gradh, c_cour, c_force, dtcourant, ierr, ibad, upd, dtpart)
+       call get_force(fl, mc, st%gself, st%gradh, c_cour, c_force, dtcourant, ierr, ibad, upd, dtpart, pairs=st%pairs)
     endif
     if (ierr /= ierr_ok) return
     ! corrector of the finishing particles

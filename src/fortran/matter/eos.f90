@@ -107,10 +107,16 @@ pure real(dp) function entropy_from_pressure(pr, rho)
  entropy_from_pressure = pr/rho**gamma
 end function entropy_from_pressure
 
-!> dK/du at fixed rho, (gamma - 1) rho^(1 - gamma): turns the heating rate du/dtau into dK/dtau.
-pure real(dp) function entropy_factor(rho)
- real(dp), intent(in) :: rho
- entropy_factor = (gamma - 1._dp)*rho**(1._dp - gamma)
+!> dK/du at fixed rho, (gamma - 1) rho^(1 - gamma): turns the heating rate du/dtau into dK/dtau;
+!! = (gamma - 1) K rho/P for the pressure P = K rho^gamma > 0 of entropy variable K (the force
+!! pass has both: no pow, which was 1 % of a disruption), else by the pow.
+pure real(dp) function entropy_factor(rho, pr, k)
+ real(dp), intent(in) :: rho, pr, k
+ if (pr > 0._dp .and. k > 0._dp) then
+    entropy_factor = (gamma - 1._dp)*k*rho/pr
+ else
+    entropy_factor = (gamma - 1._dp)*rho**(1._dp - gamma)
+ endif
 end function entropy_factor
 
 end module eos

@@ -32,14 +32,22 @@ end subroutine unpack_metric
 
 !> alpha^2 = -1/g^00 and its gradient da2(i) = (d g^00/dx^i)/(g^00)^2 from g^{mu nu} and
 !! dgcov(mu,nu,i) = d g_{mu nu}/dx^i, with d g^00 = -g^0mu g^0nu d g_{mu nu} (the derivative of
-!! the inverse). g^00 < 0 is the caller's to ensure (outside a Boyer-Lindquist horizon).
+!! the inverse). g^00 < 0 is the caller's to ensure (outside a Boyer-Lindquist horizon). The
+!! contraction over the ten independent components of the symmetric d g_{mu nu} (the force pass
+!! takes this for every particle each call: a 4x4 product a direction was 2 % of a disruption).
 pure subroutine lapse_squared_from(gcon, dgcov, a2, da2)
  real(dp), intent(in)  :: gcon(0:3,0:3), dgcov(0:3,0:3,3)
  real(dp), intent(out) :: a2, da2(3)
+ real(dp) :: u(0:3), uu(10)
  integer :: i
  a2 = -1._dp/gcon(0,0)
+ u = gcon(:,0)
+ uu = [u(0)*u(0), 2._dp*u(0)*u(1), 2._dp*u(0)*u(2), 2._dp*u(0)*u(3), u(1)*u(1), 2._dp*u(1)*u(2), &
+       2._dp*u(1)*u(3), u(2)*u(2), 2._dp*u(2)*u(3), u(3)*u(3)]
  do i = 1, 3
-    da2(i) = -dot_product(gcon(0,:), matmul(dgcov(:,:,i), gcon(:,0)))/gcon(0,0)**2
+    da2(i) = -a2*a2*(uu(1)*dgcov(0,0,i) + uu(2)*dgcov(0,1,i) + uu(3)*dgcov(0,2,i) + uu(4)*dgcov(0,3,i) &
+                     + uu(5)*dgcov(1,1,i) + uu(6)*dgcov(1,2,i) + uu(7)*dgcov(1,3,i) + uu(8)*dgcov(2,2,i) &
+                     + uu(9)*dgcov(2,3,i) + uu(10)*dgcov(3,3,i))
  enddo
 end subroutine lapse_squared_from
 

@@ -47,7 +47,7 @@ module force
  use viscosity,    only: alphau, alpha_av, reconstructing, signal_speed, projected_slopes, reconstruct_to_midpoint, &
                          conduction_speed, velocity_gradient
  use neighbours,   only: update_hmax, fetch_candidates, select_neighbours, listed_separations, leaf_count, &
-                         leaf_range, leaf_hmax, tree_particle, tree_size, any_in_range
+                         leaf_range, leaf_hmax, tree_particle, tree_size, any_in_range, leaf_neighbours_t
  implicit none
  private
  ! What the pair sums need of each particle, packed in one column per particle so that a
@@ -72,11 +72,6 @@ module force
  ! the projected slopes, the pressure pairs' weights
  integer, parameter :: w_r = 1, w_qa = 2, w_qb = 3, w_wa = 4, w_dwa = 5, w_wb = 6, w_dwb = 7, w_sa = 8, w_sb = 9
  integer, parameter :: w_ab = 10, w_ba = 11, nw = 11
- !> The force neighbours of the particles of one leaf (tree positions), found by force_neighbours
- !! for both passes of the reconstructed viscosity: the leaf's k-th particle's are nbr(first(k):first(k+1)-1)
- type leaf_neighbours_t
-    integer, allocatable :: first(:), nbr(:)
- end type leaf_neighbours_t
  public :: get_force
 
 contains
@@ -91,8 +86,10 @@ contains
 !! With the timestep bins ibin (individual timesteps) present, the Saitoh & Makino (2009)
 !! limiter's data are gathered in the same pass: ibin_neigh(a) = the largest bin among a's
 !! neighbours, and ibin_wake(b) >= ibin(a) - 1 for every neighbour b of a computed particle a.
+!! pairs, if present, are the computed particles' neighbours within either kernel, found on this
+!! tree with these h (selfgravity.f90 keeps its softened pairs so): no pass searches the tree then.
 subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, ibad, active, dtpart, ibin, &
-                     ibin_neigh, ibin_wake)
+                     ibin_neigh, ibin_wake, pairs)
  type(fluid_t),        intent(inout) :: fl
  type(metric_cache_t), intent(in)    :: mc
  real(dp),             intent(in)    :: gself(:,:), gradh(:), c_cour, c_force
@@ -103,9 +100,10 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
  integer,  intent(in),    optional   :: ibin(:)
  integer,  intent(out),   optional   :: ibin_neigh(:)
  integer,  intent(inout), optional   :: ibin_wake(:)
+ type(leaf_neighbours_t), intent(in), optional :: pairs(:)
  real(dp), allocatable :: pj(:,:), pw(:,:), entfac(:), dvn(:,:,:), dtp(:)
  integer,  allocatable :: binj(:), bin_neigh(:), bin_wake(:)
- logical,  allocatable :: solve(:), reach(:)
+ logical,  allocatable :: solve(:)
  type(leaf_neighbours_t), allocatable :: lnb(:)
  real(dp) :: alpha, betaup(3), gammaup(3,3), lorentz, a2, da2(3)
  integer  :: i, k, m, n, ntree
@@ -183,26 +181,24 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
     pj(jh1,k) = 1._dp/fl%h(i)
     pj(jgh,k) = 0._dp
     if (use_selfgravity) pj(jgh,k) = gradh(i)   ! without self-gravity gradh is empty
-    ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha
-    entfac(i) = entropy_factor(fl%dens(i))*lorentz/alpha
+    ! dK/dt = (gamma - 1) rho^(1-gamma) U^0 (L^visc + L^cond), U^0 = Gamma/alpha (entropy form only)
+    if (fl%ien_type == ien_entropy) entfac(i) = entropy_factor(fl%dens(i), fl%pr(i), fl%en(i))*lorentz/alpha
     ! walls (fixed particles) take no steps: no bin for the limiter (PHANTOM skips boundary particles)
     if (limiting .and. fl%ifixed(i) == 0) binj(k) = ibin(i)
  enddo
  !$omp end parallel do
  call update_hmax(n, fl%h)
- if (reconstructing()) then
-    ! the velocity gradients of the computed particles and of their neighbours (which need theirs),
-    ! the force neighbours found once for both passes (lnb)
-    allocate(dvn(3,3,max(ntree, 1)), lnb(leaf_count()), reach(n))
-    dvn = 0._dp
-    call force_neighbours(fl, pj, solve, lnb, reach)
-    call pair_pass(pass_gradient, fl, reach, gravitating, weighted, pj, pw, entfac, dvn, c_cour, &
-                   dtp, limiting, binj, bin_neigh, bin_wake, lnb, solve)
+ if (present(pairs)) then
+    call both_passes(pairs)
+ elseif (reconstructing()) then
+    ! the force neighbours found once for both passes
+    allocate(lnb(leaf_count()))
+    call force_neighbours(fl, pj, solve, lnb)
+    call both_passes(lnb)
  else
-    allocate(dvn(3,3,1), lnb(0))   ! not read by the standard viscosity
+    allocate(lnb(0))      ! each particle's neighbours found in the pass
+    call both_passes(lnb)
  endif
- call pair_pass(pass_force, fl, solve, gravitating, weighted, pj, pw, entfac, dvn, c_cour, dtp, limiting, binj, &
-                bin_neigh, bin_wake, lnb, solve)
  call add_gravity_and_force_step(fl, solve, gself, c_force, dtp)
  where (fl%h <= 0._dp) fl%den = 0._dp
  dtcourant = minval(dtp, mask=solve)
@@ -213,26 +209,67 @@ subroutine get_force(fl, mc, gself, gradh, c_cour, c_force, dtcourant, ierr, iba
        ibin_wake(tree_particle(k)) = bin_wake(k)
     enddo
  endif
+
+contains
+
+ !> The force pass, and before it, with the reconstructed viscosity, the gradient pass for the
+ !! computed particles and their neighbours (which need their gradients: reach); the computed
+ !! particles' neighbours from lists if it has them (size 0: each particle's found in the pass).
+subroutine both_passes(lists)
+ type(leaf_neighbours_t), intent(in) :: lists(:)
+ logical, allocatable :: reach(:)
+ if (reconstructing()) then
+    allocate(dvn(3,3,max(ntree, 1)))
+    dvn = 0._dp
+    call within_reach(lists, solve, reach)
+    call pair_pass(pass_gradient, fl, reach, gravitating, weighted, pj, pw, entfac, dvn, c_cour, &
+                    dtp, limiting, binj, bin_neigh, bin_wake, lists, solve)
+ else
+    allocate(dvn(3,3,1))   ! not read by the standard viscosity
+ endif
+ call pair_pass(pass_force, fl, solve, gravitating, weighted, pj, pw, entfac, dvn, c_cour, dtp, limiting, binj, &
+                 bin_neigh, bin_wake, lists, solve)
+end subroutine both_passes
+
 end subroutine get_force
 
+!> reach: the particles with solve set and every neighbour in their lists (one per leaf).
+subroutine within_reach(lists, solve, reach)
+ type(leaf_neighbours_t), intent(in) :: lists(:)
+ logical,                 intent(in) :: solve(:)
+ logical, allocatable,    intent(out) :: reach(:)
+ logical, allocatable :: near(:)
+ integer :: ileaf, k
+ allocate(near(tree_size()))     ! in tree order
+ near = .false.
+ !$omp parallel do default(none) shared(lists, near) private(ileaf, k)
+ do ileaf = 1, size(lists)
+    if (.not. allocated(lists(ileaf)%first)) cycle
+    do k = 1, size(lists(ileaf)%nbr)
+       !$omp atomic write
+       near(lists(ileaf)%nbr(k)) = .true.
+    enddo
+ enddo
+ !$omp end parallel do
+ reach = solve
+ do k = 1, tree_size()
+    if (near(k)) reach(tree_particle(k)) = .true.
+ enddo
+end subroutine within_reach
+
 !> The force neighbours (within either kernel) of every particle with solve set, kept per leaf in
-!! lnb for the two passes of the reconstructed viscosity, and in reach those particles and all
-!! their neighbours: the particles whose velocity gradients the forces read.
-subroutine force_neighbours(fl, pj, solve, lnb, reach)
+!! lnb for the two passes of the reconstructed viscosity.
+subroutine force_neighbours(fl, pj, solve, lnb)
  type(fluid_t),           intent(in)    :: fl
  real(dp),                intent(in)    :: pj(:,:)
  logical,                 intent(in)    :: solve(:)
  type(leaf_neighbours_t), intent(inout) :: lnb(:)
- logical,                 intent(out)   :: reach(:)
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:)
  integer,  allocatable :: cand(:), jnb(:), kept(:)
- logical,  allocatable :: near(:)
- integer :: ileaf, k, k1, k2, ncand, nnb, nkept, i, kk
+ integer :: ileaf, k, k1, k2, ncand, nnb, nkept, i
  logical :: exact
- allocate(near(tree_size()))     ! the neighbours found, in tree order
- near = .false.
- !$omp parallel default(none) shared(fl, pj, solve, lnb, near, radkern) &
- !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, kept, ileaf, ncand, nnb, nkept, k, k1, k2, i, kk, exact)
+ !$omp parallel default(none) shared(fl, pj, solve, lnb, radkern) &
+ !$omp private(cand, xcand, rad2cand, jnb, dxnb, r2nb, kept, ileaf, ncand, nnb, nkept, k, k1, k2, i, exact)
  allocate(cand(4096), xcand(3,4096), rad2cand(4096), jnb(4096), dxnb(3,4096), r2nb(4096), kept(4096))
  !$omp do schedule(dynamic, 2)
  do ileaf = 1, leaf_count()
@@ -249,10 +286,6 @@ subroutine force_neighbours(fl, pj, solve, lnb, reach)
           call select_neighbours(fl%xyz(:,i), (radkern*fl%h(i))**2, cand, xcand, rad2cand, ncand, exact, jnb, dxnb, &
                                  nnb, r2nb)
           call append(kept, nkept, jnb(1:nnb))
-          do kk = 1, nnb
-             !$omp atomic write
-             near(jnb(kk)) = .true.
-          enddo
        endif
        lnb(ileaf)%first(k - k1 + 2) = nkept + 1
     enddo
@@ -261,10 +294,6 @@ subroutine force_neighbours(fl, pj, solve, lnb, reach)
  !$omp end do
  deallocate(cand, xcand, rad2cand, jnb, dxnb, r2nb, kept)
  !$omp end parallel
- reach = solve
- do k = 1, tree_size()
-    if (near(k)) reach(tree_particle(k)) = .true.
- enddo
 end subroutine force_neighbours
 
 !> Add the self-gravity acceleration g to dp_i/dt of every computed (solve), unfixed particle, and
@@ -296,8 +325,8 @@ end subroutine add_gravity_and_force_step
 !! particle's Courant step in dtp (neighbours inside either kernel), and, when limiting, the
 !! limiter's neighbour bins (get_force). Columns of pj, pw (weighted only), dvn, binj and bin_wake are tree
 !! positions.
-!! The particles with listed set take their neighbours from the lists lnb of force_neighbours (lnb
-!! of size leaf_count(); of size 0, the pass finds every particle's own): the force neighbours,
+!! The particles with listed set take their neighbours from the lists lnb (of force_neighbours or
+!! the self-gravity's pairs; of size leaf_count(); of size 0, the pass finds every particle's own): the force neighbours,
 !! which for the gradient are a wider list than needed, but the kernel is zero beyond its support,
 !! so the sum is the same. (The neighbour search was a third of the torus's force evaluation.)
 subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn, c_cour, dtp, limiting, binj, &
@@ -309,7 +338,7 @@ subroutine pair_pass(pass, fl, solve, gravitating, weighted, pj, pw, entfac, dvn
  integer,       intent(in)    :: binj(:)
  real(dp),      intent(inout) :: dvn(:,:,:), dtp(:)
  integer,       intent(inout) :: bin_neigh(:), bin_wake(:)
- type(leaf_neighbours_t), intent(inout) :: lnb(:)
+ type(leaf_neighbours_t), intent(in)    :: lnb(:)
  real(dp), allocatable :: xcand(:,:), rad2cand(:), dxnb(:,:), r2nb(:), wk(:,:)
  integer,  allocatable :: cand(:), jnb(:)
  integer  :: i, ileaf, ncand, k, k1, k2, nnb, ntree, kk, j, binwake, m0, bw

@@ -19,6 +19,13 @@ module neighbours
  public :: build_tree, update_hmax, leaf_hmax, leaf_count, leaf_range, tree_particle, tree_size, any_in_range
  public :: fetch_candidates, select_neighbours, listed_separations, neighbour_distances, count_neighbours
 
+ !> Neighbour lists (tree positions) of the particles of one leaf, kept from one loop for others
+ !! over the same tree and h: the leaf's k-th particle's are nbr(first(k):first(k+1)-1); a leaf
+ !! with no particle listed has first unallocated (force.f90, selfgravity.f90)
+ type, public :: leaf_neighbours_t
+    integer, allocatable :: first(:), nbr(:)
+ end type leaf_neighbours_t
+
 contains
 
 !> The candidates of leaf ileaf within rsearch of its box (symmetric: also those whose own kernel
