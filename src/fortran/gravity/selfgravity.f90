@@ -11,11 +11,14 @@
 !! kernel of both, d - s_A - s_B > R max(hmax_A, hmax_B), and seen under a small angle,
 !! s_A + s_B < tree_accuracy d (PHANTOM's criterion with both node sizes); d is the distance
 !! between their centres of mass, s a node's largest distance of a particle from its own. A leaf
-!! B beyond every kernel that fails this is taken particle by particle of A: its multipole when
-!! 2 s_B < tree_accuracy |x_a - com_B| (the leaf-leaf test with A as large as B), its particles
-!! (Newtonian pairs) otherwise. (With s_B alone, the usual per-particle test, the RMS force error
-!! at 0.5 on 2e4 particles rises from 5.6e-4 to 1.25e-3, uniform, and 2.2e-4 to 1.0e-3, polytrope,
-!! for a fifth less time: the same trade as a larger tree_accuracy.) Its
+!! B beyond every kernel that fails this gives its multipole to all the particles of A computed
+!! when each of them passes 2 s_B < tree_accuracy |x_a - com_B| (the leaf-leaf test with A as large
+!! as B), and its particles (Newtonian pairs) otherwise. (With s_B alone, the usual per-particle
+!! test, the RMS force error at 0.5 on 2e4 particles rises from 5.6e-4 to 1.25e-3, uniform, and
+!! 2.2e-4 to 1.0e-3, polytrope, for a fifth less time: the same trade as a larger tree_accuracy.
+!! Taking the test particle by particle where it splits a leaf's particles, in short loops for a
+!! single leaf, took 6 % more of a 2e4 disruption's time than these whole-leaf sums, whose pairs
+!! in place of a multipole make the force a little more accurate.) Its
 !! field is the monopole and the traceless quadrupole Q = sum m (3 x x - |x|^2 1) about its
 !! centre of mass,
 !!   phi = -M/r - (r.Q.r)/(2 r^5),   g = -M r/r^3 + Q.r/r^5 - (5/2) (r.Q.r) r/r^7,
@@ -74,10 +77,10 @@ module selfgravity
  end type sources_t
 
  !> one thread's scratch of leaf_field, allocated once for every leaf it takes (a leaf then
- !! allocates nothing): the walk's node lists (grown by push), the sorted leaves, the near_sum
- !! flags, the softened pairs' tree positions, the node rows of the far field and the sources
+ !! allocates nothing): the walk's node lists (grown by push), the near_sum flags, the softened
+ !! pairs' tree positions, the node rows of the far field and the sources
  type leaf_scratch_t
-    integer,  allocatable :: far(:), mid(:), either(:), inside(:), pairk(:,:)
+    integer,  allocatable :: far(:), mid(:), inside(:), pairk(:,:)
     real(sp), allocatable :: fnode(:,:)
     real(dp), allocatable :: enode(:,:)
     type(sources_t) :: direct, close
@@ -246,10 +249,8 @@ end subroutine add_quadrupole
 
 !> For leaf ileaf, by the criterion of the module header: the nodes accepted for all its
 !! particles (far), the leaves beyond every kernel that were not (mid), and the leaves within
-!! kernel reach of the leaf (near). A particle takes a mid leaf's multipole if the leaf alone is
-!! seen under a small enough angle from it, its particles as Newtonian pairs if not; a near leaf
-!! beyond its own kernel reach it treats as a mid one. The near leaves hold every pair of the
-!! grad-h terms too.
+!! kernel reach of the leaf (near; leaf_field sorts those beyond the reach of every particle computed
+!! with the mid ones). The near leaves hold every pair of the grad-h terms too.
 subroutine walk(ileaf, nm, far, nfar, mid, nmid, near)
  integer,              intent(in)    :: ileaf
  type(node_moments_t), intent(in)    :: nm
@@ -346,8 +347,7 @@ subroutine field_of_leaves(n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta,
  type(leaf_scratch_t) :: ws
  integer :: ileaf, nt
  nt = tree_size()
- allocate(ws%either(leaf_count()), ws%inside(nt), ws%pairk(nt, nleafmax), ws%fnode(node_count(), 10), &
-          ws%enode(node_count(), 10))
+ allocate(ws%inside(nt), ws%pairk(nt, nleafmax), ws%fnode(node_count(), 10), ws%enode(node_count(), 10))
  call reserve_sources(ws%direct, nt)
  call reserve_sources(ws%close, nt)
  !$omp do schedule(dynamic, 4)
@@ -369,16 +369,14 @@ pure subroutine reserve_sources(src, nsrc)
 end subroutine reserve_sources
 
 !> Far field, softened near field and the sum that gives zeta, for the particles of leaf ileaf.
-!! Each mid and near leaf B is first sorted by what every particle of the leaf does with it, from
-!! bounds on a particle's distance to B's centre (d - s_A .. d + s_A) or, where those do not
-!! decide, from the computed particles' own distances: its multipole for all (with the far nodes,
-!! far_sum), its particles' pulls for all (one source list, newtonian_sum), its particles within
-!! kernel reach of all (another, near_sum), or, for those that straddle a test, a choice per
-!! particle as the module header says. (Sorting by the bounds alone left 125 leaves a particle,
-!! in short loops, to the choice per particle in a 2e4-particle star; these distances leave 86.)
-!! The sources are single-precision offsets from the leaf's centre c in structure-of-arrays
-!! order, so each sum is one vectorised loop. pairs, if present, gets the softened pairs as the
-!! leaf's neighbour lists (keep_pairs).
+!! Each mid and near leaf B is first sorted by what the computed particles of the leaf do with
+!! it, from bounds on a particle's distance to B's centre (d - s_A .. d + s_A) or, where those do
+!! not decide, from the particles' own distances: its multipole (with the far nodes, far_sum), its
+!! particles' pulls (one source list, newtonian_sum), or, within kernel reach of any of them, its
+!! particles in the masked sum that also flags the softened pairs (another list, near_sum); each
+!! list serves every particle of the leaf (module header). The sources are single-precision
+!! offsets from the leaf's centre c in structure-of-arrays order, so each sum is one vectorised
+!! loop. pairs, if present, gets the softened pairs as the leaf's neighbour lists (keep_pairs).
 subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zeta, near, ws, pairs)
  integer,              intent(in)    :: ileaf, n
  real(dp),             intent(in)    :: h(n), pmass, rhostar(n)
@@ -389,14 +387,12 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  type(leaf_list_t),    intent(inout) :: near
  type(leaf_scratch_t), intent(inout) :: ws
  type(leaf_neighbours_t), intent(inout), optional :: pairs
- integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, js, na, nb, nclose, neither, nmidpart, j, nnear, non, nwalk, nin
- integer  :: imid
- real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3), b(3), d2min, d2max
+ integer  :: nexp, nfar, nmid, k1, k2, ka, a, i, jf, na, nb, nclose, nmidpart, j, nnear, non, nwalk
+ real(dp) :: xa(3), fa, pa, ia, c(3), g0(3), p0, tt(6), dd(10), d, sa, dx(3), b(3), g(3), p, zsum
  real(dp) :: ox(nleafmax), oy(nleafmax), oz(nleafmax)
- real(dp) :: g(3,nleafmax), p(nleafmax), zsum(nleafmax)
- real(sp) :: xs(3,nleafmax)
+ real(sp) :: xs(3)
  integer  :: npair(nleafmax)
- logical  :: on(nleafmax)
+ logical  :: on(nleafmax), within, multipole
  na = leaf_node_of(ileaf)
  call node_range(na, k1, k2)
  near%n = 0
@@ -425,8 +421,7 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
  enddo
  call expansion_sum(nexp, size(ws%enode, 1), ws%enode, g0, p0, tt, dd)
  ! the mid and near leaves sorted (routine header): far(1:nclose) the nodes evaluated at each
- ! particle, mid(1:nmidpart) and near%nodes(1:nnear) those summed for all, either the rest
- neither = 0
+ ! particle, mid(1:nmidpart) and near%nodes(1:nnear) the leaves whose particles all take
  ! the offsets from c of the particles computed: they sort the mid leaves the bounds from d +- s_A do not
  non = 0
  do ka = k1, k2
@@ -436,66 +431,49 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
     oy(non) = ts%y(ka) - c(2)
     oz(non) = ts%z(ka) - c(3)
  enddo
- ! near leaves: within kernel reach of every particle (close), of none (then sorted as a mid
- ! leaf, appended to mid), or of some
+ ! near leaves: within kernel reach of some computed particle (close: the masked sum for all),
+ ! or of none (then sorted as a mid leaf, appended to mid)
  nnear = 0
  nwalk = nmid
  do jf = 1, near%n
     nb = near%nodes(jf)
     b = nm%com(:,nb) - c
-    if (norm2(b) + sa <= nm%size(nb) + radkern*nm%hmax(nb)) then
-       nin = non
-    else
-       ! leaf_each's own test, so that a leaf within reach of all is so for each particle there
-       nin = 0
-       do ka = k1, k2
-          if (.not. on(ka - k1 + 1)) cycle
-          if (.not. beyond_kernels(nm, nb, tree_position(ka), ts%h(ka))) nin = nin + 1
-       enddo
-    endif
-    if (nin == non) then
+    within = (norm2(b) + sa <= nm%size(nb) + radkern*nm%hmax(nb))    ! of all of them
+    do ka = k1, k2
+       if (within) exit
+       if (on(ka - k1 + 1)) within = .not. beyond_kernels(nm, nb, tree_position(ka), ts%h(ka))
+    enddo
+    if (within) then
        nnear = nnear + 1
        near%nodes(nnear) = nb
-    elseif (nin == 0) then
-       call push(ws%mid, nmid, nb)
     else
-       neither = neither + 1
-       ws%either(neither) = -nb          ! a near leaf: beyond the kernel reach of some particles
+       call push(ws%mid, nmid, nb)
     endif
  enddo
  ! the leaves kept whole for the grad-h pass: every near one again
  near%n = nnear
- do js = 1, neither
-    call push(near%nodes, near%n, -ws%either(js))
- enddo
  do jf = nwalk + 1, nmid
     call push(near%nodes, near%n, ws%mid(jf))
  enddo
+ ! mid leaves: the multipole for all if every computed particle may take it, else the pairs
  nmidpart = 0
  do jf = 1, nmid
     nb = ws%mid(jf)
     b = nm%com(:,nb) - c
     d = norm2(b)
     if (a_leaf*nm%size(nb) < tree_accuracy*(d - sa)) then
-       imid = 1
+       multipole = .true.
     elseif (a_leaf*nm%size(nb) >= tree_accuracy*(d + sa)) then
-       imid = 2
+       multipole = .false.
     else
-       call distance_range(non, ox, oy, oz, b, d2min, d2max)
-       imid = 3
-       if ((a_leaf*nm%size(nb))**2 < tree_accuracy**2*d2min) imid = 1
-       if ((a_leaf*nm%size(nb))**2 >= tree_accuracy**2*d2max) imid = 2
+       multipole = (a_leaf*nm%size(nb))**2 < tree_accuracy**2*least_distance2(non, ox, oy, oz, b)
     endif
-    select case(imid)
-    case(1)               ! its multipole for all
+    if (multipole) then
        call push(ws%far, nclose, nb)
-    case(2)               ! its particles' pulls for all
+    else
        nmidpart = nmidpart + 1
        ws%mid(nmidpart) = nb
-    case default          ! a choice per particle
-       neither = neither + 1
-       ws%either(neither) = nb
-    end select
+    endif
  enddo
  call gather_sources(ts, c, ws%mid, nmidpart, ws%direct)
  call gather_sources(ts, c, near%nodes, nnear, ws%close)
@@ -512,33 +490,25 @@ subroutine leaf_field(ileaf, n, h, pmass, rhostar, nm, ts, solve, phi, gxyz, zet
        i = ka - k1 + 1
        if (.not. on(i)) cycle
        xa = tree_position(ka)
-       xs(:,i) = real(xa - c, sp)
-       call taylor_field(g0, p0, tt, dd, xa - c, g(:,i), p(i))
-       call far_sum(nclose, size(ws%fnode, 1), ws%fnode, xs(:,i), g(:,i), p(i))
-       p(i) = p(i) + pmass*pa/ts%h(ka)
-       zsum(i) = pmass*ia/ts%h(ka)**2
-       call newtonian_sum(direct%n, direct%x, direct%y, direct%z, xs(:,i), pmass, g(:,i), p(i))
-       call near_sum(close%n, close%x, close%y, close%z, close%hr2, real(ts%hr2(ka), sp), xs(:,i), &
-                  pmass, g(:,i), p(i), inside)
-       ! the softened pairs, summed below: packed without a branch (every candidate written, the
-       ! count advanced for those inside, other than the particle itself)
+       xs = real(xa - c, sp)
+       call taylor_field(g0, p0, tt, dd, xa - c, g, p)
+       call far_sum(nclose, size(ws%fnode, 1), ws%fnode, xs, g, p)
+       p = p + pmass*pa/ts%h(ka)
+       zsum = pmass*ia/ts%h(ka)**2
+       call newtonian_sum(direct%n, direct%x, direct%y, direct%z, xs, pmass, g, p)
+       call near_sum(close%n, close%x, close%y, close%z, close%hr2, real(ts%hr2(ka), sp), xs, pmass, g, p, inside)
+       ! the softened pairs: packed without a branch (every candidate written, the count
+       ! advanced for those inside, other than the particle itself)
        npair(i) = 0
        do j = 1, close%n
           pairk(npair(i) + 1, i) = close%k(j)
           npair(i) = npair(i) + merge(inside(j), 0, close%k(j) /= ka)
        enddo
-    enddo
-    do js = 1, neither
-       call leaf_each(abs(ws%either(js)), ws%either(js) < 0, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, pairk)
-    enddo
-    do ka = k1, k2
-       i = ka - k1 + 1
-       if (.not. on(i)) cycle
-       call softened_sum(npair(i), pairk(:,i), ka, ts, pmass, g(:,i), p(i), zsum(i))
+       call softened_sum(npair(i), pairk(:,i), ka, ts, pmass, g, p, zsum)
        a = tree_particle(ka)
-       phi(a) = p(i)
-       gxyz(:,a) = g(:,i)
-       zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum(i)
+       phi(a) = p
+       gxyz(:,a) = g
+       zeta(a) = -h(a)/(3._dp*rhostar(a))*zsum
     enddo
  end associate
  if (present(pairs)) call keep_pairs(k2 - k1 + 1, on, npair, ws%pairk, pairs)
@@ -586,53 +556,6 @@ subroutine gather_sources(ts, c, nodes, nnodes, src)
  enddo
  src%n = j
 end subroutine gather_sources
-
-!> Leaf nb for each particle k1..k2 (on) of a leaf with its own test (module header): a near
-!! leaf (isnear) beyond the particle's kernel reach, or a mid one, gives its multipole if seen
-!! under a small enough angle, its particles' pulls if not; a near one within reach its near_sum
-!! and its softened pairs (appended to pairk(1:npair(i), i)). xs: the particles' single-precision
-!! offsets from c.
-subroutine leaf_each(nb, isnear, k1, k2, on, c, xs, nm, ts, pmass, g, p, npair, pairk)
- integer,              intent(in)    :: nb, k1, k2
- logical,              intent(in)    :: isnear, on(nleafmax)
- real(dp),             intent(in)    :: c(3), pmass
- real(sp),             intent(in)    :: xs(3,nleafmax)
- type(node_moments_t), intent(in)    :: nm
- type(tree_soa_t),     intent(in)    :: ts
- real(dp),             intent(inout) :: g(3,nleafmax), p(nleafmax)
- integer,              intent(inout) :: npair(nleafmax), pairk(:,:)
- real(sp) :: bx(nleafmax), by(nleafmax), bz(nleafmax), br2(nleafmax), row(1,10)
- real(dp) :: xa(3), dx(3)
- integer  :: inside(nleafmax), kb1, kb2, m, ka, kb, i
- call node_range(nb, kb1, kb2)
- m = kb2 - kb1 + 1
- bx(1:m) = real(ts%x(kb1:kb2) - c(1), sp)
- by(1:m) = real(ts%y(kb1:kb2) - c(2), sp)
- bz(1:m) = real(ts%z(kb1:kb2) - c(3), sp)
- br2(1:m) = real(ts%hr2(kb1:kb2), sp)
- row(1, 1:3) = real(nm%com(:,nb) - c, sp)
- row(1, 4) = real(nm%mass(nb), sp)
- row(1, 5:10) = real(nm%quad(:,nb), sp)
- do ka = k1, k2
-    i = ka - k1 + 1
-    if (.not. on(i)) cycle
-    xa = tree_position(ka)
-    if (.not. isnear .or. beyond_kernels(nm, nb, xa, ts%h(ka))) then
-       dx = xa - nm%com(:,nb)
-       if ((a_leaf*nm%size(nb))**2 < tree_accuracy**2*(dx(1)*dx(1) + dx(2)*dx(2) + dx(3)*dx(3))) then
-          call far_sum(1, 1, row, xs(:,i), g(:,i), p(i))
-       else
-          call newtonian_sum(m, bx, by, bz, xs(:,i), pmass, g(:,i), p(i))
-       endif
-    else
-       call near_sum(m, bx, by, bz, br2, real(ts%hr2(ka), sp), xs(:,i), pmass, g(:,i), p(i), inside)
-       do kb = kb1, kb2          ! packed without a branch (leaf_field)
-          pairk(npair(i) + 1, i) = kb
-          npair(i) = npair(i) + merge(inside(kb-kb1+1), 0, kb /= ka)
-       enddo
-    endif
- enddo
-end subroutine leaf_each
 
 !> Add the monopole and quadrupole field (module header) at xa of nf nodes, node(j, :) =
 !! (centre of mass, mass, quadrupole xx, xy, xz, yy, yz, zz) for j <= nf (ld >= nf rows held),
@@ -794,21 +717,16 @@ subroutine softened_sum(m, pk, ka, ts, pmass, g, p, zsum)
  zsum = zsum + pmass*ha1*ha1*zz
 end subroutine softened_sum
 
-!> The least and largest squared distances of the m points (ox, oy, oz) from b.
-pure subroutine distance_range(m, ox, oy, oz, b, d2min, d2max)
- integer,  intent(in)  :: m
- real(dp), intent(in)  :: ox(m), oy(m), oz(m), b(3)
- real(dp), intent(out) :: d2min, d2max
- real(dp) :: r2
- integer  :: i
+!> The least squared distance of the m points (ox, oy, oz) from b.
+pure real(dp) function least_distance2(m, ox, oy, oz, b) result(d2min)
+ integer,  intent(in) :: m
+ real(dp), intent(in) :: ox(m), oy(m), oz(m), b(3)
+ integer :: i
  d2min = huge(1._dp)
- d2max = 0._dp
  do i = 1, m
-    r2 = (ox(i) - b(1))**2 + (oy(i) - b(2))**2 + (oz(i) - b(3))**2
-    d2min = min(d2min, r2)
-    d2max = max(d2max, r2)
+    d2min = min(d2min, (ox(i) - b(1))**2 + (oy(i) - b(2))**2 + (oz(i) - b(3))**2)
  enddo
-end subroutine distance_range
+end function least_distance2
 
 !> True if no particle of node nb is within kernel reach of a particle at xa with smoothing
 !! length ha (R max(ha, hmax of the node)).
