@@ -583,6 +583,23 @@ def test_kill9_at_random_moments_then_restart_is_bitwise(tmp_path, capsys):
     assert not list(killed.glob("*.tmp")) and not (killed / "orbit.lock").exists()
 
 
+def test_restart_from_the_last_dump_before_its_ev_row_completes_the_ev(tmp_path, capsys):
+    """A run killed between its last dump and that dump's .ev and .traj rows (the kill -9 test's
+    rare moment, made certain), restarted from that dump, ends with the uninterrupted run's files."""
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
+    for d in (straight, killed):
+        d.mkdir()
+        _short_orbit(d, ndumps=4)
+        _set_key(d / "orbit.in", "traj", ".true.")
+    assert _run(capsys, straight / "orbit.in")[0] == 0
+    assert _run(capsys, killed / "orbit.in")[0] == 0
+    for name in ("orbit.ev", "orbit.traj"):  # the kill: the last rows never written
+        lines = (killed / name).read_text().splitlines(keepends=True)
+        (killed / name).write_text("".join(lines[:-1]))
+    assert _run(capsys, killed / "orbit.in", "--from", latest_dump(killed / "orbit"))[0] == 0
+    assert _state(killed) == _state(straight)
+
+
 def test_restart_from_another_runs_dump_writes_to_its_own_prefix(tmp_path, capsys):
     """grsph-run other.in --from ../a/orbit_00005.h5 writes other_00006.h5..., leaving ../a as it was."""
     a, b = tmp_path / "a", tmp_path / "b"

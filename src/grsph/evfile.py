@@ -214,13 +214,7 @@ class EvFile:
         line = self.format_row(row) + "\n"
         try:
             if self._pending is not None:
-                tmp = self.path.with_name(self.path.name + ".tmp")
-                try:
-                    tmp.write_text(self.header() + "".join(r + "\n" for r in self._pending) + line)
-                    tmp.replace(self.path)
-                finally:
-                    tmp.unlink(missing_ok=True)
-                self._pending = None
+                self._rewrite(line)
                 return
             with self.path.open(
                 "a"
@@ -230,6 +224,27 @@ class EvFile:
             raise EvError(
                 f"{self.path}: cannot write the .ev row for t = {row['time']:.8g}: {os_reason(exc)}"
             ) from exc
+
+    def flush(self) -> None:
+        """Write the rows ``rebuild`` prepared if no ``append`` has: a run that ends without a
+        new row (restarted from its last dump) leaves the rows of its dumps all the same."""
+        if self._pending is None:
+            return
+        try:
+            self._rewrite("")
+        except OSError as exc:
+            raise EvError(f"{self.path}: cannot write the .ev rows: {os_reason(exc)}") from exc
+
+    def _rewrite(self, line: str) -> None:
+        """The prepared rows, then line, as the whole file (atomically: a .tmp renamed)."""
+        assert self._pending is not None
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        try:
+            tmp.write_text(self.header() + "".join(r + "\n" for r in self._pending) + line)
+            tmp.replace(self.path)
+        finally:
+            tmp.unlink(missing_ok=True)
+        self._pending = None
 
 
 class EvError(OSError):

@@ -622,6 +622,8 @@ def _evolve(
             exc.last_dump = last_good  # type: ignore[attr-defined]  # for the restart advice
             raise
         result.stopped_by, result.stopped_at_once = stop.first, stop.now
+    for rowfile, _ in rowfiles:  # a run with no output left (from its last dump) wrote no row
+        rowfile.flush()
     result.walltime = wallclock.perf_counter() - t0
     result.steps_this_run = nsteps - result.nsteps
     result.nsteps, result.time, result.last_dump = nsteps, t, last_good
