@@ -159,8 +159,10 @@ def test_tree_force_against_direct_summation(kind, theta):
 
 def test_tree_accuracy_zero_is_direct_summation():
     """tree_accuracy = 0 opens every node: the tree gives the direct sum to the round-off of its
-    single-precision Newtonian pairs (|dg|/|g| < 1e-6 per particle, phi to 1e-7; measured 2.4e-7
-    and 4.1e-8: 6e-8 per pair, over some thousand pairs of either sign)."""
+    single-precision Newtonian pairs, 6e-8 a pair, in blocks of up to 64 added into double
+    precision: |dg|/|g| < 1e-6 per particle (terms of either sign; measured 3.3e-7) and phi to 3e-7
+    (terms of one sign; measured 3.8e-8, and 1.1e-7 in the debug build, which adds a block's terms
+    one by one instead of in four SIMD lanes)."""
     x = _plummer(1500, np.random.default_rng(2))
     pmass, h, rhostar, omega = _with_density(x)
     phi_d, g_d = core.gravity(x, h, pmass, rhostar, omega, direct=True)
@@ -168,7 +170,7 @@ def test_tree_accuracy_zero_is_direct_summation():
     phi_t, g_t = core.gravity(x, h, pmass, rhostar, omega)
     err = np.linalg.norm(g_t - g_d, axis=1) / np.linalg.norm(g_d, axis=1)
     assert err.max() < 1e-6, err.max()
-    np.testing.assert_allclose(phi_t, phi_d, rtol=1e-7)
+    np.testing.assert_allclose(phi_t, phi_d, rtol=3e-7)
 
 
 @pytest.mark.parametrize("kernel", ["cubic", "wendlandc4"])

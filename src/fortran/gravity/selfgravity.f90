@@ -40,7 +40,7 @@
 !! and the loops run four pairs to an SSE register instead of one: the gravity of a 1e5-particle
 !! n = 1.5 polytrope took 18-20 instead of 27-30 us a particle (one thread, the same force errors).
 !! tree_accuracy = 0 opens every node, and gives the direct sum (get_gravity_direct) to that
-!! single-precision round-off (2e-7 of g at most for 1500 particles). The potential phi_a
+!! single-precision round-off (3e-7 of g at most for 1500 particles). The potential phi_a
 !! includes the particle's own softened self-potential, as the energy whose gradient the force
 !! is: E_pot = (1/2) sum_a m phi_a.
 module selfgravity
